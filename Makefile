@@ -1,0 +1,30 @@
+# Everything runs inside .venv, made from the project's own files.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+
+.PHONY: setup demo test lint bench clean
+
+$(BIN)/impercept: pyproject.toml
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -e '.[test]'
+	@touch $@
+
+setup: $(BIN)/impercept
+
+demo: setup
+	$(BIN)/impercept analyze sample_logs/weighing-machine.csv -o results
+
+test: setup
+	$(BIN)/python -m pytest -q
+
+lint: setup
+	$(BIN)/ruff check impercept tests bench
+	$(BIN)/mypy
+
+bench: setup
+	$(BIN)/python -m bench.bench_estimator
+
+clean:
+	rm -rf $(VENV) results .pytest_cache .mypy_cache .ruff_cache

@@ -1,0 +1,1 @@
+"""Report: results written as files (CSV, JSON), whole or not at all."""

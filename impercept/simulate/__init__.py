@@ -1,0 +1,1 @@
+"""Simulate: the paper's experiments as synthetic logs with ground truth."""
