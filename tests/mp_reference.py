@@ -96,7 +96,19 @@ def mp_estimates(
                 band = np.array(
                     [[float(mp.sqrt(max(mp.mpf(0), A * seff[a, a] * G[i, i]))) for a in range(3)] for i in range(10)]
                 )
+                def e_of(kk: int, theta=theta, seff=seff, Rinv=Rinv) -> float:  # noqa: ANN001
+                    """e[kk] of eq. (33) against this instant's estimate (kk > this instant)."""
+                    with mp.workdps(DPS):
+                        psi_k = mp.matrix([mp.mpf(1)] + p[kk] + p[kk - 1] + p[kk - 2])
+                        phi_k = mp.matrix([mp.mpf(f[kk, a]) + 2 * mp.mpf(f[kk - 1, a]) + mp.mpf(f[kk - 2, a])
+                                           for a in range(3)])  # fmt: skip
+                        tilde = phi_k - theta.T * psi_k
+                        num = (tilde.T * (seff**-1) * tilde)[0, 0]
+                        den = (psi_k.T * Rinv * psi_k)[0, 0]
+                        return float(num / (mp.mpf(A) * den))
+
                 out[k] = {
+                    "e_of": e_of,  # type: ignore[dict-item]
                     "theta_I": np.array([[float(theta_i[i, a]) for a in range(3)] for i in range(10)]),
                     "band": band,
                     "S": np.array([[float(S[a, b]) for b in range(3)] for a in range(3)]),

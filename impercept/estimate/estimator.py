@@ -23,7 +23,7 @@ UNIFORM_RTOL = 1e-3
 class ChunkOutput:
     """Per-sample outputs of one chunk (arrays as in EstimationResult)."""
 
-    __slots__ = ("band", "det_k", "det_kappa", "du", "e", "kappa", "p_m", "theta_I", "valid")
+    __slots__ = ("band", "cond", "det_k", "det_kappa", "du", "e", "kappa", "p_m", "theta_I", "valid")
 
     def __init__(self, n: int) -> None:
         self.p_m = np.empty((n, 3))
@@ -33,6 +33,7 @@ class ChunkOutput:
         self.theta_I = np.empty((n, NR, 3))
         self.band = np.empty((n, NR, 3))
         self.valid = np.empty(n, dtype=np.bool_)
+        self.cond = np.empty(n)
         self.det_k = np.empty(n, dtype=np.int64)
         self.det_kappa = np.empty(n, dtype=np.int64)
 
@@ -120,7 +121,7 @@ class ImpedanceEstimator:
                 p_r, f, self._par, self._dscale, self._wc, self._p0, self._ist, self._wsum,
                 self._hist, self._rf, self._adiag, self._ring_theta, self._ring_vinv, self._ring_ls,
                 self._ring_flag, self._ring_du, self._ring_z, out.p_m, out.du, out.e, out.kappa,
-                out.theta_I, out.band, out.valid, out.det_k, out.det_kappa, done,
+                out.theta_I, out.band, out.valid, out.cond, out.det_k, out.det_kappa, done,
             ))  # fmt: skip
             if done < n:
                 self._grow_ring()
@@ -189,6 +190,7 @@ def estimate(
         theta_I=out.theta_I,
         band=out.band,
         valid=out.valid,
+        cond=out.cond,
         detections=est.detections(t),
         params=params,
     )

@@ -24,12 +24,13 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ["CODE_S_PD", "CODE_VALID", "IPAR", "IST", "RING_FULL", "run_chunk"]
+__all__ = ["COND_MAX", "CODE_S_PD", "CODE_VALID", "IPAR", "IST", "RING_FULL", "run_chunk"]
 
 NR = 10  # regressors
 NA = 13  # augmented: regressors + 3 force components
 MIN_MOVING = 10  # ALGORITHM.md: at least 10 samples with du > 0 since the last reset
 TOL_R = 1e-13  # R_s is positive definite when every equilibrated Cholesky pivot^2 exceeds this
+COND_MAX = 1e12  # ... and well conditioned: cond_F of the column-equilibrated R_s below this
 TOL_S = 1e-12  # S + S0^2 I is positive definite when each pivot^2 exceeds TOL_S * F_aa
 
 LN2 = math.log(2.0)
@@ -105,9 +106,11 @@ def _estimate_from_factor(  # noqa: C901, PLR0912 - one compiled pass
     seff: NDArray[np.float64],
     theta_out: NDArray[np.float64],
     band_out: NDArray[np.float64],
+    cond_out: NDArray[np.float64],
 ) -> int:
     """Estimate, bands and the factors needed later by e; returns 0, CODE_VALID or CODE_S_PD."""
     # R_s positive definite in the equilibrated sense: U_ii^2 / (R_s)_ii > TOL_R.
+    cond_out[0] = np.inf
     for i in range(NR):
         if not (rf[i, i] * rf[i, i] > TOL_R * adiag[i]):
             return 0
@@ -122,6 +125,18 @@ def _estimate_from_factor(  # noqa: C901, PLR0912 - one compiled pass
             for m in range(i + 1, j + 1):
                 acc += rf[i, m] * vinv[m, j]
             vinv[i, j] = -acc * dinv
+    # Conditioning: cond_F(R_eq) = ||U_eq||_F^2 ||U_eq^-1||_F^2 with U_eq = U diag(R_s)^-1/2,
+    # i.e. NR * sum_i (R_s)_ii * sum_m V_im^2. Beyond COND_MAX no digit of the estimate is safe.
+    acc = 0.0
+    for i in range(NR):
+        row = 0.0
+        for m in range(i, NR):
+            row += vinv[i, m] * vinv[i, m]
+        acc += adiag[i] * row
+    cond = NR * acc
+    cond_out[0] = cond
+    if not (cond < COND_MAX):
+        return 0
     # Theta_s = U^-1 Y, eq. (16).
     for i in range(NR):
         for a in range(3):
@@ -213,6 +228,7 @@ def run_chunk(  # noqa: PLR0912, PLR0915, C901 - one compiled pass
     out_theta: NDArray[np.float64],
     out_band: NDArray[np.float64],
     out_valid: NDArray[np.bool_],
+    out_cond: NDArray[np.float64],
     det_k: NDArray[np.int64],
     det_kappa: NDArray[np.int64],
     start: int,
@@ -246,6 +262,7 @@ def run_chunk(  # noqa: PLR0912, PLR0915, C901 - one compiled pass
     phi = np.empty(3)
     xv = np.empty(NR)
     ft = np.empty(3)
+    cond1 = np.empty(1)
     n = p_r.shape[0]
     for loc in range(start, n):
         k = ist[S_K]
@@ -359,12 +376,14 @@ def run_chunk(  # noqa: PLR0912, PLR0915, C901 - one compiled pass
         out_e[loc] = e
         ring_du[slot] = du
         flag = 0
+        cond1[0] = np.inf
         if ist[S_NMOV] >= MIN_MOVING:
             flag = _estimate_from_factor(
-                rf, adiag, par, dscale, wc, theta_s, vinv, ls, seff, out_theta[loc], out_band[loc]
+                rf, adiag, par, dscale, wc, theta_s, vinv, ls, seff, out_theta[loc], out_band[loc], cond1
             )
         ring_flag[slot] = flag
         out_valid[loc] = flag > 0
+        out_cond[loc] = cond1[0]
         if flag > 0:
             for i in range(NR):
                 for a in range(3):

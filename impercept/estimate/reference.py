@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from impercept.estimate.estimator import check_uniform_time
-from impercept.estimate.kernel import MIN_MOVING, TOL_R, TOL_S
+from impercept.estimate.kernel import COND_MAX, MIN_MOVING, TOL_R, TOL_S
 from impercept.estimate.model import N_REG, basis_scale, tm_matrix
 from impercept.estimate.result import Detections, EstimationResult
 from impercept.params import Params
@@ -74,6 +74,7 @@ def estimate_reference(  # noqa: C901, PLR0915 - literal on purpose
     e = np.full(n, np.nan)
     kappa_out = np.full(n, -1, dtype=np.int64)
     valid = np.zeros(n, dtype=np.bool_)
+    cond_out = np.full(n, np.inf)
     theta_s_at: dict[int, NDArray[np.float64]] = {}
     rq_at: dict[int, NDArray[np.float64]] = {}
     seff_at: dict[int, NDArray[np.float64]] = {}
@@ -119,13 +120,16 @@ def estimate_reference(  # noqa: C901, PLR0915 - literal on purpose
         col = np.sum(rq * rq, axis=0)
         if not np.all(np.diag(rq) ** 2 > TOL_R * col):
             continue
+        rinv = np.linalg.inv(rq)
+        cond_out[k] = N_REG * float(np.sum(col[:, None] * rinv**2))  # cond_F of the equilibrated R_s
+        if not cond_out[k] < COND_MAX:
+            continue
         theta_s = np.linalg.lstsq(a_w, b_w, rcond=None)[0]  # (16)
         resid = b_w - a_w @ theta_s
         s = resid.T @ resid  # S = J(Theta^), (15)-(17)
         seff = s + prm.S0**2 * np.eye(3)
         valid[k] = True
         theta_i[k] = h @ back @ theta_s
-        rinv = np.linalg.inv(rq)
         g = h @ back @ (rinv @ rinv.T) @ back.T @ h.T  # G = Tm^-1 R^-1 Tm^-T in the base frame
         band[k] = np.sqrt(np.maximum(0.0, prm.A * np.outer(np.diag(g), np.diag(seff))))
         faa = np.sum(b_w * b_w, axis=0)
@@ -146,5 +150,5 @@ def estimate_reference(  # noqa: C901, PLR0915 - literal on purpose
     )
     return EstimationResult(
         time_s=t, period_s=period, p_r_m=p_r, p_m=p, f_N=f, du=du, kappa=kappa_out, e=e,
-        theta_I=theta_i, band=band, valid=valid, detections=detections, params=prm,
+        theta_I=theta_i, band=band, valid=valid, cond=cond_out, detections=detections, params=prm,
     )  # fmt: skip

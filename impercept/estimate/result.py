@@ -62,6 +62,8 @@ class EstimationResult:
     """Half-width of the band of each element of Theta_I (N, 10, 3)."""
     valid: NDArray[np.bool_]
     """Whether the estimate at k is valid (N,)."""
+    cond: NDArray[np.float64]
+    """Condition number (Frobenius) of the column-equilibrated R_s at k; inf before one exists (N,)."""
     detections: Detections
     params: Params
 
