@@ -32,7 +32,9 @@ def group_relative_error(
         denom = np.maximum(denom, np.nan_to_num(band, nan=0.0))
     out = np.empty(np.broadcast_shapes(got.shape, want.shape))
     for rows, unit in zip(GROUPS, UNIT_FLOORS, strict=True):
-        out[..., rows, :] = np.abs(got[..., rows, :] - want[..., rows, :]) / np.maximum(denom[..., rows, :], unit)
+        out[..., rows, :] = np.abs(got[..., rows, :] - want[..., rows, :]) / np.maximum(
+            denom[..., rows, :], unit
+        )
     return out
 
 

@@ -20,7 +20,7 @@ def _mat(rows: int, cols: int) -> list[list[mp.mpf]]:
     return [[mp.mpf(0) for _ in range(cols)] for _ in range(rows)]
 
 
-def mp_estimates(
+def mp_estimates(  # noqa: C901, PLR0912 - literal on purpose
     time_s: NDArray[np.float64],
     p_r: NDArray[np.float64],
     f: NDArray[np.float64],
@@ -50,7 +50,9 @@ def mp_estimates(
                 for a in range(3):
                     dp[k][a] = (mp.mpf(f[k, a]) + mp.mpf(f[k - 1, a]) - gain_prev * dp[k - 1][a]) / gain_now
         p = [[mp.mpf(p_r[k, a]) + dp[k][a] for a in range(3)] for k in range(n)]
-        t1 = mp.matrix([[1, 2 / period, 4 / period**2], [2, 0, -8 / period**2], [1, -2 / period, 4 / period**2]])
+        t1 = mp.matrix(
+            [[1, 2 / period, 4 / period**2], [2, 0, -8 / period**2], [1, -2 / period, 4 / period**2]]
+        )
         tm = mp.zeros(10, 10)
         tm[0, 0] = 4
         for bi in range(3):
@@ -94,9 +96,13 @@ def mp_estimates(
                 G = tm_inv * Rinv * tm_inv.T
                 seff = S + mp.mpf(S0) ** 2 * mp.eye(3)
                 band = np.array(
-                    [[float(mp.sqrt(max(mp.mpf(0), A * seff[a, a] * G[i, i]))) for a in range(3)] for i in range(10)]
+                    [
+                        [float(mp.sqrt(max(mp.mpf(0), A * seff[a, a] * G[i, i]))) for a in range(3)]
+                        for i in range(10)
+                    ]
                 )
-                def e_of(kk: int, theta=theta, seff=seff, Rinv=Rinv) -> float:  # noqa: ANN001
+
+                def e_of(kk: int, theta=theta, seff=seff, Rinv=Rinv) -> float:
                     """e[kk] of eq. (33) against this instant's estimate (kk > this instant)."""
                     with mp.workdps(DPS):
                         psi_k = mp.matrix([mp.mpf(1)] + p[kk] + p[kk - 1] + p[kk - 2])

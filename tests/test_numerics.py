@@ -55,8 +55,12 @@ def test_literal_float64_inverse_misses_by_orders_of_magnitude(mp_and_fast) -> N
     worst_ours = 0.0
     for k in at:
         literal = np.linalg.solve(tm_matrix(res.period_s), np.linalg.inv(mp[k]["R"]) @ mp[k]["Q"])
-        worst_literal = max(worst_literal, float(group_relative_error(literal, mp[k]["theta_I"], mp[k]["band"])[7:].max()))
-        worst_ours = max(worst_ours, float(group_relative_error(res.theta_I[k], mp[k]["theta_I"], mp[k]["band"])[7:].max()))
+        worst_literal = max(
+            worst_literal, float(group_relative_error(literal, mp[k]["theta_I"], mp[k]["band"])[7:].max())
+        )
+        worst_ours = max(
+            worst_ours, float(group_relative_error(res.theta_I[k], mp[k]["theta_I"], mp[k]["band"])[7:].max())
+        )
     assert worst_literal > 1e-7
     assert worst_ours * 100 < worst_literal
 

@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ["COND_MAX", "CODE_S_PD", "CODE_VALID", "IPAR", "IST", "RING_FULL", "run_chunk"]
+__all__ = ["CODE_S_PD", "CODE_VALID", "COND_MAX", "IPAR", "IST", "run_chunk"]
 
 NR = 10  # regressors
 NA = 13  # augmented: regressors + 3 force components
@@ -36,7 +36,6 @@ TOL_S = 1e-12  # S + S0^2 I is positive definite when each pivot^2 exceeds TOL_S
 LN2 = math.log(2.0)
 CODE_VALID = 1  # ring flag: the estimate is valid
 CODE_S_PD = 2  # ring flag: valid and S + S0^2 I positive definite (usable as kappa for e)
-RING_FULL = -1
 
 
 # Entries of the float parameter vector ``par`` (module constants: numba reads them as literals).
@@ -94,7 +93,7 @@ def _add_sample(
 
 
 @njit(cache=True, nogil=True, fastmath={"contract", "reassoc"})
-def _estimate_from_factor(  # noqa: C901, PLR0912 - one compiled pass
+def _estimate_from_factor(  # noqa: C901, PLR0912, PLR0915 - one compiled pass
     rf: NDArray[np.float64],
     adiag: NDArray[np.float64],
     par: NDArray[np.float64],
