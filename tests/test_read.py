@@ -1,0 +1,62 @@
+"""Reading CSV logs onto a uniform grid; real demonstrations from other projects."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from impercept.errors import InputError
+from impercept.pipeline import analyze_log
+from impercept.read import Streams, read_log, resample_uniform
+
+
+def _streams(t: np.ndarray) -> Streams:
+    p = np.column_stack([np.sin(t), np.cos(t), t])
+    f = np.column_stack([t, 2 * t, -t])
+    return Streams(Path("x.csv"), t, p, f, np.arange(2, len(t) + 2))
+
+
+def test_uniform_log_is_used_as_it_is() -> None:
+    t = np.arange(100) * 0.002
+    rec = resample_uniform(_streams(t))
+    assert rec.time_s is t or np.array_equal(rec.time_s, t)
+    assert rec.period_s == pytest.approx(0.002)
+    assert rec.details["resampling"]["method"] == "none (uniform)"
+
+
+def test_jittered_log_is_interpolated_onto_the_median_period() -> None:
+    rng = np.random.default_rng(0)
+    t = np.cumsum(np.full(500, 0.01) + rng.uniform(-0.002, 0.002, 500))
+    rec = resample_uniform(_streams(t))
+    assert rec.period_s == pytest.approx(float(np.median(np.diff(t))))
+    assert np.allclose(np.diff(rec.time_s), rec.period_s)
+    assert rec.time_s[-1] <= t[-1] + 1e-12
+    # linear signals are reproduced exactly by linear interpolation
+    np.testing.assert_allclose(rec.f_N[:, 1], 2 * rec.time_s, rtol=1e-12)
+    assert rec.details["resampling"]["output_samples"] == len(rec.time_s)
+
+
+def test_gap_is_refused_not_bridged() -> None:
+    t = np.concatenate([np.arange(50) * 0.001, 0.2 + np.arange(50) * 0.001])
+    with pytest.raises(InputError, match=r"gap of 0\.151 s .* line 51 .* line 52"):
+        resample_uniform(_streams(t))
+
+
+REAL_DEMOS = [f"wiping-rim-{i}.csv" for i in range(1, 7)] + [f"wiping-fender-{i}.csv" for i in range(1, 4)]
+
+
+@pytest.mark.parametrize("name", REAL_DEMOS)
+def test_real_demonstration_analyses_with_no_config(shared_data: Path, name: str) -> None:
+    """Kinesthetic wiping demonstrations (about 100 Hz, jittered clock): read, resampled, estimated."""
+    path = shared_data / "real-demos" / name
+    rec = read_log(path)
+    assert 0.008 < rec.period_s < 0.014
+    analysis = analyze_log(path)
+    res = analysis.result
+    assert res.valid.mean() > 0.85
+    # in contact the tool pushes down: the largest |f_z| falls in a valid, finite estimate
+    k = int(np.argmax(np.abs(res.f_N[:, 2])))
+    assert np.abs(res.f_N[k, 2]) > 5.0
+    assert len(analysis.segments) == len(res.detections) + 1
