@@ -74,20 +74,19 @@ class ImpedanceEstimator:
         self._det_kappa: list[int] = []
 
     def _alloc_ring(self, cap: int) -> None:
-        self._ring_theta = np.zeros((cap, NR, 3))
-        self._ring_vinv = np.zeros((cap, NR, NR))
+        self._ring_x = np.zeros((cap, NR, NA))
         self._ring_ls = np.zeros((cap, 3, 3))
         self._ring_flag = np.zeros(cap, dtype=np.int8)
         self._ring_du = np.zeros(cap)
         self._ring_z = np.zeros((cap, NA))
 
     def _grow_ring(self) -> None:
-        old = (self._ring_theta, self._ring_vinv, self._ring_ls, self._ring_flag, self._ring_du, self._ring_z)
-        old_cap = old[3].shape[0]
+        old = (self._ring_x, self._ring_ls, self._ring_flag, self._ring_du, self._ring_z)
+        old_cap = self._ring_du.shape[0]
         k = int(self._ist[IST.K])
         first = max(0, k - old_cap)
         self._alloc_ring(2 * old_cap)
-        new = (self._ring_theta, self._ring_vinv, self._ring_ls, self._ring_flag, self._ring_du, self._ring_z)
+        new = (self._ring_x, self._ring_ls, self._ring_flag, self._ring_du, self._ring_z)
         idx = np.arange(first, k)
         for dst, src in zip(new, old, strict=True):
             dst[idx % (2 * old_cap)] = src[idx % old_cap]  # type: ignore[index]
@@ -119,7 +118,7 @@ class ImpedanceEstimator:
         while done < n:
             done = int(kernel.run_chunk(
                 p_r, f, self._par, self._dscale, self._wc, self._p0, self._ist, self._wsum,
-                self._hist, self._rf, self._adiag, self._ring_theta, self._ring_vinv, self._ring_ls,
+                self._hist, self._rf, self._adiag, self._ring_x, self._ring_ls,
                 self._ring_flag, self._ring_du, self._ring_z, out.p_m, out.du, out.e, out.kappa,
                 out.theta_I, out.band, out.valid, out.cond, out.det_k, out.det_kappa, done,
             ))  # fmt: skip

@@ -11,8 +11,8 @@ Givens rotations. S then comes out of the factor directly, without the cancellat
 F - Q^T R^-1 Q, and the estimate is as accurate as a QR least-squares solve (error ~ cond(U)
 rather than cond(R) = cond(U)^2). All vectors are in the basis of ``model.py``.
 
-Detection needs, at the reference instant kappa(k), Theta_s, U^-1 and the Cholesky factor of
-S + S0^2 I: they are kept in a ring buffer covering kappa(k) .. k, so working memory grows with
+Detection needs, at the reference instant kappa(k), [U^-1 | Theta_s] and the Cholesky factor
+of S + S0^2 I: they are kept in a ring buffer covering kappa(k) .. k, so working memory grows with
 the length of one U-window of the forgetting scale, never with the length of the log.
 """
 
@@ -93,56 +93,76 @@ def _add_sample(
 
 
 @njit(cache=True, nogil=True, fastmath={"contract", "reassoc"})
-def _estimate_from_factor(  # noqa: C901, PLR0912, PLR0915 - one compiled pass
+def _estimate_from_factor(  # noqa: C901, PLR0912 - one compiled pass
     rf: NDArray[np.float64],
     adiag: NDArray[np.float64],
     par: NDArray[np.float64],
     dscale: NDArray[np.float64],
     wc: NDArray[np.float64],
-    theta_s: NDArray[np.float64],
-    vinv: NDArray[np.float64],
-    ls: NDArray[np.float64],
+    ring_x: NDArray[np.float64],
+    ring_ls: NDArray[np.float64],
+    slot: int,
     seff: NDArray[np.float64],
     theta_out: NDArray[np.float64],
     band_out: NDArray[np.float64],
+    loc: int,
     cond_out: NDArray[np.float64],
 ) -> int:
-    """Estimate, bands and the factors needed later by e; returns 0, CODE_VALID or CODE_S_PD."""
+    """Estimate, bands and the factors needed later by e; returns 0, CODE_VALID or CODE_S_PD.
+
+    ``ring_x[slot]`` (NR, NA) receives U^-1 [I | Y] = [V | Theta_s]: V = U^-1, so R_s^-1 = V V^T,
+    and Theta_s = U^-1 Y is eq. (16); ``ring_ls[slot]`` the Cholesky factor of S + S0^2 I. Rows
+    are contiguous, so every inner loop runs along one.
+    """
+    x = ring_x[slot]
+    ls = ring_ls[slot]
     # R_s positive definite in the equilibrated sense: U_ii^2 / (R_s)_ii > TOL_R.
     cond_out[0] = np.inf
     for i in range(NR):
         if not (rf[i, i] * rf[i, i] > TOL_R * adiag[i]):
             return 0
-    # V = U^-1 (upper triangular), by back substitution.
+    # [V | Theta_s] by back substitution, one row operation at a time.
     for i in range(NR - 1, -1, -1):
+        for j in range(NR):
+            x[i, j] = 0.0
+        x[i, i] = 1.0
+        for j in range(NR, NA):
+            x[i, j] = rf[i, j]
+        for m in range(i + 1, NR):
+            u = rf[i, m]
+            for j in range(NA):  # full rows: fixed trip counts let the compiler vectorise
+                x[i, j] -= u * x[m, j]
         dinv = 1.0 / rf[i, i]
-        vinv[i, i] = dinv
-        for j in range(i):
-            vinv[i, j] = 0.0
-        for j in range(i + 1, NR):
-            acc = 0.0
-            for m in range(i + 1, j + 1):
-                acc += rf[i, m] * vinv[m, j]
-            vinv[i, j] = -acc * dinv
+        for j in range(NA):
+            x[i, j] *= dinv
     # Conditioning: cond_F(R_eq) = ||U_eq||_F^2 ||U_eq^-1||_F^2 with U_eq = U diag(R_s)^-1/2,
     # i.e. NR * sum_i (R_s)_ii * sum_m V_im^2. Beyond COND_MAX no digit of the estimate is safe.
-    acc = 0.0
+    cond = 0.0
     for i in range(NR):
         row = 0.0
-        for m in range(i, NR):
-            row += vinv[i, m] * vinv[i, m]
-        acc += adiag[i] * row
-    cond = NR * acc
+        for m in range(NR):
+            row += x[i, m] * x[i, m]
+        cond += adiag[i] * row
+        # G_ii = D_i^2 (R_s^-1)_ii for i >= 1 (row 0 is the base-frame offset, below).
+        band_out[loc, i, 0] = dscale[i] * dscale[i] * row
+    cond *= NR
     cond_out[0] = cond
     if not (cond < COND_MAX):
         return 0
-    # Theta_s = U^-1 Y, eq. (16).
+    # G_00 of c = c0 - K p0 = w . Theta_s: w^T R_s^-1 w = ||V^T w||^2.
+    g0 = 0.0
+    for m in range(NR):
+        acc = wc[0] * x[0, m] + wc[1] * x[1, m] + wc[2] * x[2, m] + wc[3] * x[3, m]
+        g0 += acc * acc
+    band_out[loc, 0, 0] = g0
+    # Theta_I(rel) = D Theta_s, then c = c0 - K p0.
     for i in range(NR):
         for a in range(3):
-            acc = 0.0
-            for m in range(i, NR):
-                acc += vinv[i, m] * rf[m, NR + a]
-            theta_s[i, a] = acc
+            theta_out[loc, i, a] = dscale[i] * x[i, NR + a]
+    for a in range(3):
+        theta_out[loc, 0, a] = (
+            wc[0] * x[0, NR + a] + wc[1] * x[1, NR + a] + wc[2] * x[2, NR + a] + wc[3] * x[3, NR + a]
+        )
     # S = Us^T Us, eq. (17), plus the residual floor S0^2 I.
     s0sq = par[P_S0] * par[P_S0]
     for a in range(3):
@@ -152,37 +172,16 @@ def _estimate_from_factor(  # noqa: C901, PLR0912, PLR0915 - one compiled pass
                 acc += rf[NR + m, NR + a] * rf[NR + m, NR + b]
             seff[a, b] = acc
         seff[a, a] += s0sq
-    # Theta_I(rel) = D Theta_s, then c = c0 - K p0 (w . Theta_s).
-    for i in range(NR):
-        for a in range(3):
-            theta_out[i, a] = dscale[i] * theta_s[i, a]
-    for a in range(3):
-        acc = 0.0
-        for i in range(4):
-            acc += wc[i] * theta_s[i, a]
-        theta_out[0, a] = acc
-    # Bands: sqrt(A (S + S0^2 I)_aa G_ii), G = D R_s^-1 D, R_s^-1 = V V^T.
+    # Bands: sqrt(A (S + S0^2 I)_aa G_ii), eq. (21)-(22) corrected.
     amp = par[P_A]
     sd0 = math.sqrt(max(0.0, amp * seff[0, 0]))
     sd1 = math.sqrt(max(0.0, amp * seff[1, 1]))
     sd2 = math.sqrt(max(0.0, amp * seff[2, 2]))
     for i in range(NR):
-        if i == 0:
-            g = 0.0
-            for m in range(NR):
-                acc = 0.0
-                for j in range(min(m, 3) + 1):
-                    acc += wc[j] * vinv[j, m]
-                g += acc * acc
-        else:
-            g = 0.0
-            for m in range(i, NR):
-                g += vinv[i, m] * vinv[i, m]
-            g *= dscale[i] * dscale[i]
-        sg = math.sqrt(g)
-        band_out[i, 0] = sd0 * sg
-        band_out[i, 1] = sd1 * sg
-        band_out[i, 2] = sd2 * sg
+        sg = math.sqrt(band_out[loc, i, 0])
+        band_out[loc, i, 0] = sd0 * sg
+        band_out[loc, i, 1] = sd1 * sg
+        band_out[loc, i, 2] = sd2 * sg
     # Cholesky of S + S0^2 I (lower), positive definite relative to F_aa.
     for a in range(3):
         faa = adiag[NR + a]
@@ -214,8 +213,7 @@ def run_chunk(  # noqa: PLR0912, PLR0915, C901 - one compiled pass
     hist: NDArray[np.float64],
     rf: NDArray[np.float64],
     adiag: NDArray[np.float64],
-    ring_theta: NDArray[np.float64],
-    ring_vinv: NDArray[np.float64],
+    ring_x: NDArray[np.float64],
     ring_ls: NDArray[np.float64],
     ring_flag: NDArray[np.int8],
     ring_du: NDArray[np.float64],
@@ -252,14 +250,11 @@ def run_chunk(  # noqa: PLR0912, PLR0915, C901 - one compiled pass
     gain_now = kv + 2.0 * bv / t
     gain_prev = kv - 2.0 * bv / t
     z = np.empty(NA)
-    theta_s = np.empty((NR, 3))
-    vinv = np.empty((NR, NR))
-    ls = np.zeros((3, 3))
     seff = np.empty((3, 3))
     dp = np.empty(3)
     psi = np.empty(NR)
     phi = np.empty(3)
-    xv = np.empty(NR)
+    xv = np.empty(NA)
     ft = np.empty(3)
     cond1 = np.empty(1)
     n = p_r.shape[0]
@@ -319,18 +314,18 @@ def run_chunk(  # noqa: PLR0912, PLR0915, C901 - one compiled pass
             # e[k], eq. (33), against the estimate at kappa(k).
             if has_kappa and j >= ist[S_RESET] and ring_flag[j % cap] == CODE_S_PD:
                 js = j % cap
+                # [V | Theta_s]^T psi in one pass: psi^T R^-1 psi = ||V^T psi||^2, Theta_s^T psi.
+                for m in range(NA):
+                    xv[m] = 0.0
+                for i in range(NR):
+                    pi = psi[i]
+                    for m in range(NA):
+                        xv[m] += pi * ring_x[js, i, m]
                 den = 0.0
                 for m in range(NR):
-                    acc = 0.0
-                    for i in range(m + 1):
-                        acc += ring_vinv[js, i, m] * psi[i]
-                    xv[m] = acc
-                    den += acc * acc
+                    den += xv[m] * xv[m]
                 for a in range(3):
-                    acc = phi[a]
-                    for i in range(NR):
-                        acc -= ring_theta[js, i, a] * psi[i]
-                    ft[a] = acc
+                    ft[a] = phi[a] - xv[NR + a]
                 num = 0.0
                 for a in range(3):
                     acc = ft[a]
@@ -378,21 +373,12 @@ def run_chunk(  # noqa: PLR0912, PLR0915, C901 - one compiled pass
         cond1[0] = np.inf
         if ist[S_NMOV] >= MIN_MOVING:
             flag = _estimate_from_factor(
-                rf, adiag, par, dscale, wc, theta_s, vinv, ls, seff, out_theta[loc], out_band[loc], cond1
+                rf, adiag, par, dscale, wc, ring_x, ring_ls, slot, seff, out_theta, out_band, loc, cond1
             )
         ring_flag[slot] = flag
         out_valid[loc] = flag > 0
         out_cond[loc] = cond1[0]
-        if flag > 0:
-            for i in range(NR):
-                for a in range(3):
-                    ring_theta[slot, i, a] = theta_s[i, a]
-                for m in range(NR):
-                    ring_vinv[slot, i, m] = vinv[i, m]
-            for a in range(3):
-                for b in range(3):
-                    ring_ls[slot, a, b] = ls[a, b]
-        else:
+        if flag == 0:
             for i in range(NR):
                 for a in range(3):
                     out_theta[loc, i, a] = np.nan
