@@ -16,10 +16,13 @@ from pathlib import Path
 from typing import Any
 
 from impercept.estimate import EstimationResult, estimate
+from impercept.estimate.model import ELEMENT_NAMES
 from impercept.params import Params
 from impercept.read import Recording, read_log
 from impercept.report.atomic import atomic_directory
+from impercept.report.figure import FigureData, draw_figure, save_figure
 from impercept.report.files import estimates_csv, report_json, segments_csv
+from impercept.report.mcap_out import write_results_mcap
 from impercept.segment import Segment, segments_from_detections
 
 __all__ = ["Analysis", "analyze_log", "analyze_recording", "write_results"]
@@ -27,11 +30,28 @@ __all__ = ["Analysis", "analyze_log", "analyze_recording", "write_results"]
 
 @dataclasses.dataclass(frozen=True)
 class Analysis:
-    """Everything known about one log after analysis."""
+    """Everything known about one log after analysis; it can draw and export itself."""
 
     recording: Recording
     result: EstimationResult
     segments: tuple[Segment, ...]
+
+    def figure_data(self) -> FigureData:
+        res = self.result
+        return FigureData(
+            time_s=res.time_s, p_r_m=res.p_r_m, f_N=res.f_N, e=res.e,
+            elements={n: res.element(n) for n in ELEMENT_NAMES},
+            t_detected_s=res.detections.t_detected_s, t_change_s=res.detections.t_change_s,
+            segments=[(s.label, s.t_start_s, s.t_end_s) for s in self.segments],
+            kv=res.params.Kv, title=self.recording.source.name,
+        )  # fmt: skip
+
+    def plot(self, path: Path | None = None, **options: Any) -> Any:
+        """The Fig. 4/5-style matplotlib Figure; also written to ``path`` (.png/.pdf/.svg) if given."""
+        fig = draw_figure(self.figure_data(), **options)
+        if path is not None:
+            save_figure(fig, Path(path))
+        return fig
 
 
 def analyze_recording(recording: Recording, params: Params | None = None) -> Analysis:
@@ -47,8 +67,9 @@ def analyze_log(
     return analyze_recording(read_log(path, config), params)
 
 
-def write_results(analysis: Analysis, outdir: Path) -> Path:
-    """Write OUTDIR/<log name>/ whole (estimates.csv, segments.csv, report.json); returns it."""
+def write_results(analysis: Analysis, outdir: Path, *, figure: bool = True, mcap: bool = False) -> Path:
+    """Write OUTDIR/<log name>/ whole (estimates.csv, segments.csv, report.json, impedance.png,
+    and results.mcap if asked); returns the folder."""
     rec = analysis.recording
     final = Path(outdir) / rec.name
     with atomic_directory(final) as tmp:
@@ -58,4 +79,8 @@ def write_results(analysis: Analysis, outdir: Path) -> Path:
             report_json(analysis.result, analysis.segments, source=rec.source, details=rec.details),
             encoding="utf-8",
         )
+        if figure:
+            save_figure(draw_figure(analysis.figure_data()), tmp / "impedance.png")
+        if mcap:
+            write_results_mcap(analysis, tmp / "results.mcap")
     return final

@@ -29,7 +29,12 @@ def test_analyze_writes_interface_files(tmp_path: Path) -> None:
     out = run("analyze", SAMPLE_LOG, "-o", tmp_path)
     assert out.returncode == 0, out.stderr
     folder = tmp_path / "weighing-machine"
-    assert sorted(p.name for p in folder.iterdir()) == ["estimates.csv", "report.json", "segments.csv"]
+    assert sorted(p.name for p in folder.iterdir()) == [
+        "estimates.csv",
+        "impedance.png",
+        "report.json",
+        "segments.csv",
+    ]
     with (folder / "estimates.csv").open() as fh:
         header = next(csv.reader(fh))
         rows = sum(1 for _ in fh)

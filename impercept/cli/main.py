@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from pathlib import Path
 
@@ -9,7 +10,10 @@ import click
 
 from impercept.cli.options import Reporter, config_options, params_from_options, quiet_option
 from impercept.errors import ImperceptError
+from impercept.estimate.model import ELEMENT_NAMES
 from impercept.pipeline import analyze_log, write_results
+from impercept.report.figure import DEFAULT_ELEMENTS, draw_figure, save_figure
+from impercept.report.load import load_figure_data
 
 __all__ = ["cli"]
 
@@ -39,15 +43,31 @@ def cli() -> None:
     show_default=True,
     help="Folder for the results of each log.",
 )
+@click.option("--figure/--no-figure", default=True, show_default=True, help="Write impedance.png.")
+@click.option(
+    "--mcap-out",
+    is_flag=True,
+    help="Also write results.mcap (estimates, detections, segments as "
+    "JSON channels on the input's time axis) for Foxglove or PlotJuggler.",
+)
 @config_options
 @quiet_option
-def analyze(logs: tuple[Path, ...], outdir: Path, config_path: Path | None, param_items: tuple[str, ...],
-            quiet: bool) -> None:  # fmt: skip
+def analyze(
+    logs: tuple[Path, ...],
+    outdir: Path,
+    figure: bool,
+    mcap_out: bool,
+    config_path: Path | None,
+    param_items: tuple[str, ...],
+    quiet: bool,
+) -> None:
     """Estimate impedance, detect its changes and write OUTDIR/<log name>/ for each LOG.
 
-    Each result folder holds estimates.csv (every sample), segments.csv (one row per segment)
-    and report.json (parameters, sample period, the paper's on-line detections). A folder is
-    written aside and moved into place whole. Exit status 1 if any log could not be analysed.
+    Each result folder holds estimates.csv (every sample), segments.csv (one row per segment:
+    batch and on-line estimates, principal directions labelled free/soft/rigid/unknown),
+    report.json (parameters, sample period, the paper's on-line detections, the segments) and
+    impedance.png (the paper's Fig. 4/5). A folder is written aside and moved into place whole.
+    Exit status 1 if any log could not be analysed.
 
     \b
     Example:
@@ -63,7 +83,7 @@ def analyze(logs: tuple[Path, ...], outdir: Path, config_path: Path | None, para
     for log in logs:
         try:
             analysis = analyze_log(log, params, config)
-            folder = write_results(analysis, outdir)
+            folder = write_results(analysis, outdir, figure=figure, mcap=mcap_out)
         except ImperceptError as exc:
             rep.error(str(exc))
             failed += 1
@@ -78,6 +98,76 @@ def analyze(logs: tuple[Path, ...], outdir: Path, config_path: Path | None, para
             f"{len(analysis.segments)} segments -> {folder}"
         )
     sys.exit(1 if failed else 0)
+
+
+def _size(_ctx: click.Context, _param: click.Parameter, value: str) -> tuple[float, float]:
+    try:
+        w, h = (float(v) for v in value.lower().split("x"))
+    except ValueError:
+        raise click.BadParameter(f"{value!r} is not WIDTHxHEIGHT in inches, for example 10x9") from None
+    if not (0 < w <= 100 and 0 < h <= 100):
+        raise click.BadParameter(f"{value!r}: width and height must be between 0 and 100 inches")
+    return w, h
+
+
+@cli.command()
+@click.argument("resultdir", type=click.Path(path_type=Path))
+@click.option(
+    "-o",
+    "--output",
+    "out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Figure file (.png, .pdf or .svg); default RESULTDIR/impedance.png.",
+)
+@click.option(
+    "--elements",
+    default=",".join(DEFAULT_ELEMENTS),
+    show_default=True,
+    help="Comma-separated elements of Theta_I to draw, e.g. K_zz,K_yy,B_zz,c_z.",
+)
+@click.option("--from", "t_from", type=float, help="Start of the time window [s].")
+@click.option("--to", "t_to", type=float, help="End of the time window [s].")
+@click.option("--size", default="10x9", show_default=True, callback=_size, help="Figure size WxH [inches].")
+@click.option(
+    "--dpi", type=click.IntRange(20, 1200), default=120, show_default=True, help="Resolution of PNGs."
+)
+@quiet_option
+def plot(
+    resultdir: Path,
+    out: Path | None,
+    elements: str,
+    t_from: float | None,
+    t_to: float | None,
+    size: tuple[float, float],
+    dpi: int,
+    quiet: bool,
+) -> None:
+    """Redraw the Fig. 4/5-style figure from a results folder, without re-analysing.
+
+    RESULTDIR is a folder written by analyze (OUTDIR/<log name>/).
+
+    \b
+    Example:
+      impercept plot results/weighing-machine --elements K_zz,B_zz --from 2 --to 5 -o zoom.pdf
+    """
+    rep = Reporter(quiet)
+    names = [e.strip() for e in elements.split(",") if e.strip()]
+    unknown = [n for n in names if n not in ELEMENT_NAMES]
+    if unknown or not names:
+        what = f"unknown element {unknown[0]!r}" if unknown else "no element to draw"
+        rep.error(f"{what}; elements are: {', '.join(ELEMENT_NAMES)}")
+        sys.exit(2)
+    try:
+        data = load_figure_data(resultdir)
+        window = None
+        if t_from is not None or t_to is not None:
+            window = (t_from if t_from is not None else -math.inf, t_to if t_to is not None else math.inf)
+        fig = draw_figure(data, elements=names, size_in=size, window_s=window)
+        path = save_figure(fig, out or resultdir / "impedance.png", dpi=dpi)
+    except ImperceptError as exc:
+        rep.error(str(exc))
+        sys.exit(1)
+    rep.info(f"{path}")
 
 
 @cli.command()

@@ -1,0 +1,68 @@
+"""Read a results folder back (estimates.csv, report.json) for redrawing, without re-analysing."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from impercept.errors import InputError
+from impercept.estimate.model import ELEMENT_NAMES
+from impercept.report.figure import FigureData
+
+__all__ = ["load_figure_data"]
+
+REQUIRED = ("estimates.csv", "report.json")
+
+
+def _not_results(folder: Path) -> InputError:
+    inside = (
+        sorted(p.name for p in folder.iterdir() if p.is_dir() and (p / "report.json").is_file())
+        if folder.is_dir()
+        else []
+    )
+    hint = f"; results folders inside it: {', '.join(inside)}" if inside else ""
+    return InputError(
+        f"{folder}: not an impercept results folder (it needs {' and '.join(REQUIRED)}, as "
+        f"'impercept analyze LOG -o OUTDIR' writes into OUTDIR/<log name>/){hint}"
+    )
+
+
+def load_figure_data(folder: Path) -> FigureData:
+    """FigureData of a results folder written by ``impercept analyze``."""
+    if not folder.is_dir() or not all((folder / n).is_file() for n in REQUIRED):
+        raise _not_results(folder)
+    try:
+        report: dict[str, Any] = json.loads((folder / "report.json").read_text(encoding="utf-8"))
+        with (folder / "estimates.csv").open(encoding="utf-8") as fh:
+            header = fh.readline().strip().split(",")
+        table = np.genfromtxt(folder / "estimates.csv", delimiter=",", skip_header=1, dtype=np.float64)
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{folder}: cannot read the results: {exc}") from None
+    if table.ndim != 2 or table.shape[1] != len(header):
+        raise InputError(f"{folder / 'estimates.csv'}: {len(header)} columns in the header, rows disagree")
+    col = {name: i for i, name in enumerate(header)}
+    missing = [n for n in ("time_s", "prx_m", "fx_N", "e", *ELEMENT_NAMES) if n not in col]
+    if missing:
+        raise InputError(
+            f"{folder / 'estimates.csv'}: missing column {missing[0]!r}; re-run impercept analyze"
+        )
+    elements = {n: (table[:, col[n]], table[:, col[f"{n}_band"]]) for n in ELEMENT_NAMES}
+    det = report.get("detections", [])
+    segs = [(s["segment"], float(s["t_start_s"]), float(s["t_end_s"])) for s in report.get("segments", [])]
+    kv = float(report.get("parameters", {}).get("Kv", math.inf))
+    return FigureData(
+        time_s=table[:, col["time_s"]],
+        p_r_m=table[:, [col["prx_m"], col["pry_m"], col["prz_m"]]],
+        f_N=table[:, [col["fx_N"], col["fy_N"], col["fz_N"]]],
+        e=table[:, col["e"]],
+        elements=elements,
+        t_detected_s=np.array([d["t_detected_s"] for d in det], dtype=np.float64),
+        t_change_s=np.array([d["t_change_s"] for d in det], dtype=np.float64),
+        segments=segs,
+        kv=kv,
+        title=Path(str(report.get("source", folder.name))).name,
+    )

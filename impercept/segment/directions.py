@@ -1,0 +1,74 @@
+"""What constrains each principal direction: free, soft, rigid, or unknown, from K and its band."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["UNKNOWN_BAND_FRACTION", "Direction", "principal_directions"]
+
+UNKNOWN_BAND_FRACTION = 0.5
+"""A band wider than this fraction of Kv cannot tell free from rigid: the direction is unknown."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Direction:
+    """One principal direction of the symmetric part of K."""
+
+    axis: NDArray[np.float64]
+    """Unit vector (3,) in the base frame, sign chosen so its largest component is positive."""
+    k_N_per_m: float
+    """Apparent stiffness along it, v^T K v [N/m]."""
+    band_N_per_m: float
+    """Half-width of its band: sqrt(A (v^T S v) (v^T G_KK v)) [N/m]."""
+    label: str
+    """free (indistinguishable from 0), rigid (from Kv), soft (neither) or unknown (band too wide)."""
+    k_env_N_per_m: float | None
+    """For soft directions, the environment's own stiffness k Kv / (Kv - k) [N/m]."""
+
+
+def principal_directions(
+    theta_I: NDArray[np.float64],
+    s_eff: NDArray[np.float64],
+    g: NDArray[np.float64],
+    *,
+    kv: float,
+    a_param: float,
+) -> tuple[Direction, ...]:
+    """Directions of the symmetric part of K, stiffest first, each labelled from its band.
+
+    theta_I (10, 3) with K[a, b] = theta_I[1 + b, a]; s_eff (3, 3) = S + S0^2 I; g (10, 10) = G.
+    v^T K v = sum_ab v_a v_b K[a, b] is linear in Theta_I, and under Pi = S kron G its ellipsoid
+    half-width is sqrt(A (v^T S v)(v^T G_KK v)).
+    """
+    k = theta_I[1:4, :].T
+    if not np.all(np.isfinite(k)):
+        return ()
+    sym = 0.5 * (k + k.T)
+    vals, vecs = np.linalg.eigh(sym)
+    out = []
+    g_kk = g[1:4, 1:4]
+    for idx in np.argsort(vals)[::-1]:
+        v = vecs[:, idx]
+        v = v if v[np.argmax(np.abs(v))] > 0 else -v
+        stiff = float(v @ k @ v)
+        band = math.sqrt(max(0.0, a_param * float(v @ s_eff @ v) * float(v @ g_kk @ v)))
+        label, k_env = _label(stiff, band, kv)
+        out.append(Direction(v, stiff, band, label, k_env))
+    return tuple(out)
+
+
+def _label(k: float, band: float, kv: float) -> tuple[str, float | None]:
+    scale = kv if math.isfinite(kv) else max(abs(k), 1.0)
+    if band > UNKNOWN_BAND_FRACTION * scale:
+        return "unknown", None
+    if abs(k) <= band:
+        return "free", None
+    if not math.isfinite(kv):
+        return "soft", k  # no virtual effector: the apparent stiffness is the environment's
+    if k >= kv - band:  # through the virtual effector nothing looks stiffer than Kv
+        return "rigid", None
+    return "soft", k * kv / (kv - k)
