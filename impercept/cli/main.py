@@ -206,7 +206,7 @@ def simulate(scenario: str, out: Path, seed: int, rate_hz: float, quiet: bool) -
     rep = Reporter(quiet)
     try:
         log = simulate_weighing_machine(seed, period_s=1.0 / rate_hz)
-        truth = log.write_csv(out)
+        truth = log.write(out)
     except ImperceptError as exc:
         rep.error(str(exc))
         sys.exit(1)

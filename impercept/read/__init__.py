@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from impercept.read import csv_log as _csv_log  # noqa: F401 - registers the reader
+from impercept.read import mcap_log as _mcap_log  # noqa: F401 - registers the reader
 from impercept.read.base import LogReader, find_reader, register_reader, registered_readers
 from impercept.read.records import Recording, Streams
 from impercept.read.resample import resample_uniform

@@ -5,11 +5,13 @@ from __future__ import annotations
 import csv
 import dataclasses
 import io
+import json
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
+from impercept.read.ros_json import json_schema
 from impercept.report.atomic import atomic_write_text
 
 __all__ = ["Change", "SimulatedLog"]
@@ -43,6 +45,61 @@ class SimulatedLog:
     """True stiffness along z of each phase (inf: rigid)."""
     seed: int
 
+    def write(self, path: Path) -> Path:
+        """By the suffix: .csv or .mcap; the truth file goes beside it. Returns the truth path."""
+        if path.suffix.lower() == ".mcap":
+            self.write_mcap(path)
+            return self.write_truth(path)
+        return self.write_csv(path)
+
+    def write_mcap(self, path: Path) -> None:
+        """An MCAP with JSON channels as a ROS recording would have them: /tip/point
+        (geometry_msgs/PointStamped, base frame) and /ft_sensor/wrench (geometry_msgs/
+        WrenchStamped, the force ON the sensor: the opposite of f), with header stamps."""
+        from mcap.writer import Writer  # noqa: PLC0415 - only simulate needs the writer
+
+        tmp = path.with_name(f".{path.name}.partial")
+        with tmp.open("wb") as fh:
+            w = Writer(fh)
+            w.start(profile="", library="impercept simulate")
+            ids = {}
+            for topic, ros in (
+                ("/tip/point", "geometry_msgs/PointStamped"),
+                ("/ft_sensor/wrench", "geometry_msgs/WrenchStamped"),
+            ):
+                sid = w.register_schema(
+                    name=ros, encoding="jsonschema", data=json.dumps(json_schema(ros)).encode()
+                )
+                ids[topic] = w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
+            stamps = np.round(self.time_s * 1e9).astype(np.int64).tolist()
+            for k, (ns, p, f) in enumerate(zip(stamps, self.p_r_m.tolist(), self.f_N.tolist(), strict=True)):
+                header = {
+                    "stamp": {"sec": ns // 1_000_000_000, "nanosec": ns % 1_000_000_000},
+                    "frame_id": "base",
+                }
+                point = {"header": header, "point": dict(zip("xyz", p, strict=True))}
+                on_sensor = {"x": -f[0], "y": -f[1], "z": -f[2]}
+                wrench = {
+                    "header": {**header, "frame_id": "base"},
+                    "wrench": {"force": on_sensor, "torque": {"x": 0.0, "y": 0.0, "z": 0.0}},
+                }
+                w.add_message(
+                    ids["/tip/point"],
+                    log_time=ns,
+                    publish_time=ns,
+                    data=json.dumps(point).encode(),
+                    sequence=k,
+                )
+                w.add_message(
+                    ids["/ft_sensor/wrench"],
+                    log_time=ns,
+                    publish_time=ns,
+                    data=json.dumps(wrench).encode(),
+                    sequence=k,
+                )
+            w.finish()  # type: ignore[no-untyped-call]
+        tmp.replace(path)
+
     def write_csv(self, path: Path) -> Path:
         """The log as INTERFACE.md's Cartesian CSV plus a ``phase`` column; truth beside it.
 
@@ -54,7 +111,11 @@ class SimulatedLog:
         for t, row, ph in zip(self.time_s.tolist(), rows, self.phase.tolist(), strict=True):
             buf.write(f"{t:.6f}," + ",".join(map(repr, row)) + f",{ph}\n")
         atomic_write_text(path, buf.getvalue())
-        truth = path.with_name(path.name.removesuffix(".csv") + ".truth.csv")
+        return self.write_truth(path)
+
+    def write_truth(self, path: Path) -> Path:
+        """``<stem>.truth.csv`` beside ``path``: t_s,event,from,to of every true change."""
+        truth = path.with_name(path.name.rsplit(".", 1)[0] + ".truth.csv")
         tb = io.StringIO()
         w = csv.writer(tb, lineterminator="\n")
         w.writerow(["t_s", "event", "from", "to"])
