@@ -43,6 +43,13 @@ def cli() -> None:
     show_default=True,
     help="Folder for the results of each log.",
 )
+@click.option(
+    "--kinematics",
+    "kinematics",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Kinematic profile (TOML) for logs with joint angles or encoder counts; default: the "
+    "Mini-Robot's (impercept/kinematics/minirobot.toml, copy it to edit).",
+)
 @click.option("--figure/--no-figure", default=True, show_default=True, help="Write impedance.png.")
 @click.option(
     "--mcap-out",
@@ -55,6 +62,7 @@ def cli() -> None:
 def analyze(
     logs: tuple[Path, ...],
     outdir: Path,
+    kinematics: Path | None,
     figure: bool,
     mcap_out: bool,
     config_path: Path | None,
@@ -79,6 +87,8 @@ def analyze(
     except ImperceptError as exc:
         rep.error(str(exc))
         sys.exit(2)
+    if kinematics is not None:
+        config = {**config, "kinematics": str(kinematics)}
     failed = 0
     for log in logs:
         try:

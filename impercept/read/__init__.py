@@ -6,6 +6,8 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from impercept.kinematics.apply import to_base_frame
+from impercept.kinematics.profile import load_profile
 from impercept.read import csv_log as _csv_log  # noqa: F401 - registers the reader
 from impercept.read import mcap_log as _mcap_log  # noqa: F401 - registers the reader
 from impercept.read.base import LogReader, find_reader, register_reader, registered_readers
@@ -25,7 +27,14 @@ __all__ = [
 
 
 def read_log(path: Path | str, config: Mapping[str, Any] | None = None) -> Recording:
-    """Read any supported log and bring it onto a uniform grid."""
+    """Read any supported log, turn joint positions into the base frame, resample uniformly.
+
+    ``config["kinematics"]``: a kinematic profile file (default: the Mini-Robot's).
+    """
     p = Path(path)
-    streams = find_reader(p).read(p, config or {})
+    cfg = config or {}
+    streams = find_reader(p).read(p, cfg)
+    if streams.q is not None:
+        kin = cfg.get("kinematics")
+        streams = to_base_frame(streams, load_profile(Path(kin) if kin else None))
     return resample_uniform(streams)

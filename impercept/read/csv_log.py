@@ -44,7 +44,7 @@ class CsvReader:
                 f"{path}: empty file; expected a header line such as time_s,x_m,y_m,z_m,fx_N,fy_N,fz_N"
             )
         header = [h.strip() for h in next(csv.reader([lines[0]]))]
-        cols = self._columns(path, header)
+        cols, q_unit = self._columns(path, header)
         data, line_no = _parse_numbers(path, lines, header, cols)
         t = data[:, 0]
         back = np.flatnonzero(np.diff(t) <= 0)
@@ -55,18 +55,23 @@ class CsvReader:
                 f"{path}: column {header[cols[0]]!r}, line {line_no[i + 1]}: time {verb} "
                 f"({t[i + 1]!r} s after {t[i]!r} s on line {line_no[i]}); sort the log by time"
             )
+        joints = data[:, 1:4] if q_unit else None
         return Streams(
             source=path,
             time_s=t,
-            p_r_m=data[:, 1:4],
+            p_r_m=np.full_like(data[:, 1:4], np.nan) if q_unit else data[:, 1:4],
             f_N=data[:, 4:7],
             rows=line_no,
             row_name="line",
             details={"reader": self.name, "columns": [header[c] for c in cols]},
+            q=joints,
+            q_unit=q_unit,
         )
 
     @staticmethod
-    def _columns(path: Path, header: Sequence[str]) -> list[int]:
+    def _columns(path: Path, header: Sequence[str]) -> tuple[list[int], str]:
+        """Column indices of time, position (Cartesian, counts or radians) and force, and the
+        joint unit ("" for Cartesian)."""
         lower = [h.lower() for h in header]
 
         def find(names: Sequence[str], what: str) -> list[int]:
@@ -82,14 +87,17 @@ class CsvReader:
         time_col = next((lower.index(n) for n in TIME_NAMES if n in lower), None)
         if time_col is None:
             raise InputError(f"{path}: missing time column 'time_s' (or 't'); found {', '.join(header)}")
-        if not all(n in lower for n in POSITION_NAMES):
-            for names in JOINT_NAMES:
-                if all(n in lower for n in names):
-                    raise InputError(
-                        f"{path}: columns {', '.join(names)} give joint positions, which need the "
-                        "Mini-Robot kinematics; this version reads Cartesian x_m,y_m,z_m only"
-                    )
-        return [time_col, *find(POSITION_NAMES, "position"), *find(FORCE_NAMES, "force")]
+        force = find(FORCE_NAMES, "force")
+        if all(n in lower for n in POSITION_NAMES):
+            return [time_col, *find(POSITION_NAMES, "position"), *force], ""
+        for names, unit in zip(JOINT_NAMES, ("counts", "rad"), strict=True):
+            if all(n in lower for n in names):
+                return [time_col, *find(names, "joint"), *force], unit
+        found = ", ".join(header)
+        raise InputError(
+            f"{path}: no position columns: expected x_m,y_m,z_m (base frame), enc1,enc2,enc3 (encoder "
+            f"counts) or q1_rad,q2_rad,q3_rad; found {found}"
+        )
 
 
 def _parse_numbers(

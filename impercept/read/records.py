@@ -28,6 +28,11 @@ class Streams:
     rows: NDArray[np.int64]
     row_name: str = "line"
     details: dict[str, Any] = dataclasses.field(default_factory=dict)
+    q: NDArray[np.float64] | None = None
+    """Joint positions (N, 3) where the log has them instead of p_r_m; f_N is then in the sensor
+    frame and the kinematics stage turns both into the base frame."""
+    q_unit: str = ""
+    """"counts" (encoder counts) or "rad"."""
 
 
 @dataclasses.dataclass(frozen=True)
