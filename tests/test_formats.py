@@ -11,7 +11,7 @@ from conftest import ROOT, SAMPLE_LOG
 from mcap.writer import Writer
 from test_cli import run
 
-from impercept.errors import InputError
+from impercept.errors import ImperceptError, InputError
 from impercept.pipeline import analyze_log
 from impercept.read import read_log
 from impercept.read.ros_json import json_schema
@@ -108,3 +108,82 @@ def test_simulate_writes_mcap(tmp_path: Path) -> None:
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "wm.truth.csv").is_file()
     assert len(analyze_log(tmp_path / "wm.mcap").result.detections) == 4
+
+
+SAMPLES = ["weighing-machine.mcap", "weighing-machine.bag", "weighing-machine-ros2"]
+
+
+@pytest.mark.parametrize("name", SAMPLES)
+def test_every_shipped_format_gives_the_csv_analysis(name: str) -> None:
+    a, b = analyze_log(SAMPLE_LOG), analyze_log(ROOT / "sample_logs" / name)
+    np.testing.assert_array_equal(b.result.detections.k_c, a.result.detections.k_c)
+    np.testing.assert_array_equal(b.recording.f_N, a.recording.f_N)
+    for sa, sb in zip(a.segments, b.segments, strict=True):
+        assert sb.label == sa.label and sb.t_start_s == pytest.approx(sa.t_start_s, abs=1e-9)
+        assert sa.batch is not None and sb.batch is not None
+        np.testing.assert_allclose(sb.batch.theta_I, sa.batch.theta_I, rtol=1e-12, atol=1e-9)
+        assert [d.label for d in sb.directions] == [d.label for d in sa.directions]
+
+
+def test_ros2_bag_with_mcap_storage_and_its_standalone_file(tmp_path: Path) -> None:
+    out = run("simulate", "weighing-machine", "-o", tmp_path / "wm2", "--format", "ros2-mcap")
+    assert out.returncode == 0, out.stderr
+    (inner,) = (tmp_path / "wm2").glob("*.mcap")
+    ref = analyze_log(SAMPLE_LOG).result.detections.k_c
+    for log in (tmp_path / "wm2", inner):
+        rec = read_log(log)
+        assert rec.details["reader"] == "rosbag"
+        np.testing.assert_array_equal(analyze_log(log).result.detections.k_c, ref)
+
+
+@pytest.mark.parametrize("bag", ["test_bag_mcap", "test_bag_sqlite3"])
+def test_shared_ros2_bags_streams_found_by_type(shared_data: Path, bag: str) -> None:
+    from impercept.read import find_reader  # noqa: PLC0415
+
+    path = shared_data / "bags" / bag
+    streams = find_reader(path).read(path, {})
+    assert streams.details["force_topic"] == "/test/geometry_msgs/wrench_stamped"
+    assert streams.details["position_topic"] == "/test/sensor_msgs/joint_state"
+    assert streams.q_unit == "rad"
+
+
+def _shared_files() -> list[str]:
+    base = ROOT.parent / "shared" / "data"
+    if not base.is_dir():
+        return []
+    out = [str(p.relative_to(base)) for p in sorted((base / "bad-inputs").glob("*/*"))]
+    out += [
+        str(p.relative_to(base)) for p in sorted((base / "bags").glob("*")) if p.name != "mcap-conformance"
+    ]
+    out += [str(p.relative_to(base)) for p in sorted((base / "bags" / "mcap-conformance").glob("*.mcap"))]
+    return out
+
+
+@pytest.mark.parametrize("rel", _shared_files())
+def test_every_shared_file_is_read_or_refused_with_a_reason(shared_data: Path, rel: str) -> None:
+    """In process: either a recording, or an ImperceptError that names the file (the CLI prints
+    exactly that message as its one line, as the test below checks on one file of each kind)."""
+    path = shared_data / rel
+    try:
+        rec = read_log(path)
+    except ImperceptError as exc:
+        assert path.name in str(exc) and "\n" not in str(exc)
+    else:
+        assert rec.n_samples >= 13
+
+
+@pytest.mark.parametrize(
+    "rel",
+    ["bad-inputs/rosbag1/empty-file.bag", "bad-inputs/rosbag1/legacy-roslib-header.bag",
+     "bad-inputs/rosbag2/file_compression", "bad-inputs/mcap/NoData.mcap", "bags/fake_joint_state.bag",
+     "bags/test_bag_sqlite3", "bags/mcap-conformance/OneMessage-ch-chx-mx-pad-rch-st-sum.mcap"],
+)  # fmt: skip
+def test_shared_file_refused_on_the_command_line_with_one_line(
+    shared_data: Path, rel: str, tmp_path: Path
+) -> None:
+    out = run("analyze", shared_data / rel, "-o", tmp_path / "out", "--no-figure")
+    assert "Traceback" not in out.stderr
+    assert out.returncode == 1
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and Path(rel).name in lines[0], out.stderr
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())

@@ -190,6 +190,12 @@ def plot(
     type=click.Path(dir_okay=False, path_type=Path),
     help="CSV file to write; the ground truth goes beside it as <name>.truth.csv.",
 )
+@click.option(
+    "--format",
+    "fmt",
+    type=click.Choice(["csv", "mcap", "ros1", "ros2", "ros2-mcap"]),
+    help="Default from the suffix: .csv, .mcap (JSON channels), .bag (ROS 1); none: ROS 2 bag folder.",
+)
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed of hand and sensor.")
 @click.option(
     "--rate",
@@ -200,7 +206,7 @@ def plot(
     help="Sample rate [Hz].",
 )
 @quiet_option
-def simulate(scenario: str, out: Path, seed: int, rate_hz: float, quiet: bool) -> None:  # noqa: ARG001
+def simulate(scenario: str, out: Path, fmt: str | None, seed: int, rate_hz: float, quiet: bool) -> None:  # noqa: ARG001
     """Simulate one of the paper's experiments as a log with ground truth.
 
     weighing-machine: Experiment I. Free approach, a 312 N/m spring that bottoms out at 4.9 N
@@ -216,7 +222,7 @@ def simulate(scenario: str, out: Path, seed: int, rate_hz: float, quiet: bool) -
     rep = Reporter(quiet)
     try:
         log = simulate_weighing_machine(seed, period_s=1.0 / rate_hz)
-        truth = log.write(out)
+        truth = log.write(out, fmt)
     except ImperceptError as exc:
         rep.error(str(exc))
         sys.exit(1)

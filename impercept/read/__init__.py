@@ -10,6 +10,7 @@ from impercept.kinematics.apply import to_base_frame
 from impercept.kinematics.profile import load_profile
 from impercept.read import csv_log as _csv_log  # noqa: F401 - registers the reader
 from impercept.read import mcap_log as _mcap_log  # noqa: F401 - registers the reader
+from impercept.read import rosbag_log as _rosbag_log  # noqa: F401 - registers the reader
 from impercept.read.base import LogReader, find_reader, register_reader, registered_readers
 from impercept.read.records import Recording, Streams
 from impercept.read.resample import resample_uniform

@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
 import numpy as np
 from numpy.typing import NDArray
 
 from impercept.errors import InputError
+from impercept.read.records import Streams
 
-__all__ = ["align_streams"]
+__all__ = ["align_streams", "streams_from_topics"]
 
 
 def align_streams(
@@ -37,3 +42,56 @@ def align_streams(
         return grid, p_on, f[keep], keep
     f_on = np.column_stack([np.interp(grid, t_f, f[:, a]) for a in range(3)])
     return grid, p[keep], f_on, keep
+
+
+def streams_from_topics(
+    path: Path,
+    force_topic: str,
+    force: tuple[Sequence[int], Sequence[Sequence[float]]],
+    pos_topic: str,
+    pos: tuple[Sequence[int], Sequence[Sequence[float]]],
+    *,
+    force_sign: float,
+    q_unit: str,
+    details: dict[str, Any],
+) -> Streams:
+    """Streams from two topics' (stamps ns, values) lists: sorted, counted in seconds from the
+    first sample (the origin kept in ns), aligned onto one time axis."""
+    arrays = {}
+    for topic, (stamps, values) in ((force_topic, force), (pos_topic, pos)):
+        if len(values) < 2:
+            raise InputError(f"{path}: topic {topic!r} has {len(values)} messages; need a stream of them")
+        ns = np.asarray(stamps, dtype=np.int64)
+        order = np.argsort(ns, kind="stable")
+        arrays[topic] = (ns[order], np.asarray(values, dtype=np.float64)[order])
+    origin = int(min(arrays[force_topic][0][0], arrays[pos_topic][0][0]))
+    times = {}
+    for topic, (ns, _vals) in arrays.items():
+        t = (ns - origin) / 1e9  # correctly rounded, unlike * 1e-9
+        dup = np.flatnonzero(np.diff(t) <= 0)
+        if dup.size:
+            raise InputError(f"{path}: topic {topic!r}, message {int(dup[0]) + 2}: time stamp repeats")
+        times[topic] = t
+    t, p, f, idx = align_streams(
+        times[pos_topic],
+        arrays[pos_topic][1],
+        times[force_topic],
+        force_sign * arrays[force_topic][1],
+        str(path),
+    )
+    return Streams(
+        source=path,
+        time_s=t,
+        p_r_m=np.full_like(p, np.nan) if q_unit else p,
+        f_N=f,
+        rows=idx + 1,
+        row_name="message",
+        q=p if q_unit else None,
+        q_unit=q_unit,
+        details={
+            **details,
+            "force_sign": force_sign,
+            "time_origin_ns": origin,
+            "alignment": "slower stream linearly interpolated onto the faster one's times",
+        },
+    )

@@ -47,4 +47,9 @@ def find_reader(path: Path) -> LogReader:
         if reader.can_read(path):
             return reader
     names = ", ".join(r.name for r in _READERS)
+    if path.is_dir():
+        raise InputError(
+            f"{path}: a folder without metadata.yaml; a ROS 2 bag folder has one (readers: {names}); "
+            "to analyse every log in a folder, name the files"
+        )
     raise InputError(f"{path}: not a log format impercept reads (readers: {names})")

@@ -16,15 +16,15 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
 from impercept.errors import InputError
-from impercept.read.align import align_streams
+from impercept.read.align import streams_from_topics
 from impercept.read.base import register_reader
 from impercept.read.records import Streams
 from impercept.read.ros_json import FORCE_TYPES, POSITION_TYPES, VALUE_PATHS, ros_type, stamp_ns, vector
+from impercept.read.rosbag_log import RosbagReader
 
 __all__ = ["McapReader"]
 
@@ -44,7 +44,7 @@ class McapReader:
         with path.open("rb") as fh:
             return fh.read(len(MAGIC)) == MAGIC
 
-    def read(self, path: Path, config: Mapping[str, Any]) -> Streams:  # noqa: C901
+    def read(self, path: Path, config: Mapping[str, Any]) -> Streams:
         cfg = dict(config.get("mcap", {}))
         time_source = str(cfg.get("time", "header"))
         if time_source not in {"header", "log"}:
@@ -67,6 +67,9 @@ class McapReader:
                     )
                     for ch in summary.channels.values()
                 }
+                encodings = {enc for _ty, enc in topics.values()}
+                if "json" not in encodings and encodings & {"cdr", "ros1"}:
+                    return RosbagReader().read(path, {"ros": cfg, **config})  # ROS 1 / ROS 2 encoded
                 force_topic = self._choose(path, topics, cfg.get("force_topic"), FORCE_TYPES, "force")
                 pos_topic = self._choose(path, topics, cfg.get("position_topic"), POSITION_TYPES, "position")
                 data: dict[str, tuple[list[int], list[tuple[float, float, float]]]] = {
@@ -90,38 +93,19 @@ class McapReader:
             raise InputError(f"{path}: not a readable MCAP file ({exc})") from None
         except OSError as exc:
             raise InputError(f"{path}: cannot read: {exc.strerror}") from None
-        streams = {}
-        for topic, (stamps, values) in data.items():
-            if len(values) < 2:
-                raise InputError(f"{path}: topic {topic!r} has {len(values)} messages; need a stream of them")
-            ns = np.asarray(stamps, dtype=np.int64)
-            order = np.argsort(ns, kind="stable")
-            streams[topic] = (ns[order], np.asarray(values, dtype=np.float64)[order])
-        origin = int(min(streams[force_topic][0][0], streams[pos_topic][0][0]))
-        t_f = (streams[force_topic][0] - origin) / 1e9  # correctly rounded, unlike * 1e-9
-        t_p = (streams[pos_topic][0] - origin) / 1e9
-        for topic, t in ((force_topic, t_f), (pos_topic, t_p)):
-            dup = np.flatnonzero(np.diff(t) <= 0)
-            if dup.size:
-                raise InputError(f"{path}: topic {topic!r}, message {int(dup[0]) + 2}: time stamp repeats")
-        t, p, f, idx = align_streams(
-            t_p, streams[pos_topic][1], t_f, force_sign * streams[force_topic][1], str(path)
-        )
-        return Streams(
-            source=path,
-            time_s=t,
-            p_r_m=p,
-            f_N=f,
-            rows=idx + 1,
-            row_name="message",
+        return streams_from_topics(
+            path,
+            force_topic,
+            data[force_topic],
+            pos_topic,
+            data[pos_topic],
+            force_sign=force_sign,
+            q_unit="",
             details={
                 "reader": self.name,
                 "force_topic": force_topic,
                 "position_topic": pos_topic,
                 "time": "header.stamp (log time where unset)" if time_source == "header" else "log time",
-                "force_sign": force_sign,
-                "time_origin_ns": origin,
-                "alignment": "slower stream linearly interpolated onto the faster one's times",
             },
         )
 

@@ -7,7 +7,7 @@ from typing import Any
 __all__ = ["FORCE_TYPES", "POSITION_TYPES", "json_schema", "ros_type", "stamp_ns", "vector"]
 
 FORCE_TYPES = ("geometry_msgs/WrenchStamped",)
-POSITION_TYPES = ("geometry_msgs/PointStamped", "geometry_msgs/PoseStamped")
+POSITION_TYPES = ("geometry_msgs/PoseStamped", "geometry_msgs/PointStamped")
 
 
 def ros_type(schema_name: str) -> str:

@@ -45,12 +45,23 @@ class SimulatedLog:
     """True stiffness along z of each phase (inf: rigid)."""
     seed: int
 
-    def write(self, path: Path) -> Path:
-        """By the suffix: .csv or .mcap; the truth file goes beside it. Returns the truth path."""
-        if path.suffix.lower() == ".mcap":
+    def write(self, path: Path, fmt: str | None = None) -> Path:
+        """As ``fmt`` (csv, mcap, ros1, ros2, ros2-mcap), by default from the suffix (.csv, .mcap,
+        .bag; none: a ROS 2 bag folder); the truth goes beside it. Returns the truth path."""
+        from impercept.simulate.rosbag_out import write_ros1_bag, write_ros2_bag  # noqa: PLC0415
+
+        fmt = fmt or {".csv": "csv", ".mcap": "mcap", ".bag": "ros1", "": "ros2"}.get(
+            path.suffix.lower(), "csv"
+        )
+        if fmt == "csv":
+            return self.write_csv(path)
+        if fmt == "mcap":
             self.write_mcap(path)
-            return self.write_truth(path)
-        return self.write_csv(path)
+        elif fmt == "ros1":
+            write_ros1_bag(self, path)
+        else:
+            write_ros2_bag(self, path, storage="mcap" if fmt == "ros2-mcap" else "sqlite3")
+        return self.write_truth(path)
 
     def write_mcap(self, path: Path) -> None:
         """An MCAP with JSON channels as a ROS recording would have them: /tip/point

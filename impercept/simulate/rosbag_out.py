@@ -1,0 +1,82 @@
+"""Simulated logs as ROS 1 bags and ROS 2 bag folders, written with rosbags.
+
+Topics as a ROS driver would record them: /tip/point (geometry_msgs/PointStamped, base frame) and
+/ft_sensor/wrench (geometry_msgs/WrenchStamped, the force ON the sensor: the opposite of f),
+stamped with the sample times.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+from typing import Any
+
+from rosbags.rosbag1 import Writer as Writer1
+from rosbags.rosbag2 import StoragePlugin
+from rosbags.rosbag2 import Writer as Writer2
+from rosbags.typesys import Stores, get_typestore
+
+from impercept.simulate.log import SimulatedLog
+
+__all__ = ["write_ros1_bag", "write_ros2_bag"]
+
+POINT, WRENCH = "geometry_msgs/msg/PointStamped", "geometry_msgs/msg/WrenchStamped"
+
+
+def _messages(log: SimulatedLog, store: Any):  # type: ignore[no-untyped-def]
+    t = store.types
+    header_t, time_t, vec_t, point_t = (
+        t["std_msgs/msg/Header"],
+        t["builtin_interfaces/msg/Time"],
+        t["geometry_msgs/msg/Vector3"],
+        t["geometry_msgs/msg/Point"],
+    )
+    for k in range(len(log.time_s)):
+        ns = round(float(log.time_s[k]) * 1e9)
+        header = header_t(stamp=time_t(sec=ns // 10**9, nanosec=ns % 10**9), frame_id="base")
+        p, f = log.p_r_m[k].tolist(), log.f_N[k].tolist()
+        point = t[POINT](header=header, point=point_t(x=p[0], y=p[1], z=p[2]))
+        wrench = t[WRENCH](
+            header=header,
+            wrench=t["geometry_msgs/msg/Wrench"](
+                force=vec_t(x=-f[0], y=-f[1], z=-f[2]), torque=vec_t(x=0.0, y=0.0, z=0.0)
+            ),
+        )
+        yield ns, point, wrench
+
+
+def write_ros2_bag(log: SimulatedLog, folder: Path, *, storage: str = "sqlite3") -> None:
+    """A ROS 2 bag folder (metadata.yaml and one sqlite3 or mcap file)."""
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    tmp = folder.with_name(f".{folder.name}.partial")
+    shutil.rmtree(tmp, ignore_errors=True)
+    plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+    with Writer2(tmp, version=9, storage_plugin=plugin) as w:
+        c_point = w.add_connection("/tip/point", POINT, typestore=store)
+        c_wrench = w.add_connection("/ft_sensor/wrench", WRENCH, typestore=store)
+        for ns, point, wrench in _messages(log, store):
+            w.write(c_point, ns, store.serialize_cdr(point, POINT))
+            w.write(c_wrench, ns, store.serialize_cdr(wrench, WRENCH))
+    if folder.exists():
+        shutil.rmtree(folder)
+    # the storage file is named after the folder it was written in
+    for f in tmp.iterdir():
+        if f.name.startswith(tmp.name):
+            f.rename(tmp / f.name.replace(tmp.name, folder.name, 1))
+    meta = tmp / "metadata.yaml"
+    meta.write_text(meta.read_text().replace(tmp.name, folder.name))
+    tmp.rename(folder)
+
+
+def write_ros1_bag(log: SimulatedLog, path: Path) -> None:
+    """A ROS 1 bag with the message definitions embedded."""
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    tmp = path.with_name(f".{path.name}.partial")
+    tmp.unlink(missing_ok=True)
+    with Writer1(tmp) as w:
+        c_point = w.add_connection("/tip/point", POINT, typestore=store)
+        c_wrench = w.add_connection("/ft_sensor/wrench", WRENCH, typestore=store)
+        for ns, point, wrench in _messages(log, store):
+            w.write(c_point, ns, store.serialize_ros1(point, POINT))
+            w.write(c_wrench, ns, store.serialize_ros1(wrench, WRENCH))
+    tmp.replace(path)
