@@ -94,13 +94,28 @@ def test_mcap_without_force_topic_names_what_it_has(tmp_path: Path) -> None:
     assert not (tmp_path / "out" / "noforce").exists()
 
 
-def test_truncated_mcap_is_refused_with_one_line(tmp_path: Path) -> None:
+def test_truncated_mcap_is_analysed_up_to_the_damage_with_a_warning(tmp_path: Path) -> None:
     data = SAMPLE_MCAP.read_bytes()
     log = tmp_path / "cut.mcap"
     log.write_bytes(data[: len(data) // 2])
-    out = run("analyze", log, "-o", tmp_path / "out")
-    assert out.returncode == 1 and "cut.mcap" in out.stderr and "Traceback" not in out.stderr
-    assert len(out.stderr.strip().splitlines()) == 1
+    out = run("analyze", log, "-o", tmp_path / "out", "--no-figure")
+    assert out.returncode == 0, out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("impercept: warning:") and "cut.mcap" in lines[0]
+    assert "damaged at byte" in lines[0] and "analysed up to t =" in lines[0]
+    full, part = read_log(SAMPLE_MCAP), read_log(log)
+    assert 0.3 * full.n_samples < part.n_samples < 0.7 * full.n_samples
+    np.testing.assert_array_equal(part.f_N, full.f_N[: part.n_samples])
+    report = json.loads((tmp_path / "out" / "cut" / "report.json").read_text())
+    assert report["input"]["warnings"] == [lines[0].removeprefix("impercept: warning: ")]
+    assert run("analyze", log, "-o", tmp_path / "q", "--no-figure", "--quiet").stderr == ""
+
+
+def test_mcap_cut_before_any_message_is_refused(tmp_path: Path) -> None:
+    log = tmp_path / "stub.mcap"
+    log.write_bytes(SAMPLE_MCAP.read_bytes()[:300])
+    with pytest.raises(InputError, match="breaks off before any message"):
+        read_log(log)
 
 
 def test_simulate_writes_mcap(tmp_path: Path) -> None:
@@ -187,3 +202,18 @@ def test_shared_file_refused_on_the_command_line_with_one_line(
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and Path(rel).name in lines[0], out.stderr
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_inspect_lists_streams_and_the_mapping() -> None:
+    out = run("inspect", ROOT / "sample_logs" / "weighing-machine.bag")
+    assert out.returncode == 0, out.stderr
+    assert "/ft_sensor/wrench  geometry_msgs/WrenchStamped" in out.stdout
+    assert "7201 msgs" in out.stdout and "1,000.0 Hz" in out.stdout
+    assert "force_topic: /ft_sensor/wrench" in out.stdout and "position_topic: /tip/point" in out.stdout
+
+
+def test_inspect_says_why_nothing_fits(shared_data: Path) -> None:
+    out = run("inspect", shared_data / "bags" / "fake_joint_state.bag")
+    assert out.returncode == 1
+    assert "/fake_joints_state" in out.stdout and "sensor_msgs/JointState" in out.stdout
+    assert "analyze cannot use it:" in out.stdout and "no force topic" in out.stdout

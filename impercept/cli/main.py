@@ -11,7 +11,9 @@ import click
 from impercept.cli.options import Reporter, config_options, params_from_options, quiet_option
 from impercept.errors import ImperceptError
 from impercept.estimate.model import ELEMENT_NAMES
+from impercept.params import load_config
 from impercept.pipeline import analyze_log, write_results
+from impercept.read.inspect import inspect_log
 from impercept.report.figure import DEFAULT_ELEMENTS, draw_figure, save_figure
 from impercept.report.load import load_figure_data
 
@@ -102,6 +104,8 @@ def analyze(
             rep.error(f"{log}: internal error ({type(exc).__name__}: {exc}); please report it")
             failed += 1
             continue
+        for warning in analysis.recording.details.get("warnings", []):
+            rep.warning(warning)
         res = analysis.result
         rep.info(
             f"{log}: {res.n_samples} samples at {1 / res.period_s:.6g} Hz, {len(res.detections)} detections, "
@@ -178,6 +182,32 @@ def plot(
         rep.error(str(exc))
         sys.exit(1)
     rep.info(f"{path}")
+
+
+@cli.command()
+@click.argument("log", type=click.Path(path_type=Path))
+@click.option("--kinematics", type=click.Path(dir_okay=False, path_type=Path), help="As for analyze.")
+@click.option(
+    "--config", "config_path", type=click.Path(dir_okay=False, path_type=Path), help="As for analyze."
+)
+def inspect(log: Path, kinematics: Path | None, config_path: Path | None) -> None:
+    """List the streams of LOG (types, counts, rates, time span) and the mapping analyze would use,
+    or why none fits. Exit status 1 when analyze could not use the log.
+
+    \b
+    Example:
+      impercept inspect sample_logs/weighing-machine.bag
+    """
+    try:
+        config = load_config(config_path) if config_path is not None else {}
+        if kinematics is not None:
+            config = {**config, "kinematics": str(kinematics)}
+        result = inspect_log(log, config)
+    except ImperceptError as exc:
+        Reporter.error(str(exc))
+        sys.exit(1)
+    click.echo("\n".join(result.lines()))
+    sys.exit(0 if result.mapping is not None else 1)
 
 
 @cli.command()

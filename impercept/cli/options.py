@@ -58,11 +58,17 @@ class Reporter:
     """Progress and summaries on a terminal's stderr; silent when piped or with --quiet."""
 
     def __init__(self, quiet: bool) -> None:
+        self.quiet = quiet
         self.enabled = not quiet and sys.stderr.isatty()
 
     def info(self, message: str) -> None:
         if self.enabled:
             click.echo(message, err=True)
+
+    def warning(self, message: str) -> None:
+        """One line on stderr unless --quiet: something the user must know about a result."""
+        if not self.quiet:
+            click.echo(f"impercept: warning: {message}", err=True)
 
     @staticmethod
     def error(message: str) -> None:

@@ -16,8 +16,9 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from mcap.exceptions import McapError
 from mcap.reader import make_reader
+from mcap.records import Channel, Message, Schema
+from mcap.stream_reader import StreamReader
 
 from impercept.errors import InputError
 from impercept.read.align import streams_from_topics
@@ -50,50 +51,30 @@ class McapReader:
         if time_source not in {"header", "log"}:
             raise InputError(f'config [mcap] time = {time_source!r}: use "header" or "log"')
         force_sign = float(cfg.get("force_sign", -1.0))
-        try:
-            with path.open("rb") as fh:
-                reader = make_reader(fh)
-                summary = reader.get_summary()
-                if summary is None:
+        topics, messages, warnings = _scan(path)
+        encodings = {enc for _ty, enc in topics.values()}
+        if "json" not in encodings and encodings & {"cdr", "ros1"}:
+            return RosbagReader().read(path, {"ros": cfg, **config})  # ROS 1 / ROS 2 encoded
+        force_topic = self._choose(path, topics, cfg.get("force_topic"), FORCE_TYPES, "force")
+        pos_topic = self._choose(path, topics, cfg.get("position_topic"), POSITION_TYPES, "position")
+        data: dict[str, tuple[list[int], list[tuple[float, float, float]]]] = {}
+        for topic in (force_topic, pos_topic):
+            stamps: list[int] = []
+            values: list[tuple[float, float, float]] = []
+            ros = topics[topic][0]
+            for log_ns, raw in messages.get(topic, []):
+                try:
+                    msg = json.loads(raw)
+                    values.append(vector(msg, VALUE_PATHS[ros]))
+                except (ValueError, KeyError, TypeError) as exc:
                     raise InputError(
-                        f"{path}: MCAP file without a summary section; re-write it with a summary"
-                    )
-                topics = {
-                    ch.topic: (
-                        ros_type(summary.schemas[ch.schema_id].name)
-                        if ch.schema_id in summary.schemas
-                        else "",
-                        ch.message_encoding,
-                    )
-                    for ch in summary.channels.values()
-                }
-                encodings = {enc for _ty, enc in topics.values()}
-                if "json" not in encodings and encodings & {"cdr", "ros1"}:
-                    return RosbagReader().read(path, {"ros": cfg, **config})  # ROS 1 / ROS 2 encoded
-                force_topic = self._choose(path, topics, cfg.get("force_topic"), FORCE_TYPES, "force")
-                pos_topic = self._choose(path, topics, cfg.get("position_topic"), POSITION_TYPES, "position")
-                data: dict[str, tuple[list[int], list[tuple[float, float, float]]]] = {
-                    force_topic: ([], []),
-                    pos_topic: ([], []),
-                }
-                for _schema, channel, message in reader.iter_messages(topics=[force_topic, pos_topic]):
-                    stamps, values = data[channel.topic]
-                    ros, _enc = topics[channel.topic]
-                    try:
-                        msg = json.loads(message.data)
-                        values.append(vector(msg, VALUE_PATHS[ros]))
-                    except (ValueError, KeyError, TypeError) as exc:
-                        raise InputError(
-                            f"{path}: topic {channel.topic!r}, message {len(values) + 1}: "
-                            f"not a {ros} in JSON ({type(exc).__name__}: {exc})"
-                        ) from None
-                    header = stamp_ns(msg) if time_source == "header" else None
-                    stamps.append(header if header is not None else message.log_time)
-        except McapError as exc:
-            raise InputError(f"{path}: not a readable MCAP file ({exc})") from None
-        except OSError as exc:
-            raise InputError(f"{path}: cannot read: {exc.strerror}") from None
-        return streams_from_topics(
+                        f"{path}: topic {topic!r}, message {len(values) + 1}: "
+                        f"not a {ros} in JSON ({type(exc).__name__}: {exc})"
+                    ) from None
+                header = stamp_ns(msg) if time_source == "header" else None
+                stamps.append(header if header is not None else log_ns)
+            data[topic] = (stamps, values)
+        streams = streams_from_topics(
             path,
             force_topic,
             data[force_topic],
@@ -108,6 +89,10 @@ class McapReader:
                 "time": "header.stamp (log time where unset)" if time_source == "header" else "log time",
             },
         )
+        if warnings:
+            t_end = float(streams.time_s[-1])
+            streams.details["warnings"] = [f"{w}; analysed up to t = {t_end:.6f} s" for w in warnings]
+        return streams
 
     @staticmethod
     def _choose(
@@ -139,6 +124,74 @@ class McapReader:
                 f"{path}: topic {topic!r} ({ros}) is {enc}-encoded; this version decodes JSON channels only"
             )
         return topic
+
+
+def _scan(path: Path) -> tuple[dict[str, tuple[str, str]], dict[str, list[tuple[int, bytes]]], list[str]]:
+    """Channels (topic -> (ROS type, encoding)), messages per topic (log time, data) and warnings.
+
+    An intact file is read through its summary and index. Where the summary or the index is
+    missing or damaged, the records are read in order up to the damage, with a warning saying
+    where the data stop.
+    """
+    try:
+        with path.open("rb") as fh:
+            reader = make_reader(fh)
+            summary = reader.get_summary()
+            if summary is not None:
+                topics = {
+                    ch.topic: (
+                        ros_type(summary.schemas[ch.schema_id].name)
+                        if ch.schema_id in summary.schemas
+                        else "",
+                        ch.message_encoding,
+                    )
+                    for ch in summary.channels.values()
+                }
+                messages: dict[str, list[tuple[int, bytes]]] = {}
+                for _schema, channel, message in reader.iter_messages():
+                    messages.setdefault(channel.topic, []).append((message.log_time, message.data))
+                return topics, messages, []
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read: {exc.strerror}") from None
+    except Exception:
+        pass
+    return _scan_in_order(path)
+
+
+def _scan_in_order(
+    path: Path,
+) -> tuple[dict[str, tuple[str, str]], dict[str, list[tuple[int, bytes]]], list[str]]:
+    schemas: dict[int, str] = {}
+    channels: dict[int, tuple[str, str, str]] = {}
+    messages: dict[str, list[tuple[int, bytes]]] = {}
+    warnings = []
+    count = 0
+    with path.open("rb") as fh:
+        try:
+            for rec in StreamReader(fh, skip_magic=False).records:
+                if isinstance(rec, Schema):
+                    schemas[rec.id] = rec.name
+                elif isinstance(rec, Channel):
+                    channels[rec.id] = (
+                        rec.topic,
+                        ros_type(schemas.get(rec.schema_id, "")),
+                        rec.message_encoding,
+                    )
+                elif isinstance(rec, Message) and rec.channel_id in channels:
+                    messages.setdefault(channels[rec.channel_id][0], []).append((rec.log_time, rec.data))
+                    count += 1
+        except Exception as exc:
+            if count == 0:
+                why = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+                raise InputError(
+                    f"{path}: not a readable MCAP file: it breaks off before any message ({why})"
+                ) from None
+            warnings.append(
+                f"{path}: the file is damaged at byte {fh.tell()} ({type(exc).__name__}) "
+                f"after {count} messages"
+            )
+    topics = {topic: (ros, enc) for topic, ros, enc in channels.values()}
+    return topics, messages, warnings
 
 
 register_reader(McapReader())
