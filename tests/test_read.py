@@ -60,3 +60,31 @@ def test_real_demonstration_analyses_with_no_config(shared_data: Path, name: str
     k = int(np.argmax(np.abs(res.f_N[:, 2])))
     assert np.abs(res.f_N[k, 2]) > 5.0
     assert len(analysis.segments) == len(res.detections) + 1
+
+
+def test_other_csv_layouts_through_the_config(tmp_path: Path) -> None:
+    """Semicolons, a preamble, their own column names, ms, mm and a flipped force sign."""
+    from conftest import SAMPLE_LOG  # noqa: PLC0415
+
+    ref = read_log(SAMPLE_LOG)
+    other = tmp_path / "lab.csv"
+    with other.open("w") as fh:
+        fh.write("# exported by the lab's logger\n# units: ms, mm, N\n")
+        fh.write("stamp;X;Y;Z;Fx;Fy;Fz;extra\n")
+        for t, p, f in zip(ref.time_s.tolist(), ref.p_r_m.tolist(), ref.f_N.tolist(), strict=True):
+            row = [t * 1e3, p[0] * 1e3, p[1] * 1e3, p[2] * 1e3, f[0], f[1], -f[2]]
+            fh.write(";".join(map(repr, row)) + ";x\n")
+    names = {"time_s": "stamp", "x_m": "X", "y_m": "Y", "z_m": "Z", "fx_N": "Fx", "fy_N": "Fy", "fz_N": "Fz"}
+    units = {"time": "ms", "position": "mm"}
+    cfg = {
+        "csv": {"delimiter": ";", "header_line": 3, "units": units, "columns": names, "scale": {"fz_N": -1}}
+    }
+    rec = read_log(other, cfg)
+    np.testing.assert_allclose(rec.p_r_m, ref.p_r_m, rtol=1e-15)
+    np.testing.assert_array_equal(rec.f_N, ref.f_N)
+    assert rec.period_s == pytest.approx(ref.period_s, rel=1e-12)
+    bad = {"csv": {"units": {"position": "inch"}}}
+    from impercept.errors import ParameterError  # noqa: PLC0415
+
+    with pytest.raises(ParameterError, match="position = 'inch'"):
+        read_log(other, bad)

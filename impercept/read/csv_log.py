@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -11,7 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from impercept.errors import InputError
+from impercept.errors import InputError, ParameterError
 from impercept.read.base import register_reader
 from impercept.read.records import Streams
 
@@ -31,21 +32,24 @@ class CsvReader:
     def can_read(self, path: Path) -> bool:
         return path.is_file() and path.suffix.lower() in {".csv", ".txt", ".tsv"}
 
-    def read(self, path: Path, config: Mapping[str, Any]) -> Streams:  # noqa: ARG002
+    def read(self, path: Path, config: Mapping[str, Any]) -> Streams:
+        layout = CsvLayout.from_config(config.get("csv", {}))
         try:
             text = path.read_text(encoding="utf-8-sig")
         except UnicodeDecodeError as exc:
             raise InputError(f"{path}: not a text CSV file (byte {exc.start} is not UTF-8)") from None
         except OSError as exc:
             raise InputError(f"{path}: cannot read: {exc.strerror}") from None
-        lines = text.splitlines()
+        lines = text.splitlines()[layout.header_line - 1 :]
         if not lines or not lines[0].strip():
             raise InputError(
                 f"{path}: empty file; expected a header line such as time_s,x_m,y_m,z_m,fx_N,fy_N,fz_N"
+                + (f" on line {layout.header_line}" if layout.header_line > 1 else "")
             )
-        header = [h.strip() for h in next(csv.reader([lines[0]]))]
-        cols, q_unit = self._columns(path, header)
-        data, line_no = _parse_numbers(path, lines, header, cols)
+        header = [h.strip() for h in next(csv.reader([lines[0]], delimiter=layout.delimiter))]
+        cols, q_unit = self._columns(path, layout.rename(header))
+        data, line_no = _parse_numbers(path, lines, header, cols, layout)
+        data = layout.to_si(data, q_unit)
         t = data[:, 0]
         back = np.flatnonzero(np.diff(t) <= 0)
         if back.size:
@@ -63,7 +67,7 @@ class CsvReader:
             f_N=data[:, 4:7],
             rows=line_no,
             row_name="line",
-            details={"reader": self.name, "columns": [header[c] for c in cols]},
+            details={"reader": self.name, "columns": [header[c] for c in cols], **layout.describe()},
             q=joints,
             q_unit=q_unit,
         )
@@ -101,7 +105,7 @@ class CsvReader:
 
 
 def _parse_numbers(
-    path: Path, lines: Sequence[str], header: Sequence[str], cols: Sequence[int]
+    path: Path, lines: Sequence[str], header: Sequence[str], cols: Sequence[int], layout: CsvLayout
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Numbers of the chosen columns (N, 7) and the file line of each row (N,).
 
@@ -109,22 +113,27 @@ def _parse_numbers(
     """
     body = lines[1:]
     try:
-        data = np.loadtxt(body, delimiter=",", usecols=cols, ndmin=2, dtype=np.float64, comments=None)
+        data = np.loadtxt(
+            body, delimiter=layout.delimiter, usecols=cols, ndmin=2, dtype=np.float64, comments=None
+        )
     except ValueError:
         data = None
     if data is not None and data.shape[0] == len(body) and data.shape[0] > 0 and np.isfinite(data).all():
-        return data, np.arange(2, len(body) + 2, dtype=np.int64)
-    return _parse_slowly(path, lines, header, cols)
+        first = layout.header_line + 1
+        return data, np.arange(first, first + len(body), dtype=np.int64)
+    return _parse_slowly(path, lines, header, cols, layout)
 
 
 def _parse_slowly(
-    path: Path, lines: Sequence[str], header: Sequence[str], cols: Sequence[int]
+    path: Path, lines: Sequence[str], header: Sequence[str], cols: Sequence[int], layout: CsvLayout
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     rows: list[list[float]] = []
     line_no: list[int] = []
     width = len(header)
     need = max(cols) + 1
-    for no, fields in enumerate(csv.reader(lines[1:]), start=2):
+    for no, fields in enumerate(
+        csv.reader(lines[1:], delimiter=layout.delimiter), start=layout.header_line + 1
+    ):
         if not fields or all(not f.strip() for f in fields):
             continue
         if len(fields) < need:
@@ -152,6 +161,113 @@ def _parse_slowly(
     if not rows:
         raise InputError(f"{path}: header only, no samples")
     return np.asarray(rows, dtype=np.float64), np.asarray(line_no, dtype=np.int64)
+
+
+_TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
+_POSITION_UNITS = {"m": 1.0, "mm": 1e-3}
+_JOINT_UNITS = {"rad": 1.0, "deg": math.pi / 180.0, "counts": 1.0}
+_FORCE_UNITS = {"N": 1.0, "mN": 1e-3}
+OUR_COLUMNS = ("time_s", "x_m", "y_m", "z_m", "enc1", "enc2", "enc3", "q1_rad", "q2_rad", "q3_rad",
+               "fx_N", "fy_N", "fz_N")  # fmt: skip
+
+
+@dataclasses.dataclass(frozen=True)
+class CsvLayout:
+    """Other CSV layouts, from the config's [csv] table::
+
+    [csv]
+    delimiter = ";"          # default ","
+    header_line = 3          # the line holding the column names (earlier lines are skipped)
+    [csv.columns]            # impercept's name = the file's name
+    time_s = "stamp"
+    fz_N = "Fz"
+    [csv.units]              # time: s ms us ns; position: m mm; joints: rad deg counts; force: N mN
+    time = "ms"
+    position = "mm"
+    [csv.scale]              # a factor per column after the units, e.g. a sign
+    fz_N = -1
+    """
+
+    delimiter: str = ","
+    header_line: int = 1
+    columns: Mapping[str, str] = dataclasses.field(default_factory=dict)
+    units: Mapping[str, str] = dataclasses.field(default_factory=dict)
+    scale: Mapping[str, float] = dataclasses.field(default_factory=dict)
+
+    @classmethod
+    def from_config(cls, cfg: Mapping[str, Any]) -> CsvLayout:  # noqa: C901 - one check per key
+        known = {"delimiter", "header_line", "columns", "units", "scale"}
+        extra = sorted(set(cfg) - known)
+        if extra:
+            raise ParameterError(
+                f"config [csv]: unknown key {extra[0]!r}; keys are {', '.join(sorted(known))}"
+            )
+        delim = str(cfg.get("delimiter", ","))
+        if delim == "\\t":
+            delim = "\t"
+        if len(delim) != 1:
+            raise ParameterError(f'config [csv] delimiter = {delim!r}: one character, such as "," or ";"')
+        line = cfg.get("header_line", 1)
+        if not isinstance(line, int) or line < 1:
+            raise ParameterError(f"config [csv] header_line = {line!r}: a line number from 1")
+        cols = dict(cfg.get("columns", {}))
+        for ours in cols:
+            if ours not in OUR_COLUMNS:
+                raise ParameterError(f"config [csv.columns]: {ours!r} is not one of {', '.join(OUR_COLUMNS)}")
+        units = dict(cfg.get("units", {}))
+        tables = {
+            "time": _TIME_UNITS,
+            "position": _POSITION_UNITS,
+            "joints": _JOINT_UNITS,
+            "force": _FORCE_UNITS,
+        }
+        for what, unit in units.items():
+            if what not in tables or unit not in tables[what]:
+                choices = "; ".join(f"{k}: {' '.join(v)}" for k, v in tables.items())
+                raise ParameterError(f"config [csv.units] {what} = {unit!r}: use {choices}")
+        scale = {}
+        for ours, factor in dict(cfg.get("scale", {})).items():
+            if ours not in OUR_COLUMNS or isinstance(factor, bool) or not isinstance(factor, int | float):
+                raise ParameterError(
+                    f"config [csv.scale] {ours} = {factor!r}: a number for one of {', '.join(OUR_COLUMNS)}"
+                )
+            scale[ours] = float(factor)
+        return cls(delim, line, cols, units, scale)
+
+    def rename(self, header: Sequence[str]) -> list[str]:
+        """The file's header with its names for impercept's columns replaced by impercept's."""
+        theirs = {v.strip().lower(): k for k, v in self.columns.items()}
+        return [theirs.get(h.lower(), h) for h in header]
+
+    def to_si(self, data: NDArray[np.float64], q_unit: str) -> NDArray[np.float64]:
+        """(time, 3 positions, 3 forces) in the file's units -> s, m (or rad, counts), N, scaled."""
+        out = data.copy()
+        out[:, 0] *= _TIME_UNITS[self.units.get("time", "s")]
+        if q_unit:
+            out[:, 1:4] *= _JOINT_UNITS[self.units.get("joints", q_unit)]
+        else:
+            out[:, 1:4] *= _POSITION_UNITS[self.units.get("position", "m")]
+        out[:, 4:7] *= _FORCE_UNITS[self.units.get("force", "N")]
+        names = ["time_s", "x_m", "y_m", "z_m", "fx_N", "fy_N", "fz_N"]
+        joint_names = {"counts": ["enc1", "enc2", "enc3"], "rad": ["q1_rad", "q2_rad", "q3_rad"]}.get(q_unit)
+        if joint_names:
+            names[1:4] = joint_names
+        for i, name in enumerate(names):
+            out[:, i] *= self.scale.get(name, 1.0)
+        return out
+
+    def describe(self) -> dict[str, Any]:
+        if self == CsvLayout():
+            return {}
+        return {
+            "csv_layout": {
+                "delimiter": self.delimiter,
+                "header_line": self.header_line,
+                "columns": dict(self.columns),
+                "units": dict(self.units),
+                "scale": dict(self.scale),
+            }
+        }
 
 
 register_reader(CsvReader())

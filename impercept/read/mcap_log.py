@@ -51,10 +51,12 @@ class McapReader:
         if time_source not in {"header", "log"}:
             raise InputError(f'config [mcap] time = {time_source!r}: use "header" or "log"')
         force_sign = float(cfg.get("force_sign", -1.0))
+        indexed = _channels(path)
+        if indexed is not None:
+            encodings = {enc for _ty, enc in indexed.values()}
+            if "json" not in encodings and encodings & {"cdr", "ros1"}:
+                return RosbagReader().read(path, {"ros": cfg, **config})  # ROS 1 / ROS 2 encoded
         topics, messages, warnings = _scan(path)
-        encodings = {enc for _ty, enc in topics.values()}
-        if "json" not in encodings and encodings & {"cdr", "ros1"}:
-            return RosbagReader().read(path, {"ros": cfg, **config})  # ROS 1 / ROS 2 encoded
         force_topic = self._choose(path, topics, cfg.get("force_topic"), FORCE_TYPES, "force")
         pos_topic = self._choose(path, topics, cfg.get("position_topic"), POSITION_TYPES, "position")
         data: dict[str, tuple[list[int], list[tuple[float, float, float]]]] = {}
@@ -124,6 +126,26 @@ class McapReader:
                 f"{path}: topic {topic!r} ({ros}) is {enc}-encoded; this version decodes JSON channels only"
             )
         return topic
+
+
+def _channels(path: Path) -> dict[str, tuple[str, str]] | None:
+    """topic -> (ROS type, encoding) from the summary; None where it is missing or damaged."""
+    try:
+        with path.open("rb") as fh:
+            summary = make_reader(fh).get_summary()
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read: {exc.strerror}") from None
+    except Exception:  # damaged: the caller reads in order
+        return None
+    if summary is None:
+        return None
+    return {
+        ch.topic: (
+            ros_type(summary.schemas[ch.schema_id].name) if ch.schema_id in summary.schemas else "",
+            ch.message_encoding,
+        )
+        for ch in summary.channels.values()
+    }
 
 
 def _scan(path: Path) -> tuple[dict[str, tuple[str, str]], dict[str, list[tuple[int, bytes]]], list[str]]:
