@@ -102,3 +102,23 @@ def test_bad_profile_is_one_line(tmp_path: Path) -> None:
     jlog, _ = _joint_log(tmp_path, "rad")
     out = run("analyze", jlog, "-o", tmp_path / "out", "--kinematics", bad)
     assert out.returncode == 1 and len(out.stderr.strip().splitlines()) == 1 and "exactly three" in out.stderr
+
+
+def test_shipped_encoder_log_goes_through_the_kinematics() -> None:
+    """The sample recording as the Mini-Robot logs it: counts of 16000 per revolution (about
+    0.12 mm at the tip, twice the Cartesian sample's 59 um) and sensor-frame forces."""
+    from conftest import ROOT, SAMPLE_LOG  # noqa: PLC0415
+
+    from impercept.kinematics.inverse import inverse  # noqa: PLC0415
+
+    enc = analyze_log(ROOT / "sample_logs" / "weighing-machine-encoders.csv")
+    cart = analyze_log(SAMPLE_LOG)
+    assert enc.recording.details["kinematics"]["joint_input"] == "counts"
+    assert np.abs(enc.recording.p_r_m - cart.recording.p_r_m).max() < 2e-4
+    assert [s.label for s in enc.segments] == list("ABCDE")
+    np.testing.assert_allclose(
+        enc.result.detections.t_change_s[:3], cart.result.detections.t_change_s[:3], atol=0.02
+    )
+    prof = load_profile()
+    q = inverse(prof, cart.recording.p_r_m[:50])
+    np.testing.assert_allclose(forward(prof, q)[0], cart.recording.p_r_m[:50], atol=1e-12)

@@ -46,8 +46,8 @@ class SimulatedLog:
     seed: int
 
     def write(self, path: Path, fmt: str | None = None) -> Path:
-        """As ``fmt`` (csv, mcap, ros1, ros2, ros2-mcap), by default from the suffix (.csv, .mcap,
-        .bag; none: a ROS 2 bag folder); the truth goes beside it. Returns the truth path."""
+        """As ``fmt`` (csv, csv-encoders, mcap, ros1, ros2, ros2-mcap), by default from the suffix
+        (.csv, .mcap, .bag; none: a ROS 2 bag folder); the truth goes beside it. Returns its path."""
         from impercept.simulate.rosbag_out import write_ros1_bag, write_ros2_bag  # noqa: PLC0415
 
         fmt = fmt or {".csv": "csv", ".mcap": "mcap", ".bag": "ros1", "": "ros2"}.get(
@@ -55,12 +55,16 @@ class SimulatedLog:
         )
         if fmt == "csv":
             return self.write_csv(path)
+        if fmt == "csv-encoders":
+            return self.write_encoder_csv(path)
         if fmt == "mcap":
             self.write_mcap(path)
         elif fmt == "ros1":
             write_ros1_bag(self, path)
-        else:
+        elif fmt in {"ros2", "ros2-mcap"}:
             write_ros2_bag(self, path, storage="mcap" if fmt == "ros2-mcap" else "sqlite3")
+        else:
+            raise ValueError(f"unknown log format {fmt!r}")
         return self.write_truth(path)
 
     def write_mcap(self, path: Path) -> None:
@@ -110,6 +114,31 @@ class SimulatedLog:
                 )
             w.finish()  # type: ignore[no-untyped-call]
         tmp.replace(path)
+
+    def write_encoder_csv(self, path: Path) -> Path:
+        """As the Mini-Robot records it: encoder counts enc1..enc3 (inverse kinematics of the tip,
+        rounded to whole counts) and the force in the sensor frame, plus the phase."""
+        from impercept.kinematics import forward, load_profile  # noqa: PLC0415
+        from impercept.kinematics.inverse import inverse  # noqa: PLC0415
+
+        prof = load_profile()
+        counts = np.round(inverse(prof, self.p_r_m) / (2 * np.pi) * prof.counts_per_rev) + np.asarray(
+            prof.zero_counts
+        )
+        _, rot = forward(prof, prof.counts_to_rad(counts))
+        f_sensor = np.einsum("nba,nb->na", rot, self.f_N)  # R^T f
+        buf = io.StringIO()
+        buf.write("time_s,enc1,enc2,enc3,fx_N,fy_N,fz_N,phase\n")
+        for t, c, f, ph in zip(
+            self.time_s.tolist(),
+            counts.astype(np.int64).tolist(),
+            f_sensor.tolist(),
+            self.phase.tolist(),
+            strict=True,
+        ):
+            buf.write(f"{t:.6f},{c[0]},{c[1]},{c[2]}," + ",".join(map(repr, f)) + f",{ph}\n")
+        atomic_write_text(path, buf.getvalue())
+        return self.write_truth(path)
 
     def write_csv(self, path: Path) -> Path:
         """The log as INTERFACE.md's Cartesian CSV plus a ``phase`` column; truth beside it.
