@@ -125,7 +125,12 @@ def test_simulate_writes_mcap(tmp_path: Path) -> None:
     assert len(analyze_log(tmp_path / "wm.mcap").result.detections) == 4
 
 
-SAMPLES = ["weighing-machine.mcap", "weighing-machine.bag", "weighing-machine-ros2"]
+SAMPLES = [
+    "weighing-machine.mcap",
+    "weighing-machine-ros2.mcap",
+    "weighing-machine.bag",
+    "weighing-machine-ros2",
+]
 
 
 @pytest.mark.parametrize("name", SAMPLES)

@@ -44,7 +44,19 @@ def test_gap_is_refused_not_bridged() -> None:
         resample_uniform(_streams(t))
 
 
-REAL_DEMOS = [f"wiping-rim-{i}.csv" for i in range(1, 7)] + [f"wiping-fender-{i}.csv" for i in range(1, 4)]
+REAL_DEMOS = [f"wiping-rim-{i}.csv" for i in range(1, 7)] + ["wiping-fender-1.csv", "wiping-fender-3.csv"]
+
+
+def test_flat_lined_force_sensor_is_a_fault_not_a_result(shared_data: Path) -> None:
+    """wiping-fender-2's force never changes: refused, saying why."""
+    with pytest.raises(InputError, match=r"the force never changes .* flat-lined"):
+        read_log(shared_data / "real-demos" / "wiping-fender-2.csv")
+
+
+def test_long_repeated_force_is_warned_about(shared_data: Path) -> None:
+    rec = read_log(shared_data / "real-demos" / "wiping-fender-1.csv")
+    (warning,) = rec.details["warnings"]
+    assert "repeats exactly for 5.06 s from t = 8.244 s" in warning
 
 
 @pytest.mark.parametrize("name", REAL_DEMOS)

@@ -14,6 +14,7 @@ from impercept.read import rosbag_log as _rosbag_log  # noqa: F401 - registers t
 from impercept.read.base import LogReader, find_reader, register_reader, registered_readers
 from impercept.read.records import Recording, Streams
 from impercept.read.resample import resample_uniform
+from impercept.read.sanity import check_force_alive
 
 __all__ = [
     "LogReader",
@@ -38,4 +39,8 @@ def read_log(path: Path | str, config: Mapping[str, Any] | None = None) -> Recor
     if streams.q is not None:
         kin = cfg.get("kinematics")
         streams = to_base_frame(streams, load_profile(Path(kin) if kin else None))
-    return resample_uniform(streams)
+    rec = resample_uniform(streams)
+    warnings = check_force_alive(rec)
+    if warnings:
+        rec.details["warnings"] = [*rec.details.get("warnings", []), *warnings]
+    return rec
