@@ -21,8 +21,8 @@ def check_force_alive(rec: Recording) -> list[str]:
         fx, fy, fz = f[0].tolist()
         raise InputError(
             f"{rec.source}: the force never changes (fx, fy, fz = {fx:.6g}, {fy:.6g}, {fz:.6g} N in "
-            "all "
-            f"{rec.n_samples} samples): the sensor is flat-lined or disconnected; no impedance can be estimated"
+            f"all {rec.n_samples} samples): the sensor is flat-lined or disconnected; "
+            "no impedance can be estimated"
         )
     # longest run of exactly repeated samples
     padded = np.concatenate(([False], same, [False]))
