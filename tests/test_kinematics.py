@@ -122,3 +122,19 @@ def test_shipped_encoder_log_goes_through_the_kinematics() -> None:
     prof = load_profile()
     q = inverse(prof, cart.recording.p_r_m[:50])
     np.testing.assert_allclose(forward(prof, q)[0], cart.recording.p_r_m[:50], atol=1e-12)
+
+
+def test_encoder_bag_is_the_encoder_csv_with_the_message_definition_inside() -> None:
+    from conftest import ROOT  # noqa: PLC0415
+    from rosbags.rosbag1 import Reader  # noqa: PLC0415
+
+    bag = ROOT / "sample_logs" / "weighing-machine-encoders.bag"
+    with Reader(bag) as r:
+        (con,) = [c for c in r.connections if c.topic == "/joint_encoders"]
+        assert con.msgtype == "impercept_msgs/msg/EncoderCounts"
+        assert "int64[] counts" in con.msgdef.data
+    a = analyze_log(bag)
+    b = analyze_log(ROOT / "sample_logs" / "weighing-machine-encoders.csv")
+    np.testing.assert_array_equal(a.recording.p_r_m, b.recording.p_r_m)
+    np.testing.assert_allclose(a.recording.f_N, b.recording.f_N, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(a.result.detections.k_c, b.result.detections.k_c)

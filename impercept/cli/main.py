@@ -223,7 +223,7 @@ def inspect(log: Path, kinematics: Path | None, config_path: Path | None) -> Non
 @click.option(
     "--format",
     "fmt",
-    type=click.Choice(["csv", "csv-encoders", "mcap", "ros1", "ros2", "ros2-mcap"]),
+    type=click.Choice(["csv", "csv-encoders", "mcap", "ros1", "ros1-encoders", "ros2", "ros2-mcap"]),
     help="Default from the suffix: .csv, .mcap (JSON channels), .bag (ROS 1); none: ROS 2 bag folder.",
 )
 @click.option("--seed", type=int, default=0, show_default=True, help="Random seed of hand and sensor.")

@@ -12,13 +12,15 @@ WrenchStamped is the force on the sensor, negated unless ``[ros] force_sign = 1`
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from rosbags.highlevel import AnyReader
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys.store import Typestore
 
 from impercept.errors import InputError
 from impercept.read.align import streams_from_topics
@@ -26,7 +28,7 @@ from impercept.read.base import register_reader
 from impercept.read.records import Streams
 from impercept.read.ros_json import FORCE_TYPES, POSITION_TYPES, VALUE_PATHS, ros_type
 
-__all__ = ["ENCODER_COUNTS_MSG", "JOINT_TYPES", "RosbagReader"]
+__all__ = ["ENCODER_COUNTS_MSG", "JOINT_TYPES", "RosbagReader", "typestore"]
 
 JOINT_TYPES = ("impercept_msgs/EncoderCounts", "sensor_msgs/JointState")
 ENCODER_COUNTS_MSG = """\
@@ -34,6 +36,14 @@ ENCODER_COUNTS_MSG = """\
 std_msgs/Header header
 int64[] counts
 """
+
+
+@functools.cache
+def typestore() -> Typestore:
+    """ROS 2 Humble's types plus impercept_msgs/msg/EncoderCounts (for files without definitions)."""
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    store.register(get_types_from_msg(ENCODER_COUNTS_MSG, "impercept_msgs/msg/EncoderCounts"))
+    return store
 
 
 def _attr(msg: Any, path: Sequence[str]) -> Any:
@@ -65,7 +75,7 @@ class RosbagReader:
         cfg = dict(config.get("ros", {}))
         time_source = str(cfg.get("time", "header"))
         force_sign = float(cfg.get("force_sign", -1.0))
-        store = get_typestore(Stores.ROS2_HUMBLE)
+        store = typestore()
         try:
             with AnyReader([path], default_typestore=store) as reader:
                 conns = {c.topic: c for c in reader.connections}

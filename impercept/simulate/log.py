@@ -46,8 +46,9 @@ class SimulatedLog:
     seed: int
 
     def write(self, path: Path, fmt: str | None = None) -> Path:
-        """As ``fmt`` (csv, csv-encoders, mcap, ros1, ros2, ros2-mcap), by default from the suffix
-        (.csv, .mcap, .bag; none: a ROS 2 bag folder); the truth goes beside it. Returns its path."""
+        """As ``fmt`` (csv, csv-encoders, mcap, ros1, ros1-encoders, ros2, ros2-mcap), by default
+        from the suffix (.csv, .mcap, .bag; none: a ROS 2 bag folder); the truth goes beside it.
+        Returns its path."""
         from impercept.simulate.rosbag_out import write_ros1_bag, write_ros2_bag  # noqa: PLC0415
 
         fmt = fmt or {".csv": "csv", ".mcap": "mcap", ".bag": "ros1", "": "ros2"}.get(
@@ -57,6 +58,9 @@ class SimulatedLog:
             return self.write_csv(path)
         if fmt == "csv-encoders":
             return self.write_encoder_csv(path)
+        if fmt == "ros1-encoders":
+            write_ros1_bag(self, path, encoders=True)
+            return self.write_truth(path)
         if fmt == "mcap":
             self.write_mcap(path)
         elif fmt == "ros1":
@@ -115,9 +119,9 @@ class SimulatedLog:
             w.finish()  # type: ignore[no-untyped-call]
         tmp.replace(path)
 
-    def write_encoder_csv(self, path: Path) -> Path:
-        """As the Mini-Robot records it: encoder counts enc1..enc3 (inverse kinematics of the tip,
-        rounded to whole counts) and the force in the sensor frame, plus the phase."""
+    def encoder_view(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """As the Mini-Robot measures the log: encoder counts (N, 3) from inverse kinematics of the
+        tip, rounded to whole counts, and the force in the sensor frame (N, 3) at those counts."""
         from impercept.kinematics import forward, load_profile  # noqa: PLC0415
         from impercept.kinematics.inverse import inverse  # noqa: PLC0415
 
@@ -126,7 +130,11 @@ class SimulatedLog:
             prof.zero_counts
         )
         _, rot = forward(prof, prof.counts_to_rad(counts))
-        f_sensor = np.einsum("nba,nb->na", rot, self.f_N)  # R^T f
+        return counts, np.einsum("nba,nb->na", rot, self.f_N)  # R^T f
+
+    def write_encoder_csv(self, path: Path) -> Path:
+        """enc1..enc3 and sensor-frame forces (``encoder_view``), plus the phase."""
+        counts, f_sensor = self.encoder_view()
         buf = io.StringIO()
         buf.write("time_s,enc1,enc2,enc3,fx_N,fy_N,fz_N,phase\n")
         for t, c, f, ph in zip(

@@ -7,20 +7,23 @@ stamped with the sample times.
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from rosbags.rosbag1 import Writer as Writer1
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Writer2
-from rosbags.typesys import Stores, get_typestore
 
+from impercept.read.rosbag_log import typestore
 from impercept.simulate.log import SimulatedLog
 
 __all__ = ["write_ros1_bag", "write_ros2_bag"]
 
 POINT, WRENCH = "geometry_msgs/msg/PointStamped", "geometry_msgs/msg/WrenchStamped"
+ENCODERS = "impercept_msgs/msg/EncoderCounts"
 
 
 def _messages(log: SimulatedLog, store: Any):  # type: ignore[no-untyped-def]
@@ -47,7 +50,7 @@ def _messages(log: SimulatedLog, store: Any):  # type: ignore[no-untyped-def]
 
 def write_ros2_bag(log: SimulatedLog, folder: Path, *, storage: str = "sqlite3") -> None:
     """A ROS 2 bag folder (metadata.yaml and one sqlite3 or mcap file)."""
-    store = get_typestore(Stores.ROS2_HUMBLE)
+    store = typestore()
     tmp = folder.with_name(f".{folder.name}.partial")
     shutil.rmtree(tmp, ignore_errors=True)
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
@@ -68,15 +71,31 @@ def write_ros2_bag(log: SimulatedLog, folder: Path, *, storage: str = "sqlite3")
     tmp.rename(folder)
 
 
-def write_ros1_bag(log: SimulatedLog, path: Path) -> None:
-    """A ROS 1 bag with the message definitions embedded."""
-    store = get_typestore(Stores.ROS2_HUMBLE)
+def write_ros1_bag(log: SimulatedLog, path: Path, *, encoders: bool = False) -> None:
+    """A ROS 1 bag with the message definitions embedded. ``encoders``: as the Mini-Robot records
+    it, /joint_encoders (impercept_msgs/EncoderCounts) and the wrench in the sensor frame."""
+    store = typestore()
     tmp = path.with_name(f".{path.name}.partial")
     tmp.unlink(missing_ok=True)
     with Writer1(tmp) as w:
-        c_point = w.add_connection("/tip/point", POINT, typestore=store)
         c_wrench = w.add_connection("/ft_sensor/wrench", WRENCH, typestore=store)
-        for ns, point, wrench in _messages(log, store):
-            w.write(c_point, ns, store.serialize_ros1(point, POINT))
-            w.write(c_wrench, ns, store.serialize_ros1(wrench, WRENCH))
+        if encoders:
+            c_enc = w.add_connection("/joint_encoders", ENCODERS, typestore=store)
+            counts, f_sensor = log.encoder_view()
+            view = dataclasses.replace(log, f_N=f_sensor)
+            enc_t, header_t, time_t = (
+                store.types[ENCODERS],
+                store.types["std_msgs/msg/Header"],
+                store.types["builtin_interfaces/msg/Time"],
+            )
+            for k, (ns, _point, wrench) in enumerate(_messages(view, store)):
+                header = header_t(stamp=time_t(sec=ns // 10**9, nanosec=ns % 10**9), frame_id="base")
+                enc = enc_t(header=header, counts=counts[k].astype(np.int64))
+                w.write(c_enc, ns, store.serialize_ros1(enc, ENCODERS))
+                w.write(c_wrench, ns, store.serialize_ros1(wrench, WRENCH))
+        else:
+            c_point = w.add_connection("/tip/point", POINT, typestore=store)
+            for ns, point, wrench in _messages(log, store):
+                w.write(c_point, ns, store.serialize_ros1(point, POINT))
+                w.write(c_wrench, ns, store.serialize_ros1(wrench, WRENCH))
     tmp.replace(path)
