@@ -222,3 +222,35 @@ def test_inspect_says_why_nothing_fits(shared_data: Path) -> None:
     assert out.returncode == 1
     assert "/fake_joints_state" in out.stdout and "sensor_msgs/JointState" in out.stdout
     assert "analyze cannot use it:" in out.stdout and "no force topic" in out.stdout
+
+
+def test_mcap_with_ros1_channels(tmp_path: Path) -> None:
+    """ROS 1 channels (ros1msg schemas, as ROS 1 tools write MCAP), decoded from the file's definitions."""
+    from rosbags.typesys import Stores, get_typestore  # noqa: PLC0415
+
+    from impercept.simulate.rosbag_out import _messages  # noqa: PLC0415
+    from impercept.simulate.weighing_machine import simulate_weighing_machine  # noqa: PLC0415
+
+    sim = simulate_weighing_machine(0)
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    log = tmp_path / "ros1.mcap"
+    with log.open("wb") as fh:
+        w = Writer(fh)
+        w.start(profile="ros1")
+        ids = {}
+        for topic, typ in (
+            ("/tip/point", "geometry_msgs/msg/PointStamped"),
+            ("/ft", "geometry_msgs/msg/WrenchStamped"),
+        ):
+            text, _md5 = store.generate_msgdef(typ, ros_version=1)
+            sid = w.register_schema(name=typ.replace("/msg/", "/"), encoding="ros1msg", data=text.encode())
+            ids[topic] = (w.register_channel(topic=topic, message_encoding="ros1", schema_id=sid), typ)
+        for ns, point, wrench in _messages(sim, store):
+            for (cid, typ), msg in zip(ids.values(), (point, wrench), strict=True):
+                w.add_message(cid, log_time=ns, publish_time=ns, data=store.serialize_ros1(msg, typ))
+        w.finish()  # type: ignore[no-untyped-call]
+    rec = read_log(log)
+    assert rec.details["reader"] == "mcap (ROS 1 channels)" and rec.details["force_topic"] == "/ft"
+    ref = read_log(SAMPLE_LOG)
+    np.testing.assert_array_equal(rec.f_N, ref.f_N)
+    np.testing.assert_array_equal(rec.p_r_m, ref.p_r_m)

@@ -12,13 +12,14 @@ Conventions, recorded in report.json:
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from mcap.reader import make_reader
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from impercept.errors import InputError
 from impercept.read.align import streams_from_topics
@@ -54,8 +55,10 @@ class McapReader:
         indexed = _channels(path)
         if indexed is not None:
             encodings = {enc for _ty, enc in indexed.values()}
-            if "json" not in encodings and encodings & {"cdr", "ros1"}:
-                return RosbagReader().read(path, {"ros": cfg, **config})  # ROS 1 / ROS 2 encoded
+            if "json" not in encodings and "ros1" in encodings:
+                return _read_ros1(path, cfg, time_source, force_sign)
+            if "json" not in encodings and "cdr" in encodings:
+                return RosbagReader().read(path, {"ros": cfg, **config})  # ROS 2, through rosbags
         topics, messages, warnings = _scan(path)
         force_topic = self._choose(path, topics, cfg.get("force_topic"), FORCE_TYPES, "force")
         pos_topic = self._choose(path, topics, cfg.get("position_topic"), POSITION_TYPES, "position")
@@ -126,6 +129,71 @@ class McapReader:
                 f"{path}: topic {topic!r} ({ros}) is {enc}-encoded; this version decodes JSON channels only"
             )
         return topic
+
+
+def _read_ros1(path: Path, cfg: Mapping[str, Any], time_source: str, force_sign: float) -> Streams:
+    """ROS 1 channels (ros1msg schemas): types from the definitions in the file, decoded with rosbags."""
+    store = get_typestore(Stores.EMPTY)
+    with path.open("rb") as fh:
+        reader = make_reader(fh)
+        summary = reader.get_summary()
+        assert summary is not None
+        topics: dict[str, tuple[str, str]] = {}
+        names: dict[str, str] = {}
+        for ch in summary.channels.values():
+            schema = summary.schemas.get(ch.schema_id)
+            if schema is None or ch.message_encoding != "ros1":
+                topics[ch.topic] = ("", ch.message_encoding)
+                continue
+            pkg, _, typ = schema.name.replace("/msg/", "/").partition("/")
+            full = f"{pkg}/msg/{typ}"
+            try:
+                store.register(get_types_from_msg(schema.data.decode(), full))
+            except Exception as exc:  # a definition rosbags cannot parse: that channel is unusable
+                raise InputError(
+                    f"{path}: topic {ch.topic!r}: cannot parse its {schema.name} definition ({exc})"
+                ) from None
+            topics[ch.topic] = (ros_type(full), "json")  # decodable: treated like JSON channels below
+            names[ch.topic] = full
+        force_topic = McapReader._choose(path, topics, cfg.get("force_topic"), FORCE_TYPES, "force")
+        pos_topic = McapReader._choose(path, topics, cfg.get("position_topic"), POSITION_TYPES, "position")
+        data: dict[str, tuple[list[int], list[Sequence[float]]]] = {
+            force_topic: ([], []),
+            pos_topic: ([], []),
+        }
+        for _schema, channel, message in reader.iter_messages(topics=[force_topic, pos_topic]):
+            stamps, values = data[channel.topic]
+            msg = store.deserialize_ros1(message.data, names[channel.topic])
+            vec: Any = msg
+            for key in VALUE_PATHS[topics[channel.topic][0]]:
+                vec = getattr(vec, key)
+            values.append((float(vec.x), float(vec.y), float(vec.z)))
+            head = _ros_stamp(msg) if time_source == "header" else None
+            stamps.append(head if head is not None else message.log_time)
+    return streams_from_topics(
+        path,
+        force_topic,
+        data[force_topic],
+        pos_topic,
+        data[pos_topic],
+        force_sign=force_sign,
+        q_unit="",
+        details={
+            "reader": "mcap (ROS 1 channels)",
+            "force_topic": force_topic,
+            "position_topic": pos_topic,
+            "time": "header.stamp (log time where unset)" if time_source == "header" else "log time",
+        },
+    )
+
+
+def _ros_stamp(msg: Any) -> int | None:
+    try:
+        st = msg.header.stamp
+    except AttributeError:
+        return None
+    ns = int(st.sec) * 1_000_000_000 + int(getattr(st, "nanosec", 0))
+    return ns or None
 
 
 def _channels(path: Path) -> dict[str, tuple[str, str]] | None:
