@@ -194,10 +194,16 @@ def test_every_shared_file_is_read_or_refused_with_a_reason(shared_data: Path, r
 
 @pytest.mark.parametrize(
     "rel",
-    ["bad-inputs/rosbag1/empty-file.bag", "bad-inputs/rosbag1/legacy-roslib-header.bag",
-     "bad-inputs/rosbag2/file_compression", "bad-inputs/mcap/NoData.mcap", "bags/fake_joint_state.bag",
-     "bags/test_bag_sqlite3", "bags/mcap-conformance/OneMessage-ch-chx-mx-pad-rch-st-sum.mcap"],
-)  # fmt: skip
+    [
+        "bad-inputs/rosbag1/empty-file.bag",
+        "bad-inputs/rosbag1/legacy-roslib-header.bag",
+        "bad-inputs/rosbag2/file_compression",
+        "bad-inputs/mcap/NoData.mcap",
+        "bags/fake_joint_state.bag",
+        "bags/test_bag_sqlite3",
+        "bags/mcap-conformance/OneMessage-ch-chx-mx-pad-rch-st-sum.mcap",
+    ],
+)
 def test_shared_file_refused_on_the_command_line_with_one_line(
     shared_data: Path, rel: str, tmp_path: Path
 ) -> None:
@@ -254,3 +260,61 @@ def test_mcap_with_ros1_channels(tmp_path: Path) -> None:
     ref = read_log(SAMPLE_LOG)
     np.testing.assert_array_equal(rec.f_N, ref.f_N)
     np.testing.assert_array_equal(rec.p_r_m, ref.p_r_m)
+
+
+def test_streams_at_different_rates_meet_on_the_faster_ones_times(tmp_path: Path) -> None:
+    """Force at 1 kHz, position at 250 Hz with an offset clock: the position is interpolated
+    linearly onto the force's times within the span both cover."""
+    log = tmp_path / "rates.mcap"
+    with log.open("wb") as fh:
+        w = Writer(fh)
+        w.start()
+        sid_p = w.register_schema(
+            name="geometry_msgs/PointStamped",
+            encoding="jsonschema",
+            data=json.dumps(json_schema("geometry_msgs/PointStamped")).encode(),
+        )
+        sid_w = w.register_schema(
+            name="geometry_msgs/WrenchStamped",
+            encoding="jsonschema",
+            data=json.dumps(json_schema("geometry_msgs/WrenchStamped")).encode(),
+        )
+        cp = w.register_channel(topic="/p", message_encoding="json", schema_id=sid_p)
+        cw = w.register_channel(topic="/w", message_encoding="json", schema_id=sid_w)
+        for k in range(2000):
+            ns = k * 1_000_000
+            vec = {"x": 0.001 * k, "y": 0.0, "z": 0.0}
+            msg = {"header": {"stamp": {"sec": 0, "nanosec": 0}}, "wrench": {"force": vec, "torque": vec}}
+            w.add_message(cw, log_time=ns, publish_time=ns, data=json.dumps(msg).encode())
+        for k in range(480):
+            ns = 2_500_000 + k * 4_000_000  # starts 2.5 ms late
+            msg = {
+                "header": {"stamp": {"sec": 0, "nanosec": 0}},
+                "point": {"x": ns * 1e-9, "y": 0.0, "z": 0.0},
+            }
+            w.add_message(cp, log_time=ns, publish_time=ns, data=json.dumps(msg).encode())
+        w.finish()  # type: ignore[no-untyped-call]
+    rec = read_log(log)  # header stamps are zero: log times are used
+    assert rec.period_s == pytest.approx(1e-3)
+    assert rec.time_s[0] == pytest.approx(0.003)  # first force sample inside the position's span
+    np.testing.assert_allclose(rec.p_r_m[:, 0], rec.time_s, atol=1e-12)  # x = t, interpolated exactly
+    np.testing.assert_allclose(-rec.f_N[:, 0], rec.time_s, atol=1e-12)  # the sensor's sign, negated
+
+
+def test_configured_topic_of_the_wrong_type_and_missing_schema(tmp_path: Path) -> None:
+    log = tmp_path / "two.mcap"
+    _write(log, [("/p", "geometry_msgs/PointStamped"), ("/w", "geometry_msgs/WrenchStamped")])
+    with pytest.raises(
+        InputError, match=r"topic '/p' is geometry_msgs/PointStamped, not geometry_msgs/WrenchStamped"
+    ):
+        read_log(log, {"mcap": {"force_topic": "/p"}})
+    noschema = tmp_path / "noschema.mcap"
+    with noschema.open("wb") as fh:
+        w = Writer(fh)
+        w.start()
+        cid = w.register_channel(topic="/w", message_encoding="json", schema_id=0)
+        for k in range(20):
+            w.add_message(cid, log_time=k, publish_time=k, data=b"{}")
+        w.finish()  # type: ignore[no-untyped-call]
+    with pytest.raises(InputError, match=r"no force topic .* topics: /w \(no schema, json\)"):
+        read_log(noschema)
