@@ -137,7 +137,9 @@ SAMPLES = [
 def test_every_shipped_format_gives_the_csv_analysis(name: str) -> None:
     a, b = analyze_log(SAMPLE_LOG), analyze_log(ROOT / "sample_logs" / name)
     np.testing.assert_array_equal(b.result.detections.k_c, a.result.detections.k_c)
-    np.testing.assert_array_equal(b.recording.f_N, a.recording.f_N)
+    np.testing.assert_array_equal(b.recording.p_r_m, a.recording.p_r_m)
+    # encoder logs store the force in the sensor frame: rotated back, it agrees to rounding
+    np.testing.assert_allclose(b.recording.f_N, a.recording.f_N, rtol=0, atol=1e-13)
     for sa, sb in zip(a.segments, b.segments, strict=True):
         assert sb.label == sa.label and sb.t_start_s == pytest.approx(sa.t_start_s, abs=1e-9)
         assert sa.batch is not None and sb.batch is not None

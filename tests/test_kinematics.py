@@ -105,8 +105,8 @@ def test_bad_profile_is_one_line(tmp_path: Path) -> None:
 
 
 def test_shipped_encoder_log_goes_through_the_kinematics() -> None:
-    """The sample recording as the Mini-Robot logs it: counts of 16000 per revolution (about
-    0.12 mm at the tip, twice the Cartesian sample's 59 um) and sensor-frame forces."""
+    """The sample recording as the Mini-Robot logs it: counts of 16000 per revolution and
+    sensor-frame forces; the simulator's positions came through those very counts."""
     from conftest import ROOT, SAMPLE_LOG  # noqa: PLC0415
 
     from impercept.kinematics.inverse import inverse  # noqa: PLC0415
@@ -114,11 +114,9 @@ def test_shipped_encoder_log_goes_through_the_kinematics() -> None:
     enc = analyze_log(ROOT / "sample_logs" / "weighing-machine-encoders.csv")
     cart = analyze_log(SAMPLE_LOG)
     assert enc.recording.details["kinematics"]["joint_input"] == "counts"
-    assert np.abs(enc.recording.p_r_m - cart.recording.p_r_m).max() < 2e-4
+    np.testing.assert_array_equal(enc.recording.p_r_m, cart.recording.p_r_m)
     assert [s.label for s in enc.segments] == list("ABCDE")
-    np.testing.assert_allclose(
-        enc.result.detections.t_change_s[:3], cart.result.detections.t_change_s[:3], atol=0.02
-    )
+    np.testing.assert_array_equal(enc.result.detections.k_c, cart.result.detections.k_c)
     prof = load_profile()
     q = inverse(prof, cart.recording.p_r_m[:50])
     np.testing.assert_allclose(forward(prof, q)[0], cart.recording.p_r_m[:50], atol=1e-12)

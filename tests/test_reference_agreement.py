@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from conftest import group_relative_error
@@ -38,7 +40,8 @@ def test_fast_and_reference_agree(weighing, name: str) -> None:  # type: ignore[
     np.testing.assert_array_equal(fast.kappa, ref.kappa)
     assert np.count_nonzero(fast.valid != ref.valid) <= 0.001 * len(t)
     both = fast.valid & ref.valid
-    assert both.sum() > 0.8 * len(t)  # without the virtual effector a held contact has no estimate
+    # without the virtual effector, a held contact (and a hand holding still) has no estimate
+    assert both.sum() > (0.4 if math.isinf(params.Kv) else 0.8) * len(t)
     fitted = ~_exact_fit(ref)[both][:, None, :]  # (n, 1, 3): force components not fitted exactly
     assert fitted.mean() > 0.75
     err = group_relative_error(fast.theta_I[both], ref.theta_I[both], ref.band[both])
@@ -49,6 +52,11 @@ def test_fast_and_reference_agree(weighing, name: str) -> None:  # type: ignore[
     assert np.count_nonzero(np.isfinite(fast.e) != np.isfinite(ref.e)) <= 0.001 * len(t)
     # e is compared with its threshold 1: relative above it, to 1e-9 of the threshold below it
     # (an exact fit gives e ~ 1e-27, pure rounding, that no two implementations share).
+    # Beyond 1e6 (S at kappa nearly singular, with S0 = 0) e is far past the threshold in both,
+    # and only that is compared: its digits are the conditioning of S, not the estimator's.
+    huge = e_both & (ref.e > 1e6)
+    assert np.all(fast.e[huge] > 1e5)
+    e_both &= ~huge
     e_err = np.abs(fast.e[e_both] - ref.e[e_both]) / np.maximum(ref.e[e_both], 1.0)
     assert e_err.max() < 1e-9
     np.testing.assert_allclose(fast.p_m, ref.p_m, rtol=0, atol=1e-15)

@@ -44,6 +44,8 @@ class SimulatedLog:
     phase_stiffness_N_per_m: dict[str, float]
     """True stiffness along z of each phase (inf: rigid)."""
     seed: int
+    counts: NDArray[np.float64] | None = None
+    """(N, 3) encoder counts behind p_r_m where the positions came through the encoders."""
 
     def write(self, path: Path, fmt: str | None = None) -> Path:
         """As ``fmt`` (csv, csv-encoders, mcap, ros1, ros1-encoders, ros2, ros2-mcap), by default
@@ -120,15 +122,18 @@ class SimulatedLog:
         tmp.replace(path)
 
     def encoder_view(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """As the Mini-Robot measures the log: encoder counts (N, 3) from inverse kinematics of the
-        tip, rounded to whole counts, and the force in the sensor frame (N, 3) at those counts."""
+        """As the Mini-Robot measures the log: encoder counts (N, 3) (those the positions came
+        through, else inverse kinematics of the tip rounded to whole counts) and the force in the
+        sensor frame (N, 3) at those counts."""
         from impercept.kinematics import forward, load_profile  # noqa: PLC0415
         from impercept.kinematics.inverse import inverse  # noqa: PLC0415
 
         prof = load_profile()
-        counts = np.round(inverse(prof, self.p_r_m) / (2 * np.pi) * prof.counts_per_rev) + np.asarray(
-            prof.zero_counts
-        )
+        if self.counts is not None:
+            counts = self.counts
+        else:
+            q = inverse(prof, self.p_r_m)
+            counts = np.round(q / (2 * np.pi) * prof.counts_per_rev) + np.asarray(prof.zero_counts)
         _, rot = forward(prof, prof.counts_to_rad(counts))
         return counts, np.einsum("nba,nb->na", rot, self.f_N)  # R^T f
 

@@ -9,9 +9,9 @@ from __future__ import annotations
 import numpy as np
 
 from impercept.simulate.contact import SUBSTEPS, Surface, simulate_contact
+from impercept.simulate.encoders import through_encoders
 from impercept.simulate.hand import minimum_jerk_path, tremor
 from impercept.simulate.log import SimulatedLog
-from impercept.simulate.weighing_machine import ENCODER_STEP_M
 
 __all__ = ["simulate_constant_spring"]
 
@@ -24,7 +24,7 @@ def simulate_constant_spring(
     spring_N_per_m: float = 312.0,
     noise_N: float = 0.02,
     bias_N: float = 0.1,
-    encoder_step_m: float = ENCODER_STEP_M,
+    encoders: bool = True,
     tremor_N: float = 0.15,
 ) -> SimulatedLog:
     """A log of ``duration_s`` on one spring; its phase is "B" throughout and nothing changes."""
@@ -42,10 +42,12 @@ def simulate_constant_spring(
     p_true, f_true, _ = simulate_contact(x_d, v_d, f_tremor, period_s, surface)
     n = p_true.shape[0]
     p_r = np.array([0.25, 0.05, 0.12]) + p_true
-    if encoder_step_m > 0:
-        p_r = np.round(p_r / encoder_step_m) * encoder_step_m
+    counts = None
+    if encoders:  # as the paper's encoders resolve the tip (simulate/encoders.py)
+        p_r, counts = through_encoders(p_r)
     f = f_true + rng.uniform(-bias_N, bias_N, size=3) + noise_N * rng.standard_normal((n, 3))
     return SimulatedLog(
         scenario="constant-spring", time_s=np.arange(n, dtype=np.float64) * period_s, p_r_m=p_r, f_N=f,
         phase=np.full(n, "B"), changes=(), phase_stiffness_N_per_m={"B": spring_N_per_m}, seed=seed,
+        counts=counts,
     )  # fmt: skip

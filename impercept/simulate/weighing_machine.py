@@ -8,8 +8,8 @@ path, with 8-12 Hz tremor. The scale's moving part (50 g, 1 N s/m) rests on the 
 stops on its frame after 4.9 N / 312 N/m = 15.7 mm; on the plate, tangential force comes from a
 stick-slip bristle model (mu = 0.6). The sensor, between arm and ball, reads the contact force
 plus the 2.7 g ball's inertia, with white noise and a constant bias of a small 6-axis sensor;
-positions are quantised to what the paper's encoders resolve (500 P/R x4 through 1:8 gears on a
-~0.15 m link: 0.15 * 2 pi / 16000 = 59 um).
+positions are what the paper's encoders resolve: the tip through the Mini-Robot's joints, each
+rounded to 1/16000 of a revolution (simulate/encoders.py; about 0.1 mm at the tip).
 """
 
 from __future__ import annotations
@@ -20,14 +20,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from impercept.simulate.contact import SUBSTEPS, Surface, simulate_contact
+from impercept.simulate.encoders import through_encoders
 from impercept.simulate.hand import minimum_jerk_path, tremor
 from impercept.simulate.log import Change, SimulatedLog
 
-__all__ = ["ENCODER_STEP_M", "SPRING_N_PER_M", "simulate_weighing_machine"]
+__all__ = ["SPRING_N_PER_M", "simulate_weighing_machine"]
 
 SPRING_N_PER_M = 312.0
 BOTTOM_N = 4.9
-ENCODER_STEP_M = 0.15 * 2 * math.pi / 16000
 
 # Waypoints of the hand's desired tip position: (time s, z mm); x, y wander on top.
 _Z_WAYPOINTS = (
@@ -70,7 +70,7 @@ def simulate_weighing_machine(
     spring_N_per_m: float = SPRING_N_PER_M,
     noise_N: float = 0.02,
     bias_N: float = 0.1,
-    encoder_step_m: float = ENCODER_STEP_M,
+    encoders: bool = True,
     tremor_N: float = 0.15,
     speed: float = 1.0,
 ) -> SimulatedLog:
@@ -99,8 +99,9 @@ def simulate_weighing_machine(
 
     time_s = np.arange(n_out, dtype=np.float64) * period_s
     p_r = origin + p_true
-    if encoder_step_m > 0:
-        p_r = np.round(p_r / encoder_step_m) * encoder_step_m
+    counts = None
+    if encoders:  # as the paper's encoders resolve the tip (simulate/encoders.py)
+        p_r, counts = through_encoders(p_r)
     f_meas = f_true + rng.uniform(-bias_N, bias_N, size=3) + noise_N * rng.standard_normal((n_out, 3))
 
     phase = _label_phases(depth_out, travel)
@@ -113,5 +114,5 @@ def simulate_weighing_machine(
     k_app = {"A": 0.0, "B": spring_N_per_m, "C": math.inf, "D": spring_N_per_m, "E": 0.0}
     return SimulatedLog(
         scenario="weighing-machine", time_s=time_s, p_r_m=p_r, f_N=f_meas, phase=phase,
-        changes=tuple(changes), phase_stiffness_N_per_m=k_app, seed=seed,
+        changes=tuple(changes), phase_stiffness_N_per_m=k_app, seed=seed, counts=counts,
     )  # fmt: skip
