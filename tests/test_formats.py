@@ -320,3 +320,28 @@ def test_configured_topic_of_the_wrong_type_and_missing_schema(tmp_path: Path) -
         w.finish()  # type: ignore[no-untyped-call]
     with pytest.raises(InputError, match=r"no force topic .* topics: /w \(no schema, json\)"):
         read_log(noschema)
+
+
+def test_field_and_frame_choices_in_the_config(tmp_path: Path) -> None:
+    log = tmp_path / "two.mcap"
+    _write(log, [("/p", "geometry_msgs/PointStamped"), ("/w", "geometry_msgs/WrenchStamped")])
+    default = read_log(log)
+    named = read_log(log, {"mcap": {"force_field": "wrench.force", "position_field": "point"}})
+    np.testing.assert_array_equal(named.f_N, default.f_N)
+    with pytest.raises(
+        InputError, match=r"topic '/w', message 1: not a geometry_msgs/WrenchStamped .*'nothing'"
+    ):
+        read_log(log, {"mcap": {"force_field": "wrench.nothing"}})
+    with pytest.raises(InputError, match="needs joint positions"):
+        read_log(log, {"mcap": {"force_frame": "sensor"}})  # never silently: no orientation known
+
+
+def test_truncated_bag_is_refused_with_one_line(tmp_path: Path) -> None:
+    data = (ROOT / "sample_logs" / "weighing-machine.bag").read_bytes()
+    log = tmp_path / "cut.bag"
+    log.write_bytes(data[: len(data) // 3])
+    out = run("analyze", log, "-o", tmp_path / "out")
+    assert out.returncode == 1 and "Traceback" not in out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and "cut.bag" in lines[0]
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())

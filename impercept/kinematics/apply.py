@@ -18,7 +18,7 @@ def to_base_frame(streams: Streams, profile: KinematicProfile) -> Streams:
     assert streams.q is not None
     q = profile.counts_to_rad(streams.q) if streams.q_unit == "counts" else streams.q
     p, rot = forward(profile, q)
-    f_base = np.einsum("nab,nb->na", rot, streams.f_N)
+    f_base = np.einsum("nab,nb->na", rot, streams.f_N) if streams.force_frame == "sensor" else streams.f_N
     details = {
         **streams.details,
         "kinematics": {
@@ -26,7 +26,9 @@ def to_base_frame(streams: Streams, profile: KinematicProfile) -> Streams:
             "file": str(profile.source),
             "joint_input": streams.q_unit,
             "counts_per_rev": profile.counts_per_rev if streams.q_unit == "counts" else None,
-            "force": "sensor frame rotated into the base frame",
+            "force": "sensor frame rotated into the base frame"
+            if streams.force_frame == "sensor"
+            else "already in the base frame",
         },
     }
     return dataclasses.replace(streams, p_r_m=p, f_N=f_base, q=None, q_unit="", details=details)

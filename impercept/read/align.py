@@ -54,6 +54,7 @@ def streams_from_topics(
     force_sign: float,
     q_unit: str,
     details: dict[str, Any],
+    force_frame: str = "base",
 ) -> Streams:
     """Streams from two topics' (stamps ns, values) lists: sorted, counted in seconds from the
     first sample (the origin kept in ns), aligned onto one time axis."""
@@ -88,6 +89,7 @@ def streams_from_topics(
         row_name="message",
         q=p if q_unit else None,
         q_unit=q_unit,
+        force_frame=force_frame,
         details={
             **details,
             "force_sign": force_sign,

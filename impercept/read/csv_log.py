@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from impercept.errors import InputError, ParameterError
 from impercept.read.base import register_reader
+from impercept.read.conventions import force_frame
 from impercept.read.records import Streams
 
 __all__ = ["CsvReader"]
@@ -70,6 +71,7 @@ class CsvReader:
             details={"reader": self.name, "columns": [header[c] for c in cols], **layout.describe()},
             q=joints,
             q_unit=q_unit,
+            force_frame=force_frame(config.get("csv", {}), joints=bool(q_unit), path=path),
         )
 
     @staticmethod
@@ -196,7 +198,7 @@ class CsvLayout:
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> CsvLayout:  # noqa: C901 - one check per key
-        known = {"delimiter", "header_line", "columns", "units", "scale"}
+        known = {"delimiter", "header_line", "columns", "units", "scale", "force_frame"}
         extra = sorted(set(cfg) - known)
         if extra:
             raise ParameterError(

@@ -24,8 +24,9 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from impercept.errors import InputError
 from impercept.read.align import streams_from_topics
 from impercept.read.base import register_reader
+from impercept.read.conventions import force_frame
 from impercept.read.records import Streams
-from impercept.read.ros_json import FORCE_TYPES, POSITION_TYPES, VALUE_PATHS, ros_type, stamp_ns, vector
+from impercept.read.ros_json import FORCE_TYPES, POSITION_TYPES, field_path, ros_type, stamp_ns, vector
 from impercept.read.rosbag_log import RosbagReader
 
 __all__ = ["McapReader"]
@@ -52,6 +53,7 @@ class McapReader:
         if time_source not in {"header", "log"}:
             raise InputError(f'config [mcap] time = {time_source!r}: use "header" or "log"')
         force_sign = float(cfg.get("force_sign", -1.0))
+        force_frame(cfg, joints=False, path=path)  # tip positions: the force must be in the base frame
         indexed = _channels(path)
         if indexed is not None:
             encodings = {enc for _ty, enc in indexed.values()}
@@ -67,10 +69,11 @@ class McapReader:
             stamps: list[int] = []
             values: list[tuple[float, float, float]] = []
             ros = topics[topic][0]
+            path_in_msg = field_path(ros, cfg, "force" if topic == force_topic else "position")
             for log_ns, raw in messages.get(topic, []):
                 try:
                     msg = json.loads(raw)
-                    values.append(vector(msg, VALUE_PATHS[ros]))
+                    values.append(vector(msg, path_in_msg))
                 except (ValueError, KeyError, TypeError) as exc:
                     raise InputError(
                         f"{path}: topic {topic!r}, message {len(values) + 1}: "
@@ -165,7 +168,8 @@ def _read_ros1(path: Path, cfg: Mapping[str, Any], time_source: str, force_sign:
             stamps, values = data[channel.topic]
             msg = store.deserialize_ros1(message.data, names[channel.topic])
             vec: Any = msg
-            for key in VALUE_PATHS[topics[channel.topic][0]]:
+            role = "force" if channel.topic == force_topic else "position"
+            for key in field_path(topics[channel.topic][0], cfg, role):
                 vec = getattr(vec, key)
             values.append((float(vec.x), float(vec.y), float(vec.z)))
             head = _ros_stamp(msg) if time_source == "header" else None

@@ -33,6 +33,9 @@ class Streams:
     frame and the kinematics stage turns both into the base frame."""
     q_unit: str = ""
     """"counts" (encoder counts) or "rad"."""
+    force_frame: str = "base"
+    """"sensor": f_N is in the sensor frame and the kinematics stage rotates it into the base
+    frame (the default where joint positions are given); "base": it already is."""
 
 
 @dataclasses.dataclass(frozen=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["FORCE_TYPES", "POSITION_TYPES", "json_schema", "ros_type", "stamp_ns", "vector"]
+__all__ = ["FORCE_TYPES", "POSITION_TYPES", "field_path", "json_schema", "ros_type", "stamp_ns", "vector"]
 
 FORCE_TYPES = ("geometry_msgs/WrenchStamped",)
 POSITION_TYPES = ("geometry_msgs/PoseStamped", "geometry_msgs/PointStamped")
@@ -40,6 +40,16 @@ VALUE_PATHS = {
     "geometry_msgs/PointStamped": ("point",),
     "geometry_msgs/PoseStamped": ("pose", "position"),
 }
+
+
+def field_path(kind: str, cfg: Any, role: str) -> tuple[str, ...]:
+    """Where the (x, y, z) of a message is: ``[mcap]``/``[ros]`` ``{role}_field = "a.b"`` if set
+    (role: force or position), else the type's usual field (wrench.force, point, pose.position)."""
+    custom = cfg.get(f"{role}_field") if hasattr(cfg, "get") else None
+    if custom:
+        return tuple(str(custom).split("."))
+    return VALUE_PATHS.get(kind, ())
+
 
 _VEC3 = {
     "type": "object",

@@ -25,8 +25,9 @@ from rosbags.typesys.store import Typestore
 from impercept.errors import InputError
 from impercept.read.align import streams_from_topics
 from impercept.read.base import register_reader
+from impercept.read.conventions import force_frame
 from impercept.read.records import Streams
-from impercept.read.ros_json import FORCE_TYPES, POSITION_TYPES, VALUE_PATHS, ros_type
+from impercept.read.ros_json import FORCE_TYPES, POSITION_TYPES, VALUE_PATHS, field_path, ros_type
 
 __all__ = ["ENCODER_COUNTS_MSG", "JOINT_TYPES", "RosbagReader", "typestore"]
 
@@ -91,7 +92,18 @@ class RosbagReader:
                     stamps, values = data[con.topic]
                     msg = reader.deserialize(raw, con.msgtype)
                     kind = types[con.topic]
-                    values.append(_value(path, con.topic, len(values) + 1, kind, msg, joint_names))
+                    role = "force" if con.topic == force else "position"
+                    values.append(
+                        _value(
+                            path,
+                            con.topic,
+                            len(values) + 1,
+                            kind,
+                            msg,
+                            joint_names,
+                            field_path(kind, cfg, role),
+                        )
+                    )
                     head = _stamp(msg) if time_source == "header" else None
                     stamps.append(head if head is not None else log_ns)
         except InputError:
@@ -109,6 +121,7 @@ class RosbagReader:
             data[pos],
             force_sign=force_sign,
             q_unit=q_unit,
+            force_frame=force_frame(cfg, joints=bool(q_unit), path=path),
             details={
                 "reader": self.name,
                 "force_topic": force,
@@ -137,10 +150,17 @@ def _choose(
     return hits[0]
 
 
-def _value(path: Path, topic: str, index: int, kind: str, msg: Any, joint_names: Any) -> Sequence[float]:
+def _value(
+    path: Path, topic: str, index: int, kind: str, msg: Any, joint_names: Any, where: tuple[str, ...]
+) -> Sequence[float]:
     if kind in VALUE_PATHS:
-        vec = _attr(msg, VALUE_PATHS[kind])
-        return (float(vec.x), float(vec.y), float(vec.z))
+        try:
+            vec = _attr(msg, where)
+            return (float(vec.x), float(vec.y), float(vec.z))
+        except AttributeError as exc:
+            raise InputError(
+                f"{path}: topic {topic!r}, message {index}: no field {'.'.join(where)} ({exc})"
+            ) from None
     if kind == "impercept_msgs/EncoderCounts":
         counts = [float(c) for c in msg.counts]
         if len(counts) != 3:
