@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from test_cli import run
 
-from impercept.errors import ParameterError
+from impercept.errors import InputError, ParameterError
 from impercept.kinematics import DEFAULT_PROFILE, forward, geometric_jacobian, load_profile
 from impercept.pipeline import analyze_log
 
@@ -136,3 +136,47 @@ def test_encoder_bag_is_the_encoder_csv_with_the_message_definition_inside() -> 
     np.testing.assert_array_equal(a.recording.p_r_m, b.recording.p_r_m)
     np.testing.assert_allclose(a.recording.f_N, b.recording.f_N, rtol=0, atol=1e-15)
     np.testing.assert_array_equal(a.result.detections.k_c, b.result.detections.k_c)
+
+
+def test_joint_state_bag_by_joint_name(tmp_path: Path) -> None:
+    """A JointState with extra joints: the arm's three are named in [ros] joints."""
+    from rosbags.rosbag2 import Writer  # noqa: PLC0415
+
+    from impercept.read import read_log  # noqa: PLC0415
+    from impercept.read.rosbag_log import typestore  # noqa: PLC0415
+
+    store = typestore()
+    prof = load_profile()
+    n = 300
+    q = np.column_stack([0.2 + 0.1 * np.sin(np.arange(n) / 40), np.full(n, 0.4), np.full(n, -0.8)])
+    t = store.types
+    bag = tmp_path / "js"
+    with Writer(bag, version=9) as w:
+        cj = w.add_connection("/joint_states", "sensor_msgs/msg/JointState", typestore=store)
+        cw = w.add_connection("/wrench", "geometry_msgs/msg/WrenchStamped", typestore=store)
+        for k in range(n):
+            ns = k * 1_000_000
+            header = t["std_msgs/msg/Header"](
+                stamp=t["builtin_interfaces/msg/Time"](sec=0, nanosec=ns), frame_id=""
+            )
+            js = t["sensor_msgs/msg/JointState"](
+                header=header,
+                name=["gripper", "elbow", "shoulder", "yaw"],
+                position=np.array([0.01, q[k, 2], q[k, 1], q[k, 0]]),
+                velocity=np.zeros(0),
+                effort=np.zeros(0),
+            )
+            vec = t["geometry_msgs/msg/Vector3"]
+            wr = t["geometry_msgs/msg/WrenchStamped"](
+                header=header,
+                wrench=t["geometry_msgs/msg/Wrench"](
+                    force=vec(x=0.1 * np.sin(k), y=0.0, z=1.0 + 0.01 * k), torque=vec(x=0.0, y=0.0, z=0.0)
+                ),
+            )
+            w.write(cj, ns, store.serialize_cdr(js, "sensor_msgs/msg/JointState"))
+            w.write(cw, ns, store.serialize_cdr(wr, "geometry_msgs/msg/WrenchStamped"))
+    with pytest.raises(InputError, match=r"has 4 joints .* name the arm.s three"):
+        read_log(bag)
+    rec = read_log(bag, {"ros": {"joints": ["yaw", "shoulder", "elbow"]}})
+    np.testing.assert_allclose(rec.p_r_m, forward(prof, q)[0], atol=1e-15)
+    assert rec.details["kinematics"]["joint_input"] == "rad"
