@@ -158,16 +158,7 @@ def _segment_doc(s: Segment) -> dict[str, Any]:
         else {"n_samples": s.batch.n_samples, **_named(s.batch.theta_I, s.batch.band)},
         "end": est(s.end),
         "best": est(s.best),
-        "directions": [
-            {
-                "axis": d.axis.tolist(),
-                "k_N_per_m": d.k_N_per_m,
-                "band_N_per_m": d.band_N_per_m,
-                "label": d.label,
-                "k_env_N_per_m": d.k_env_N_per_m,
-            }
-            for d in s.directions
-        ],
+        "directions": [d.as_dict() for d in s.directions],
     }
 
 

@@ -102,16 +102,7 @@ def write_results_mcap(analysis: Analysis, path: Path) -> Path:
                 "segment": seg.label,
                 "t_start_s": seg.t_start_s,
                 "t_end_s": seg.t_end_s,
-                "directions": [
-                    {
-                        "axis": d.axis.tolist(),
-                        "k_N_per_m": d.k_N_per_m,
-                        "band_N_per_m": d.band_N_per_m,
-                        "label": d.label,
-                        "k_env_N_per_m": d.k_env_N_per_m,
-                    }
-                    for d in seg.directions
-                ],
+                "directions": [d.as_dict() for d in seg.directions],
             }
             t0 = ns(seg.t_start_s)
             w.add_message(

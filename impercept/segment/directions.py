@@ -29,6 +29,16 @@ class Direction:
     k_env_N_per_m: float | None
     """For soft directions, the environment's own stiffness k Kv / (Kv - k) [N/m]."""
 
+    def as_dict(self) -> dict[str, object]:
+        """As written to report.json and results.mcap."""
+        return {
+            "axis": self.axis.tolist(),
+            "k_N_per_m": self.k_N_per_m,
+            "band_N_per_m": self.band_N_per_m,
+            "label": self.label,
+            "k_env_N_per_m": self.k_env_N_per_m,
+        }
+
 
 def principal_directions(
     theta_I: NDArray[np.float64],
