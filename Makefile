@@ -3,7 +3,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup demo test lint bench clean
+.PHONY: setup demo test lint bench bench-read clean
 
 $(BIN)/impercept: pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -25,6 +25,9 @@ lint: setup
 
 bench: setup
 	$(BIN)/python -m bench.bench_estimator
+
+bench-read: setup
+	$(BIN)/python -m bench.bench_read
 
 clean:
 	rm -rf $(VENV) results .pytest_cache .mypy_cache .ruff_cache
