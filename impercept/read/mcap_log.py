@@ -27,7 +27,7 @@ from impercept.read.base import register_reader
 from impercept.read.conventions import force_frame
 from impercept.read.records import Streams
 from impercept.read.ros_json import FORCE_TYPES, POSITION_TYPES, field_path, ros_type, stamp_ns, vector
-from impercept.read.rosbag_log import RosbagReader
+from impercept.read.rosbag_log import RosbagReader, attr_path, message_stamp_ns
 
 __all__ = ["McapReader"]
 
@@ -167,12 +167,10 @@ def _read_ros1(path: Path, cfg: Mapping[str, Any], time_source: str, force_sign:
         for _schema, channel, message in reader.iter_messages(topics=[force_topic, pos_topic]):
             stamps, values = data[channel.topic]
             msg = store.deserialize_ros1(message.data, names[channel.topic])
-            vec: Any = msg
             role = "force" if channel.topic == force_topic else "position"
-            for key in field_path(topics[channel.topic][0], cfg, role):
-                vec = getattr(vec, key)
+            vec = attr_path(msg, field_path(topics[channel.topic][0], cfg, role))
             values.append((float(vec.x), float(vec.y), float(vec.z)))
-            head = _ros_stamp(msg) if time_source == "header" else None
+            head = message_stamp_ns(msg) if time_source == "header" else None
             stamps.append(head if head is not None else message.log_time)
     return streams_from_topics(
         path,
@@ -191,15 +189,6 @@ def _read_ros1(path: Path, cfg: Mapping[str, Any], time_source: str, force_sign:
     )
 
 
-def _ros_stamp(msg: Any) -> int | None:
-    try:
-        st = msg.header.stamp
-    except AttributeError:
-        return None
-    ns = int(st.sec) * 1_000_000_000 + int(getattr(st, "nanosec", 0))
-    return ns or None
-
-
 def _channels(path: Path) -> dict[str, tuple[str, str]] | None:
     """topic -> (ROS type, encoding) from the summary; None where it is missing or damaged."""
     try:
@@ -211,6 +200,11 @@ def _channels(path: Path) -> dict[str, tuple[str, str]] | None:
         return None
     if summary is None:
         return None
+    return _topics(summary)
+
+
+def _topics(summary: Any) -> dict[str, tuple[str, str]]:
+    """topic -> (ROS type, encoding) of every channel in an MCAP summary."""
     return {
         ch.topic: (
             ros_type(summary.schemas[ch.schema_id].name) if ch.schema_id in summary.schemas else "",
@@ -232,15 +226,7 @@ def _scan(path: Path) -> tuple[dict[str, tuple[str, str]], dict[str, list[tuple[
             reader = make_reader(fh)
             summary = reader.get_summary()
             if summary is not None:
-                topics = {
-                    ch.topic: (
-                        ros_type(summary.schemas[ch.schema_id].name)
-                        if ch.schema_id in summary.schemas
-                        else "",
-                        ch.message_encoding,
-                    )
-                    for ch in summary.channels.values()
-                }
+                topics = _topics(summary)
                 messages: dict[str, list[tuple[int, bytes]]] = {}
                 for _schema, channel, message in reader.iter_messages():
                     messages.setdefault(channel.topic, []).append((message.log_time, message.data))

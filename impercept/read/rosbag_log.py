@@ -29,7 +29,7 @@ from impercept.read.conventions import force_frame
 from impercept.read.records import Streams
 from impercept.read.ros_json import FORCE_TYPES, POSITION_TYPES, VALUE_PATHS, field_path, ros_type
 
-__all__ = ["ENCODER_COUNTS_MSG", "JOINT_TYPES", "RosbagReader", "typestore"]
+__all__ = ["ENCODER_COUNTS_MSG", "JOINT_TYPES", "RosbagReader", "attr_path", "message_stamp_ns", "typestore"]
 
 JOINT_TYPES = ("impercept_msgs/EncoderCounts", "sensor_msgs/JointState")
 ENCODER_COUNTS_MSG = """\
@@ -47,13 +47,15 @@ def typestore() -> Typestore:
     return store
 
 
-def _attr(msg: Any, path: Sequence[str]) -> Any:
+def attr_path(msg: Any, path: Sequence[str]) -> Any:
+    """msg.a.b... for path ("a", "b", ...) of a decoded ROS message."""
     for key in path:
         msg = getattr(msg, key)
     return msg
 
 
-def _stamp(msg: Any) -> int | None:
+def message_stamp_ns(msg: Any) -> int | None:
+    """header.stamp of a decoded ROS 1 or ROS 2 message in ns; None when absent or zero."""
     try:
         st = msg.header.stamp
     except AttributeError:
@@ -104,7 +106,7 @@ class RosbagReader:
                             field_path(kind, cfg, role),
                         )
                     )
-                    head = _stamp(msg) if time_source == "header" else None
+                    head = message_stamp_ns(msg) if time_source == "header" else None
                     stamps.append(head if head is not None else log_ns)
         except InputError:
             raise
@@ -155,7 +157,7 @@ def _value(
 ) -> Sequence[float]:
     if kind in VALUE_PATHS:
         try:
-            vec = _attr(msg, where)
+            vec = attr_path(msg, where)
             return (float(vec.x), float(vec.y), float(vec.z))
         except AttributeError as exc:
             raise InputError(
