@@ -11,7 +11,7 @@ Usable from a notebook::
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +25,10 @@ from impercept.report.files import estimates_csv, report_json, segments_csv
 from impercept.report.mcap_out import write_results_mcap
 from impercept.segment import Segment, segments_from_detections
 
-__all__ = ["Analysis", "analyze_log", "analyze_recording", "write_results"]
+__all__ = ["Analysis", "Progress", "analyze_log", "analyze_recording", "write_results"]
+
+Progress = Callable[[int, int], None]
+"""progress(done, total): called as the estimation advances, in samples."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,24 +57,32 @@ class Analysis:
         return fig
 
 
-def analyze_recording(recording: Recording, params: Params | None = None) -> Analysis:
-    """Estimate and segment a recording already read."""
-    result = estimate(recording.time_s, recording.p_r_m, recording.f_N, params or Params())
+def analyze_recording(
+    recording: Recording, params: Params | None = None, *, progress: Progress | None = None
+) -> Analysis:
+    """Estimate and segment a recording already read; progress(done, total) in samples."""
+    result = estimate(recording.time_s, recording.p_r_m, recording.f_N, params or Params(), progress=progress)
     return Analysis(recording, result, segments_from_detections(result))
 
 
 def analyze_log(
-    path: Path | str, params: Params | None = None, config: Mapping[str, Any] | None = None
+    path: Path | str,
+    params: Params | None = None,
+    config: Mapping[str, Any] | None = None,
+    *,
+    progress: Progress | None = None,
 ) -> Analysis:
-    """Read, estimate and segment one log."""
-    return analyze_recording(read_log(path, config), params)
+    """Read, estimate and segment one log; progress(done, total) in samples of the estimation."""
+    return analyze_recording(read_log(path, config), params, progress=progress)
 
 
-def write_results(analysis: Analysis, outdir: Path, *, figure: bool = True, mcap: bool = False) -> Path:
-    """Write OUTDIR/<log name>/ whole (estimates.csv, segments.csv, report.json, impedance.png,
-    and results.mcap if asked); returns the folder."""
+def write_results(
+    analysis: Analysis, outdir: Path, *, name: str | None = None, figure: bool = True, mcap: bool = False
+) -> Path:
+    """Write OUTDIR/<name>/ whole (estimates.csv, segments.csv, report.json, impedance.png,
+    and results.mcap if asked); ``name`` defaults to the log's name. Returns the folder."""
     rec = analysis.recording
-    final = Path(outdir) / rec.name
+    final = Path(outdir) / (name or rec.name)
     with atomic_directory(final) as tmp:
         (tmp / "estimates.csv").write_text(estimates_csv(analysis.result), encoding="utf-8")
         (tmp / "segments.csv").write_text(segments_csv(analysis.segments), encoding="utf-8")

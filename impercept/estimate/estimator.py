@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -15,6 +16,9 @@ from impercept.estimate.result import Detections, EstimationResult
 from impercept.params import Params
 
 __all__ = ["ImpedanceEstimator", "check_uniform_time", "estimate"]
+
+PROGRESS_CHUNK = 1 << 17
+"""Samples per update when progress is reported (about 0.1 s of work)."""
 
 UNIFORM_RTOL = 1e-3
 """Sample intervals within 0.1% of their mean are a uniform clock whose stamps were rounded."""
@@ -36,6 +40,12 @@ class ChunkOutput:
         self.cond = np.empty(n)
         self.det_k = np.empty(n, dtype=np.int64)
         self.det_kappa = np.empty(n, dtype=np.int64)
+
+    def store(self, lo: int, part: ChunkOutput) -> None:
+        """Copy a later chunk's per-sample arrays in at sample offset ``lo``."""
+        hi = lo + part.du.shape[0]
+        for name in ("p_m", "du", "e", "kappa", "theta_I", "band", "valid", "cond"):
+            getattr(self, name)[lo:hi] = getattr(part, name)
 
 
 class ImpedanceEstimator:
@@ -162,11 +172,14 @@ def estimate(
     p_r_m: ArrayLike,
     f_N: ArrayLike,
     params: Params | None = None,
+    *,
+    progress: Callable[[int, int], None] | None = None,
 ) -> EstimationResult:
     """Run the estimator over a whole log sampled uniformly.
 
     time_s: sample times [s] (N,), uniform; p_r_m: real end-effector positions [m] (N, 3) in
     the base frame; f_N: force applied by the end-effector to the environment [N] (N, 3).
+    progress(done, total), if given, is called after each chunk of samples.
     """
     params = params or Params()
     t = np.ascontiguousarray(time_s, dtype=np.float64)
@@ -176,7 +189,16 @@ def estimate(
         raise EstimationError(f"time {t.shape}, positions {p_r.shape} and forces {f.shape} disagree")
     period = check_uniform_time(t)
     est = ImpedanceEstimator(params, period)
-    out = est.update(p_r, f)
+    if progress is None:
+        out = est.update(p_r, f)
+    else:
+        out = ChunkOutput(t.shape[0])
+        for lo in range(0, t.shape[0], PROGRESS_CHUNK):
+            part = est.update(p_r[lo : lo + PROGRESS_CHUNK], f[lo : lo + PROGRESS_CHUNK])
+            out.store(lo, part)
+            progress(min(lo + PROGRESS_CHUNK, t.shape[0]), t.shape[0])
+        out.det_k = np.asarray(est._det_k, dtype=np.int64)
+        out.det_kappa = np.asarray(est._det_kappa, dtype=np.int64)
     return EstimationResult(
         time_s=t,
         period_s=period,
