@@ -77,17 +77,30 @@ def analyze_log(
 
 
 def write_results(
-    analysis: Analysis, outdir: Path, *, name: str | None = None, figure: bool = True, mcap: bool = False
+    analysis: Analysis,
+    outdir: Path,
+    *,
+    name: str | None = None,
+    figure: bool = True,
+    mcap: bool = False,
+    provenance: Mapping[str, Any] | None = None,
 ) -> Path:
     """Write OUTDIR/<name>/ whole (estimates.csv, segments.csv, report.json, impedance.png,
-    and results.mcap if asked); ``name`` defaults to the log's name. Returns the folder."""
+    and results.mcap if asked); ``name`` (a relative path) defaults to the log's name;
+    ``provenance`` goes into report.json as given. Returns the folder."""
     rec = analysis.recording
     final = Path(outdir) / (name or rec.name)
     with atomic_directory(final) as tmp:
         (tmp / "estimates.csv").write_text(estimates_csv(analysis.result), encoding="utf-8")
         (tmp / "segments.csv").write_text(segments_csv(analysis.segments), encoding="utf-8")
         (tmp / "report.json").write_text(
-            report_json(analysis.result, analysis.segments, source=rec.source, details=rec.details),
+            report_json(
+                analysis.result,
+                analysis.segments,
+                source=rec.source,
+                details=rec.details,
+                provenance=provenance,
+            ),
             encoding="utf-8",
         )
         if figure:

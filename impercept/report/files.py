@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -169,9 +169,15 @@ def _named(theta: NDArray[np.float64], band: NDArray[np.float64]) -> dict[str, f
 
 
 def report_json(
-    result: EstimationResult, segments: Sequence[Segment], *, source: Path, details: dict[str, Any]
+    result: EstimationResult,
+    segments: Sequence[Segment],
+    *,
+    source: Path,
+    details: dict[str, Any],
+    provenance: Mapping[str, Any] | None = None,
 ) -> str:
-    """Parameters, sample period, counts and the paper's on-line detections."""
+    """Parameters, sample period, counts and the paper's on-line detections; ``provenance``
+    (what produced the folder, for up-to-date checks) is kept as given under "provenance"."""
     det = result.detections
     doc = {
         "source": str(source),
@@ -193,6 +199,8 @@ def report_json(
         ],
         "input": details,
     }
+    if provenance is not None:
+        doc["provenance"] = dict(provenance)
     return json.dumps(doc, indent=2, allow_nan=False) + "\n"
 
 
