@@ -178,7 +178,7 @@ def test_simulate_writes_log_and_truth(tmp_path: Path) -> None:
     assert out.returncode == 0, out.stderr
     assert out.stdout == "" and out.stderr == ""  # quiet when piped
     truth = (tmp_path / "wm.truth.csv").read_text().splitlines()
-    assert truth[0] == "t_s,event,from,to" and len(truth) == 5
+    assert truth[0] == "t_s,event,from,to,kind" and len(truth) == 5
     again = run("analyze", tmp_path / "wm.csv", "-o", tmp_path / "r")
     assert again.returncode == 0
 

@@ -19,7 +19,7 @@ from impercept.report.load import load_figure_data
 
 __all__ = ["cli"]
 
-SCENARIOS = ("weighing-machine",)
+SCENARIOS = ("weighing-machine", "mousepad-sponge")
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -236,22 +236,32 @@ def inspect(log: Path, kinematics: Path | None, config_path: Path | None) -> Non
     help="Sample rate [Hz].",
 )
 @quiet_option
-def simulate(scenario: str, out: Path, fmt: str | None, seed: int, rate_hz: float, quiet: bool) -> None:  # noqa: ARG001
+def simulate(scenario: str, out: Path, fmt: str | None, seed: int, rate_hz: float, quiet: bool) -> None:
     """Simulate one of the paper's experiments as a log with ground truth.
 
     weighing-machine: Experiment I. Free approach, a 312 N/m spring that bottoms out at 4.9 N
-    and turns rigid, release. The CSV has INTERFACE.md's columns plus the true phase of each
-    sample; <name>.truth.csv lists the instants where the constraint changes.
+    and turns rigid, release (phases A-E).
+
+    mousepad-sponge: Experiment II. Touch down on a rubber board (nearly rigid in z, stick-slip
+    friction in the plane), slide in -y to a 300 N/m progressive sponge, push into it three
+    times, slide back in +y, lift off (phases A-E).
+
+    The CSV has INTERFACE.md's columns plus the true phase of each sample; <name>.truth.csv
+    lists the true changes (t_s,event,from,to,kind): kind "constraint" where the set of contacts
+    changes, "stick-slip" where friction starts or stops slipping.
 
     \b
     Example:
       impercept simulate weighing-machine -o wm.csv --seed 3
+      impercept simulate mousepad-sponge -o ms.csv --rate 500
     """
+    from impercept.simulate.mousepad_sponge import simulate_mousepad_sponge  # noqa: PLC0415
     from impercept.simulate.weighing_machine import simulate_weighing_machine  # noqa: PLC0415
 
     rep = Reporter(quiet)
     try:
-        log = simulate_weighing_machine(seed, period_s=1.0 / rate_hz)
+        sim = simulate_mousepad_sponge if scenario == "mousepad-sponge" else simulate_weighing_machine
+        log = sim(seed, period_s=1.0 / rate_hz)
         truth = log.write(out, fmt)
     except ImperceptError as exc:
         rep.error(str(exc))

@@ -8,6 +8,8 @@ log (Cartesian or counts) then holds the same recording.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -17,9 +19,16 @@ from impercept.kinematics.inverse import inverse
 __all__ = ["through_encoders"]
 
 
-def through_encoders(p_m: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(recorded tip positions (N, 3) [m], encoder counts (N, 3)) for true positions (N, 3)."""
+def through_encoders(
+    p_m: NDArray[np.float64], counts_per_rev: float | None = None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(recorded tip positions (N, 3) [m], encoder counts (N, 3)) for true positions (N, 3).
+
+    ``counts_per_rev`` overrides the profile's resolution (counts per joint revolution).
+    """
     prof = load_profile()
+    if counts_per_rev is not None:
+        prof = dataclasses.replace(prof, counts_per_rev=float(counts_per_rev))
     counts = np.round(inverse(prof, p_m) / (2 * np.pi) * prof.counts_per_rev) + np.asarray(prof.zero_counts)
     p_r, _ = forward(prof, prof.counts_to_rad(counts))
     return p_r, counts

@@ -19,12 +19,18 @@ __all__ = ["Change", "SimulatedLog"]
 
 @dataclasses.dataclass(frozen=True)
 class Change:
-    """A true change of constraint at ``t_s``: from one phase to the next."""
+    """A true change at ``t_s``: from one phase to the next.
+
+    ``kind`` "constraint": the set of active constraints changes (contact gained or lost, a
+    spring bottoming out); "stick-slip": friction switches between sticking and slipping on a
+    surface the tip stays on (from_phase == to_phase then).
+    """
 
     t_s: float
     event: str
     from_phase: str
     to_phase: str
+    kind: str = "constraint"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,11 +47,20 @@ class SimulatedLog:
     phase: NDArray[np.str_]
     """(N,) phase letter of each sample."""
     changes: tuple[Change, ...]
+    """Every true change in time order, constraint and stick-slip alike."""
     phase_stiffness_N_per_m: dict[str, float]
-    """True stiffness along z of each phase (inf: rigid)."""
+    """True stiffness [N/m] of each phase along its principal constrained direction (z for the
+    weighing machine; the scenario's module says which; 0: free, inf: rigid)."""
     seed: int
     counts: NDArray[np.float64] | None = None
     """(N, 3) encoder counts behind p_r_m where the positions came through the encoders."""
+    counts_per_rev: float | None = None
+    """Resolution of ``counts`` where it is not the kinematic profile's (a scenario's encoders)."""
+
+    @property
+    def constraint_changes(self) -> tuple[Change, ...]:
+        """The changes of the set of active constraints only (no stick-slip switches)."""
+        return tuple(c for c in self.changes if c.kind == "constraint")
 
     def write(self, path: Path, fmt: str | None = None) -> Path:
         """As ``fmt`` (csv, csv-encoders, mcap, ros1, ros1-encoders, ros2, ros2-mcap), by default
@@ -123,13 +138,13 @@ class SimulatedLog:
 
     def encoder_view(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """As the Mini-Robot measures the log: encoder counts (N, 3) (those the positions came
-        through, else inverse kinematics of the tip rounded to whole counts) and the force in the
-        sensor frame (N, 3) at those counts."""
+        through where they have the profile's resolution, else inverse kinematics of the tip
+        rounded to whole counts) and the force in the sensor frame (N, 3) at those counts."""
         from impercept.kinematics import forward, load_profile  # noqa: PLC0415
         from impercept.kinematics.inverse import inverse  # noqa: PLC0415
 
         prof = load_profile()
-        if self.counts is not None:
+        if self.counts is not None and self.counts_per_rev in (None, prof.counts_per_rev):
             counts = self.counts
         else:
             q = inverse(prof, self.p_r_m)
@@ -156,7 +171,7 @@ class SimulatedLog:
     def write_csv(self, path: Path) -> Path:
         """The log as INTERFACE.md's Cartesian CSV plus a ``phase`` column; truth beside it.
 
-        Returns the path of the truth file, ``<stem>.truth.csv`` (t_s,event,from,to).
+        Returns the path of the truth file, ``<stem>.truth.csv`` (t_s,event,from,to,kind).
         """
         buf = io.StringIO()
         buf.write("time_s,x_m,y_m,z_m,fx_N,fy_N,fz_N,phase\n")
@@ -167,12 +182,13 @@ class SimulatedLog:
         return self.write_truth(path)
 
     def write_truth(self, path: Path) -> Path:
-        """``<stem>.truth.csv`` beside ``path``: t_s,event,from,to of every true change."""
+        """``<stem>.truth.csv`` beside ``path``: t_s,event,from,to,kind of every true change
+        (kind: constraint or stick-slip, ``Change``)."""
         truth = path.with_name(path.name.rsplit(".", 1)[0] + ".truth.csv")
         tb = io.StringIO()
         w = csv.writer(tb, lineterminator="\n")
-        w.writerow(["t_s", "event", "from", "to"])
+        w.writerow(["t_s", "event", "from", "to", "kind"])
         for c in self.changes:
-            w.writerow([f"{c.t_s:.6f}", c.event, c.from_phase, c.to_phase])
+            w.writerow([f"{c.t_s:.6f}", c.event, c.from_phase, c.to_phase, c.kind])
         atomic_write_text(truth, tb.getvalue())
         return truth

@@ -24,10 +24,12 @@ from impercept.simulate.encoders import through_encoders
 from impercept.simulate.hand import minimum_jerk_path, tremor
 from impercept.simulate.log import Change, SimulatedLog
 
-__all__ = ["SPRING_N_PER_M", "simulate_weighing_machine"]
+__all__ = ["HAND_N_PER_M", "SPRING_N_PER_M", "simulate_weighing_machine"]
 
 SPRING_N_PER_M = 312.0
 BOTTOM_N = 4.9
+HAND_N_PER_M = 1500.0
+MAX_TRAVEL_M = 0.04
 
 # Waypoints of the hand's desired tip position: (time s, z mm); x, y wander on top.
 _Z_WAYPOINTS = (
@@ -63,6 +65,32 @@ def _label_phases(
     return out
 
 
+def _adapt_depths(
+    wp_z: NDArray[np.float64], spring_N_per_m: float, hand_N_per_m: float
+) -> NDArray[np.float64]:
+    """The waypoints z [m] (designed for 312 N/m and a 1500 N/m hand) for another spring or hand:
+    the hand aims at the same fraction of the bottom-out force on the spring, and at the same
+    force beyond it on the frame; waypoints above the plate stay."""
+    travel0 = BOTTOM_N / SPRING_N_PER_M
+    depth0 = -wp_z * HAND_N_PER_M / (HAND_N_PER_M + SPRING_N_PER_M)  # where the tip rests
+    force0 = np.where(  # the force [N] each waypoint holds the tip with, at the design values
+        depth0 < travel0,
+        SPRING_N_PER_M * depth0,
+        BOTTOM_N + HAND_N_PER_M * (-wp_z - travel0 - BOTTOM_N / HAND_N_PER_M),
+    )
+    travel = _travel(spring_N_per_m)
+    bottom = spring_N_per_m * travel
+    force = np.where(force0 < BOTTOM_N, force0 / BOTTOM_N * bottom, force0 - BOTTOM_N + bottom)
+    adapted: NDArray[np.float64] = -(np.minimum(force / spring_N_per_m, travel) + force / hand_N_per_m)
+    return np.where(wp_z < 0.0, adapted, wp_z)
+
+
+def _travel(spring_N_per_m: float) -> float:
+    """The spring's travel [m] to the frame: 4.9 N / k, at most 40 mm (a softer spring bottoms
+    out below 4.9 N: 2 N at 50 N/m)."""
+    return min(BOTTOM_N / spring_N_per_m, MAX_TRAVEL_M)
+
+
 def simulate_weighing_machine(
     seed: int = 0,
     *,
@@ -73,18 +101,30 @@ def simulate_weighing_machine(
     encoders: bool = True,
     tremor_N: float = 0.15,
     speed: float = 1.0,
+    hand_N_per_m: float = HAND_N_PER_M,
+    counts_per_rev: float | None = None,
 ) -> SimulatedLog:
-    """Simulate Experiment I; ``speed`` > 1 runs the same procedure faster."""
+    """Simulate Experiment I; ``speed`` > 1 runs the same procedure faster.
+
+    ``hand_N_per_m`` is the hand's stiffness; ``counts_per_rev`` overrides the encoders'
+    resolution (counts per joint revolution). For another spring or hand than the design's (312
+    N/m, 1500 N/m) the hand's depths are adapted (``_adapt_depths``) so that the spring still
+    bottoms out and is still released; the travel is 4.9 N / k, at most 40 mm.
+    """
     rng = np.random.default_rng(seed)
     wp_t = np.array([w[0] for w in _Z_WAYPOINTS]) / speed
     wp_t = wp_t + np.concatenate(([0.0], rng.uniform(-0.05, 0.05, len(wp_t) - 2), [0.0])) / speed
     wp_z = np.array([w[1] for w in _Z_WAYPOINTS]) * 1e-3
+    if spring_N_per_m != SPRING_N_PER_M or hand_N_per_m != HAND_N_PER_M:
+        wp_z = _adapt_depths(wp_z, spring_N_per_m, hand_N_per_m)
     duration = float(wp_t[-1])
     dt = period_s / SUBSTEPS
     n_out = round(duration / period_s) + 1
     t_fine = np.arange(n_out * SUBSTEPS, dtype=np.float64) * dt
     lateral = np.zeros((len(wp_t), 3))
-    in_contact = wp_z < 1e-3  # on the plate the hand barely moves sideways, as in the paper
+    in_contact = (
+        np.array([w[1] for w in _Z_WAYPOINTS]) < 1.0
+    )  # on the plate the hand barely moves sideways, as in the paper
     reach = np.where(in_contact, 0.2e-3, 3e-3)[:, None]
     lateral[:, :2] = reach * rng.uniform(-1.0, 1.0, size=(len(wp_t), 2))
     waypoints = lateral + np.column_stack([np.zeros_like(wp_z), np.zeros_like(wp_z), wp_z])
@@ -92,16 +132,16 @@ def simulate_weighing_machine(
     origin = np.array([0.25, 0.05, 0.12])  # the scale's plate, in the robot's base frame
     f_tremor = tremor(t_fine, rng, tremor_N)
 
-    travel = BOTTOM_N / spring_N_per_m
+    travel = _travel(spring_N_per_m)
     surface = Surface(spring_N_per_m=spring_N_per_m, travel_m=travel)
-    p_true, f_true, depth_out = simulate_contact(x_d, v_d, f_tremor, period_s, surface)
+    p_true, f_true, depth_out = simulate_contact(x_d, v_d, f_tremor, period_s, surface, k_hand=hand_N_per_m)
     n_out = p_true.shape[0]
 
     time_s = np.arange(n_out, dtype=np.float64) * period_s
     p_r = origin + p_true
     counts = None
     if encoders:  # as the paper's encoders resolve the tip (simulate/encoders.py)
-        p_r, counts = through_encoders(p_r)
+        p_r, counts = through_encoders(p_r, counts_per_rev)
     f_meas = f_true + rng.uniform(-bias_N, bias_N, size=3) + noise_N * rng.standard_normal((n_out, 3))
 
     phase = _label_phases(depth_out, travel)
@@ -115,4 +155,5 @@ def simulate_weighing_machine(
     return SimulatedLog(
         scenario="weighing-machine", time_s=time_s, p_r_m=p_r, f_N=f_meas, phase=phase,
         changes=tuple(changes), phase_stiffness_N_per_m=k_app, seed=seed, counts=counts,
+        counts_per_rev=counts_per_rev,
     )  # fmt: skip
