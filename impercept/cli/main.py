@@ -8,11 +8,11 @@ from pathlib import Path
 
 import click
 
+from impercept.cli.analyze_batch import run_analyze
 from impercept.cli.options import Reporter, config_options, params_from_options, quiet_option
 from impercept.errors import ImperceptError
 from impercept.estimate.model import ELEMENT_NAMES
 from impercept.params import load_config
-from impercept.pipeline import analyze_log, write_results
 from impercept.read.inspect import inspect_log
 from impercept.report.figure import DEFAULT_ELEMENTS, draw_figure, save_figure
 from impercept.report.load import load_figure_data
@@ -43,7 +43,7 @@ def cli() -> None:
     type=click.Path(file_okay=False, path_type=Path),
     default=Path("results"),
     show_default=True,
-    help="Folder for the results of each log.",
+    help="Folder for the results of each log (OUTDIR/<log name>/) and, for several logs, summary.csv.",
 )
 @click.option(
     "--kinematics",
@@ -59,6 +59,21 @@ def cli() -> None:
     help="Also write results.mcap (estimates, detections, segments as "
     "JSON channels on the input's time axis) for Foxglove or PlotJuggler.",
 )
+@click.option(
+    "--jobs",
+    "-j",
+    type=click.IntRange(min=1),
+    default=1,
+    show_default=True,
+    help="Logs analysed at once, each in its own worker process (1: one after the other, in this process).",
+)
+@click.option("--force", is_flag=True, help="Analyse again the logs whose results are up to date.")
+@click.option(
+    "--scheduler",
+    metavar="tcp://HOST:PORT",
+    help="Run the logs on this Dask scheduler's workers instead of --jobs (they must see the same "
+    "files: paths are made absolute).",
+)
 @config_options
 @quiet_option
 def analyze(
@@ -67,21 +82,33 @@ def analyze(
     kinematics: Path | None,
     figure: bool,
     mcap_out: bool,
+    jobs: int,
+    force: bool,
+    scheduler: str | None,
     config_path: Path | None,
     param_items: tuple[str, ...],
     quiet: bool,
 ) -> None:
     """Estimate impedance, detect its changes and write OUTDIR/<log name>/ for each LOG.
 
+    LOG is a CSV, MCAP, ROS 1 .bag or .db3 file, a ROS 2 bag folder (metadata.yaml), a folder of
+    logs (searched recursively; *.truth.csv skipped) or a glob (quoted or not).
+
     Each result folder holds estimates.csv (every sample), segments.csv (one row per segment:
     batch and on-line estimates, principal directions labelled free/soft/rigid/unknown),
-    report.json (parameters, sample period, the paper's on-line detections, the segments) and
-    impedance.png (the paper's Fig. 4/5). A folder is written aside and moved into place whole.
-    Exit status 1 if any log could not be analysed.
+    report.json (parameters, sample period, the paper's on-line detections, the segments,
+    provenance) and impedance.png (the paper's Fig. 4/5). A folder is written aside and moved
+    into place whole. Names are the file names without extension, with parent folders or the
+    format added where two would collide. With several logs (or a folder or glob),
+    OUTDIR/summary.csv has every segment of every log, one row each (log, source, status, error,
+    then the columns of segments.csv), and the failures with their reason. A log whose folder
+    is up to date (same input size and time, parameters, options and version) is skipped;
+    --force redoes it. Exit status 1 if any log could not be analysed, 2 on bad usage.
 
     \b
     Example:
       impercept analyze sample_logs/weighing-machine.csv -o results/ --param A=0.5
+      impercept analyze 'logs/**/*.bag' sessions/ -o results/ --jobs 2
     """
     rep = Reporter(quiet)
     try:
@@ -91,27 +118,13 @@ def analyze(
         sys.exit(2)
     if kinematics is not None:
         config = {**config, "kinematics": str(kinematics)}
-    failed = 0
-    for log in logs:
-        try:
-            analysis = analyze_log(log, params, config)
-            folder = write_results(analysis, outdir, figure=figure, mcap=mcap_out)
-        except ImperceptError as exc:
-            rep.error(str(exc))
-            failed += 1
-            continue
-        except Exception as exc:  # one bad log must not stop the others
-            rep.error(f"{log}: internal error ({type(exc).__name__}: {exc}); please report it")
-            failed += 1
-            continue
-        for warning in analysis.recording.details.get("warnings", []):
-            rep.warning(warning)
-        res = analysis.result
-        rep.info(
-            f"{log}: {res.n_samples} samples at {1 / res.period_s:.6g} Hz, {len(res.detections)} detections, "
-            f"{len(analysis.segments)} segments -> {folder}"
+    # keyword options of write_results, forwarded as they are (and part of the up-to-date check)
+    write_options = {"figure": figure, "mcap": mcap_out}
+    sys.exit(
+        run_analyze(
+            rep, logs, outdir, params, config, write_options, jobs=jobs, force=force, scheduler=scheduler
         )
-    sys.exit(1 if failed else 0)
+    )
 
 
 def _size(_ctx: click.Context, _param: click.Parameter, value: str) -> tuple[float, float]:
