@@ -36,6 +36,8 @@ class Params:
     U: distance on the forgetting scale back to the reference instant kappa [-].
     S0: residual floor [N]; S + S0^2 I is used for bands and e. 0 is the paper.
     reseed: after a detection, re-seed R, Q, F with the samples kappa(k_c)+1 .. k_c.
+    refine: build the final segments offline from the on-line detections (segment/refine.py);
+        false: the segments are the paper's, cut at each on-line change instant.
     """
 
     Kv: float = 700.0
@@ -46,6 +48,7 @@ class Params:
     U: float = 0.5
     S0: float = 0.1
     reseed: bool = False
+    refine: bool = True
 
     def __post_init__(self) -> None:
         checks: list[tuple[str, bool, str]] = [
@@ -81,7 +84,7 @@ class Params:
             if name not in fields:
                 known = ", ".join(fields)
                 raise ParameterError(f"{source}: unknown parameter {name!r}; known parameters: {known}")
-            kwargs[name] = _coerce(name, raw, bool if name == "reseed" else float, source)
+            kwargs[name] = _coerce(name, raw, bool if name in {"reseed", "refine"} else float, source)
         return cls(**kwargs)
 
 

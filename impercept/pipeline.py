@@ -23,7 +23,7 @@ from impercept.report.atomic import atomic_directory
 from impercept.report.figure import FigureData, draw_figure, save_figure
 from impercept.report.files import estimates_csv, report_json, segments_csv
 from impercept.report.mcap_out import write_results_mcap
-from impercept.segment import Segment, segments_from_detections
+from impercept.segment import Refinement, Segment, segment_log
 
 __all__ = ["Analysis", "Progress", "analyze_log", "analyze_recording", "write_results"]
 
@@ -38,6 +38,9 @@ class Analysis:
     recording: Recording
     result: EstimationResult
     segments: tuple[Segment, ...]
+    """The final segments (refined from the on-line detections unless params.refine is false)."""
+    refinement: Refinement | None = None
+    """Candidates, boundaries and contrasts of the offline refinement."""
 
     def figure_data(self) -> FigureData:
         res = self.result
@@ -58,11 +61,22 @@ class Analysis:
 
 
 def analyze_recording(
-    recording: Recording, params: Params | None = None, *, progress: Progress | None = None
+    recording: Recording,
+    params: Params | None = None,
+    *,
+    every: int = 1,
+    progress: Progress | None = None,
 ) -> Analysis:
-    """Estimate and segment a recording already read; progress(done, total) in samples."""
-    result = estimate(recording.time_s, recording.p_r_m, recording.f_N, params or Params(), progress=progress)
-    return Analysis(recording, result, segments_from_detections(result))
+    """Estimate and segment a recording already read; progress(done, total) in samples.
+
+    every: keep the on-line Theta_I and bands at every N-th sample only (long logs); detection
+    and segmentation still use every sample.
+    """
+    result = estimate(
+        recording.time_s, recording.p_r_m, recording.f_N, params or Params(), every=every, progress=progress
+    )
+    segments, refinement = segment_log(result)
+    return Analysis(recording, result, segments, refinement)
 
 
 def analyze_log(
@@ -70,10 +84,11 @@ def analyze_log(
     params: Params | None = None,
     config: Mapping[str, Any] | None = None,
     *,
+    every: int = 1,
     progress: Progress | None = None,
 ) -> Analysis:
     """Read, estimate and segment one log; progress(done, total) in samples of the estimation."""
-    return analyze_recording(read_log(path, config), params, progress=progress)
+    return analyze_recording(read_log(path, config), params, every=every, progress=progress)
 
 
 def write_results(

@@ -41,12 +41,6 @@ class ChunkOutput:
         self.det_k = np.empty(n, dtype=np.int64)
         self.det_kappa = np.empty(n, dtype=np.int64)
 
-    def store(self, lo: int, part: ChunkOutput) -> None:
-        """Copy a later chunk's per-sample arrays in at sample offset ``lo``."""
-        hi = lo + part.du.shape[0]
-        for name in ("p_m", "du", "e", "kappa", "theta_I", "band", "valid", "cond"):
-            getattr(self, name)[lo:hi] = getattr(part, name)
-
 
 class ImpedanceEstimator:
     """On-line estimator of one log: feed samples in chunks of any size with ``update``.
@@ -173,13 +167,17 @@ def estimate(
     f_N: ArrayLike,
     params: Params | None = None,
     *,
+    every: int = 1,
     progress: Callable[[int, int], None] | None = None,
 ) -> EstimationResult:
     """Run the estimator over a whole log sampled uniformly.
 
     time_s: sample times [s] (N,), uniform; p_r_m: real end-effector positions [m] (N, 3) in
     the base frame; f_N: force applied by the end-effector to the environment [N] (N, 3).
-    progress(done, total), if given, is called after each chunk of samples.
+    every: keep Theta_I and its bands at every ``every``-th sample only (``rows`` of the
+    result), for long logs; everything else, detections included, is computed at full rate and
+    is identical whatever ``every`` is. progress(done, total), if given, is called after each
+    chunk of samples.
     """
     params = params or Params()
     t = np.ascontiguousarray(time_s, dtype=np.float64)
@@ -187,18 +185,23 @@ def estimate(
     f = np.ascontiguousarray(f_N, dtype=np.float64)
     if p_r.shape != (t.shape[0], 3) or f.shape != p_r.shape:
         raise EstimationError(f"time {t.shape}, positions {p_r.shape} and forces {f.shape} disagree")
+    if every < 1:
+        raise EstimationError(f"every={every!r}: keep every N-th estimate with N >= 1")
     period = check_uniform_time(t)
     est = ImpedanceEstimator(params, period)
-    if progress is None:
+    n = t.shape[0]
+    rows = None
+    out: ChunkOutput | _Reduced
+    if progress is None and every == 1:
         out = est.update(p_r, f)
     else:
-        out = ChunkOutput(t.shape[0])
-        for lo in range(0, t.shape[0], PROGRESS_CHUNK):
-            part = est.update(p_r[lo : lo + PROGRESS_CHUNK], f[lo : lo + PROGRESS_CHUNK])
-            out.store(lo, part)
-            progress(min(lo + PROGRESS_CHUNK, t.shape[0]), t.shape[0])
-        out.det_k = np.asarray(est._det_k, dtype=np.int64)
-        out.det_kappa = np.asarray(est._det_kappa, dtype=np.int64)
+        reduced = _Reduced(n, every)
+        for lo in range(0, n, PROGRESS_CHUNK):
+            reduced.store(lo, est.update(p_r[lo : lo + PROGRESS_CHUNK], f[lo : lo + PROGRESS_CHUNK]))
+            if progress is not None:
+                progress(min(lo + PROGRESS_CHUNK, n), n)
+        rows = None if every == 1 else reduced.rows
+        out = reduced
     return EstimationResult(
         time_s=t,
         period_s=period,
@@ -214,4 +217,31 @@ def estimate(
         cond=out.cond,
         detections=est.detections(t),
         params=params,
+        rows=rows,
     )
+
+
+class _Reduced:
+    """Full-rate scalars of a whole log and Theta_I, bands at every ``every``-th sample."""
+
+    def __init__(self, n: int, every: int) -> None:
+        self.every = every
+        self.rows = np.arange(0, n, every, dtype=np.int64)
+        self.p_m = np.empty((n, 3))
+        self.du = np.empty(n)
+        self.e = np.empty(n)
+        self.kappa = np.empty(n, dtype=np.int64)
+        self.valid = np.empty(n, dtype=np.bool_)
+        self.cond = np.empty(n)
+        self.theta_I = np.empty((self.rows.shape[0], NR, 3))
+        self.band = np.empty((self.rows.shape[0], NR, 3))
+
+    def store(self, lo: int, part: ChunkOutput) -> None:
+        hi = lo + part.du.shape[0]
+        for name in ("p_m", "du", "e", "kappa", "valid", "cond"):
+            getattr(self, name)[lo:hi] = getattr(part, name)
+        first = -(-lo // self.every)  # first kept row at or after lo
+        last = -(-hi // self.every)
+        take = self.rows[first:last] - lo
+        self.theta_I[first:last] = part.theta_I[take]
+        self.band[first:last] = part.band[take]

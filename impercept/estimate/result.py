@@ -38,6 +38,10 @@ class EstimationResult:
     and ``theta_I[k, 1 + b, a] = K[a, b]`` (rows 4-6: B, rows 7-9: M). ``band`` has the same
     shape: the half-width sqrt(A (S + S0^2 I)_aa G_ii) of each element. Both are NaN where the
     estimate is not valid; ``e`` is NaN where it is not evaluated.
+
+    Theta_I and its bands may be kept at some samples only (``estimate(..., every=N)`` for long
+    logs): row j of ``theta_I``, ``band`` (and of K, B, M, c, ``element``) is sample
+    ``sample_rows[j]``. Every other array is per sample.
     """
 
     time_s: NDArray[np.float64]
@@ -57,15 +61,24 @@ class EstimationResult:
     e: NDArray[np.float64]
     """Difference measure e_{k|kappa(k)}, eq. (33) (N,)."""
     theta_I: NDArray[np.float64]
-    """Estimates of Theta_I (N, 10, 3)."""
+    """Estimates of Theta_I (R, 10, 3) at samples ``sample_rows`` (R = N unless decimated)."""
     band: NDArray[np.float64]
-    """Half-width of the band of each element of Theta_I (N, 10, 3)."""
+    """Half-width of the band of each element of Theta_I (R, 10, 3)."""
     valid: NDArray[np.bool_]
     """Whether the estimate at k is valid (N,)."""
     cond: NDArray[np.float64]
     """Condition number (Frobenius) of the column-equilibrated R_s at k; inf before one exists (N,)."""
     detections: Detections
     params: Params
+    rows: NDArray[np.int64] | None = None
+    """Sample index of each row of theta_I and band; None: every sample (use ``sample_rows``)."""
+
+    @property
+    def sample_rows(self) -> NDArray[np.int64]:
+        """Sample index of each row of theta_I and band (R,)."""
+        if self.rows is None:
+            return np.arange(self.n_samples, dtype=np.int64)
+        return self.rows
 
     @property
     def n_samples(self) -> int:
@@ -73,26 +86,26 @@ class EstimationResult:
 
     @property
     def K(self) -> NDArray[np.float64]:  # noqa: N802 - the paper's symbol
-        """Stiffness estimates K[k, a, b] [N/m] (N, 3, 3)."""
+        """Stiffness estimates K[j, a, b] [N/m] at ``sample_rows`` (R, 3, 3)."""
         return np.ascontiguousarray(self.theta_I[:, 1:4, :].transpose(0, 2, 1))
 
     @property
     def B(self) -> NDArray[np.float64]:  # noqa: N802
-        """Viscosity estimates B[k, a, b] [N s/m] (N, 3, 3)."""
+        """Viscosity estimates B[j, a, b] [N s/m] (R, 3, 3)."""
         return np.ascontiguousarray(self.theta_I[:, 4:7, :].transpose(0, 2, 1))
 
     @property
     def M(self) -> NDArray[np.float64]:  # noqa: N802
-        """Inertia estimates M[k, a, b] [kg] (N, 3, 3)."""
+        """Inertia estimates M[j, a, b] [kg] (R, 3, 3)."""
         return np.ascontiguousarray(self.theta_I[:, 7:10, :].transpose(0, 2, 1))
 
     @property
     def c(self) -> NDArray[np.float64]:
-        """Offset estimates c[k, a] [N] in the base frame (N, 3)."""
+        """Offset estimates c[j, a] [N] in the base frame (R, 3)."""
         return self.theta_I[:, 0, :]
 
     def element(self, name: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """(value, band) per sample of one element by name, e.g. ``K_zz`` or ``c_x``."""
+        """(value, band) (R,) of one element by name, e.g. ``K_zz`` or ``c_x``, at ``sample_rows``."""
         i, a = element_index(name)
         return self.theta_I[:, i, a], self.band[:, i, a]
 

@@ -1,5 +1,24 @@
 """Segment: cut a log where the constraint changes, and say what it was in each piece."""
 
-from impercept.segment.table import Segment, segment_label, segments_from_detections
+from impercept.estimate.result import EstimationResult
+from impercept.segment.refine import Refinement, refine
+from impercept.segment.table import Segment, segment_label, segments_from_boundaries, segments_from_detections
 
-__all__ = ["Segment", "segment_label", "segments_from_detections"]
+__all__ = [
+    "Refinement",
+    "Segment",
+    "refine",
+    "segment_label",
+    "segment_log",
+    "segments_from_boundaries",
+    "segments_from_detections",
+]
+
+
+def segment_log(result: EstimationResult) -> tuple[tuple[Segment, ...], Refinement | None]:
+    """The final segments of an estimated log and the refinement behind them (None when
+    ``params.refine`` is false: the paper's on-line segmentation)."""
+    if not result.params.refine:
+        return segments_from_detections(result), None
+    ref = refine(result)
+    return segments_from_boundaries(result, ref.boundaries, ref.t_detected_s), ref

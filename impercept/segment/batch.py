@@ -1,7 +1,8 @@
 """A batch estimate over all the samples of a segment, with the paper's uncertainty measure.
 
 The log is recorded, so a segment's whole data are available: equal weights 1/n over its
-samples (n with du > 0) instead of the forgetting weights, then the same quantities as on-line:
+samples (n with du > 0) instead of the forgetting weights, then the same quantities as on-line
+(from the segment's square-root factor, segment/factor.py):
 Theta = R^-1 Q (16), S = F - Q^T R^-1 Q (17) (as the residual's weighted sum), and bands
 sqrt(A (S + S0^2 I)_aa G_ii) with G = Tm^-1 R^-1 Tm^-T (22, corrected).
 """
@@ -31,30 +32,28 @@ class BatchEstimate:
 
 
 def batch_estimate(
-    psi_s: NDArray[np.float64],
-    phi: NDArray[np.float64],
+    u: NDArray[np.float64],
+    n: int,
     *,
     period_s: float,
     p0_m: NDArray[np.float64],
     a_param: float,
     s0_N: float,
 ) -> BatchEstimate | None:
-    """Equal-weight least squares of phi (n, 3) on psi_s (n, 10); None if not determined."""
-    n = psi_s.shape[0]
+    """Equal-weight least squares from a segment's factor U (13, 13) of n rows (factor.py);
+    None if not determined (fewer than MIN_MOVING rows, or a pivot below 1e-12 of its column)."""
     if n < MIN_MOVING:
         return None
-    w = 1.0 / np.sqrt(n)
-    a = psi_s * w
-    b = phi * w
-    u = np.linalg.qr(a, mode="r")
-    if not np.all(np.abs(np.diag(u)) > 1e-12 * np.sqrt(np.sum(a * a, axis=0))):
+    ua = u[:N_REG, :N_REG]
+    col = np.sqrt(np.sum(u[:, :N_REG] ** 2, axis=0))  # column norms of the data matrix
+    if not np.all(np.abs(np.diag(ua)) > 1e-12 * col):
         return None
-    theta_s, *_ = np.linalg.lstsq(a, b, rcond=None)
-    resid = b - a @ theta_s
-    s_eff = resid.T @ resid + s0_N**2 * np.eye(3)
+    theta_s = np.linalg.solve(ua, u[:N_REG, N_REG:])  # (16) in square-root form (no pivoting on U)
+    ub = u[N_REG:, N_REG:]
+    s_eff = ub.T @ ub / n + s0_N**2 * np.eye(3)  # (17) + S0^2 I
     d = basis_scale(period_s)
-    uinv = np.linalg.inv(u)
-    rs_inv = uinv @ uinv.T  # R_s^-1
+    uinv = np.linalg.solve(ua, np.eye(N_REG))
+    rs_inv = n * (uinv @ uinv.T)  # R_s^-1 with R_s the mean of psi_s psi_s^T
     # Theta_I in the base frame: H D Theta_s with H moving the offset, c = c0 - K p0.
     h = np.diag(d)
     h[0, :] = offset_band_weights(period_s, p0_m)

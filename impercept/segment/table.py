@@ -8,12 +8,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from impercept.estimate.kernel import MIN_MOVING
-from impercept.estimate.regressors import regressors
 from impercept.estimate.result import EstimationResult
 from impercept.segment.batch import BatchEstimate, batch_estimate
 from impercept.segment.directions import Direction, principal_directions
+from impercept.segment.factor import segment_factor
 
-__all__ = ["OnlineEstimate", "Segment", "segment_label", "segments_from_detections"]
+__all__ = [
+    "OnlineEstimate",
+    "Segment",
+    "segment_label",
+    "segments_from_boundaries",
+    "segments_from_detections",
+]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,9 +47,9 @@ class Segment:
     motion: float
     """Sum of du over the segment: how much forgetting-scale motion its estimates rest on."""
     end: OnlineEstimate | None
-    """The last valid on-line estimate of the estimator's run for this segment."""
+    """The last valid on-line estimate in the segment (among the rows kept, see ``every``)."""
     best: OnlineEstimate | None
-    """The on-line estimate of that run with the narrowest stiffness bands (sum of the 9)."""
+    """The valid on-line estimate in the segment with the narrowest stiffness bands (sum of 9)."""
     batch: BatchEstimate | None
     """Equal-weight estimate over all the segment's moving samples."""
     directions: tuple[Direction, ...]
@@ -66,49 +72,74 @@ there the placement of a change is uncertain by a few tens of ms and contacts ri
 simulated weighing machine this brings the spring's k_env from within 7% to within 1% of 312 N/m."""
 
 
-def _batch_rows(du: NDArray[np.float64], k0: int, k1: int, margin: float) -> NDArray[np.int64]:
-    """Moving samples of k0+2 .. k1 more than ``margin`` of forgetting scale from both ends."""
-    rows = np.arange(max(k0 + 2, 2), k1 + 1)
-    if rows.size == 0:
-        return rows
-    from_start = np.cumsum(du[rows])
-    to_end = np.cumsum(du[rows][::-1])[::-1]
-    inner = rows[(from_start > margin) & (to_end > margin) & (du[rows] > 0)]
-    moving = rows[du[rows] > 0]
-    return inner if inner.size >= 2 * MIN_MOVING else moving
+def _inner(du: NDArray[np.float64], k0: int, k1: int, margin: float) -> tuple[int, int]:
+    """k0 .. k1 shrunk by ``margin`` of forgetting distance at both ends (samples k0 .. k1-1),
+    unless too few moving samples would remain."""
+    cu = np.cumsum(du[k0:k1])
+    if cu.size == 0:
+        return k0, k1
+    a = k0 + int(np.searchsorted(cu, margin, side="right"))
+    b = k0 + int(np.searchsorted(cu, cu[-1] - margin, side="left"))
+    if b - a < 2 * MIN_MOVING or np.count_nonzero(du[a:b]) < 2 * MIN_MOVING:
+        return k0, k1
+    return a, b
 
 
-def _online(result: EstimationResult, k: int) -> OnlineEstimate:
-    return OnlineEstimate(k, float(result.time_s[k]), result.theta_I[k].copy(), result.band[k].copy())
+def _online(
+    result: EstimationResult, k0: int, k1: int
+) -> tuple[OnlineEstimate | None, OnlineEstimate | None]:
+    """(last valid, narrowest-K-band valid) on-line estimates among the kept rows in k0 .. k1."""
+    rows = result.sample_rows
+    lo, hi = np.searchsorted(rows, [k0, k1 + 1])
+    inside = np.arange(lo, hi)
+    inside = inside[result.valid[rows[inside]]]
+    if inside.size == 0:
+        return None, None
+    width = np.sum(result.band[inside, 1:4, :], axis=(1, 2))
+
+    def at(j: int) -> OnlineEstimate:
+        k = int(rows[j])
+        return OnlineEstimate(k, float(result.time_s[k]), result.theta_I[j].copy(), result.band[j].copy())
+
+    return at(int(inside[-1])), at(int(inside[np.argmin(width)]))
 
 
 def segments_from_detections(result: EstimationResult) -> tuple[Segment, ...]:
-    """Cut the log at each kappa(k_c); segment i ends at the i-th change instant."""
-    n = result.n_samples
+    """The paper's segmentation: cut the log at each on-line change instant kappa(k_c)."""
     det = result.detections
-    starts = [0, *det.kappa.tolist()]
-    ends = [*det.kappa.tolist(), n - 1]
-    runs_from = [0, *det.k_c.tolist()]  # the estimator restarts at each k_c
-    psi, phi = regressors(result.p_r_m, result.p_m - result.p_r_m, result.f_N, result.p_r_m[0])
+    return segments_from_boundaries(result, det.kappa, det.t_detected_s)
+
+
+def segments_from_boundaries(
+    result: EstimationResult,
+    boundaries: NDArray[np.int64],
+    t_detected_s: NDArray[np.float64] | None = None,
+) -> tuple[Segment, ...]:
+    """Cut the log at sample indices ``boundaries`` (B,), sorted; segment i runs from
+    boundaries[i-1] (0 for the first) to boundaries[i] (the last sample for the last), both
+    included as on the paper's figures. t_detected_s (B,): when the change ending each segment
+    was detected (NaN: it was not, on-line)."""
+    n = result.n_samples
+    bounds = [int(b) for b in boundaries]
+    starts = [0, *bounds]
+    ends = [*bounds, n - 1]
     prm = result.params
+    p0 = result.p_r_m[0]
     out = []
     for i, (k0, k1) in enumerate(zip(starts, ends, strict=True)):
-        lo = runs_from[i]
-        valid = lo + np.flatnonzero(result.valid[lo : k1 + 1])
-        end = _online(result, int(valid[-1])) if valid.size else None
-        best = None
-        if valid.size:
-            width = np.sum(result.band[valid, 1:4, :], axis=(1, 2))
-            best = _online(result, int(valid[np.argmin(width)]))
-        rows = _batch_rows(result.du, k0, k1, prm.U * BATCH_MARGIN_U)
-        batch = batch_estimate(
-            psi[rows], phi[rows], period_s=result.period_s, p0_m=result.p_r_m[0], a_param=prm.A, s0_N=prm.S0
-        )
+        end, best = _online(result, k0, k1)
+        a, b = _inner(result.du, k0, k1 + 1, prm.U * BATCH_MARGIN_U)
+        a = max(a, k0 + 2)  # rows k0, k0+1 would reach back across the boundary
+        u, n_rows = segment_factor(result.p_m, result.f_N, result.du, p0, a, b)
+        batch = batch_estimate(u, n_rows, period_s=result.period_s, p0_m=p0, a_param=prm.A, s0_N=prm.S0)
         dirs = (
             ()
             if batch is None
             else principal_directions(batch.theta_I, batch.s_eff, batch.g, kv=prm.Kv, a_param=prm.A)
         )
+        t_det = None
+        if i < len(bounds) and t_detected_s is not None and np.isfinite(t_detected_s[i]):
+            t_det = float(t_detected_s[i])
         out.append(
             Segment(
                 label=segment_label(i),
@@ -116,7 +147,7 @@ def segments_from_detections(result: EstimationResult) -> tuple[Segment, ...]:
                 k_end=int(k1),
                 t_start_s=float(result.time_s[k0]),
                 t_end_s=float(result.time_s[k1]),
-                t_detected_s=float(det.t_detected_s[i]) if i < len(det) else None,
+                t_detected_s=t_det,
                 n_samples=int(k1 - k0 + 1),
                 motion=float(np.sum(result.du[k0 : k1 + 1])),
                 end=end,

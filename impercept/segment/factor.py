@@ -1,0 +1,169 @@
+"""Least squares of whole segments in square-root form (numba), for the offline segmentation.
+
+A segment's data are summarised by the upper-triangular factor U (13, 13) of the rows
+[psi_s[k] | phi[k]] (equal weights, samples with du > 0), built by Givens rotations as the
+on-line kernel does:
+
+    U^T U = sum_k [psi_s; phi] [psi_s; phi]^T = n [[R_s, Q_s], [Q_s^T, F]]      (15)-(17), w = 1/n
+    Theta_s = U_aa^-1 U_ab ,   n S = U_bb^T U_bb  (= n (F - Q_s^T R_s^-1 Q_s), no cancellation)
+
+with U_aa the first 10 rows and columns. Two neighbouring segments merge by rotating one
+factor into the other (``merge``), so testing and merging never go back to the samples.
+The regressors are those of estimate/model.py (psi_s: mean position, first and second
+differences of the virtual position; phi = f[k] + 2 f[k-1] + f[k-2]), computed here from the
+virtual positions and forces sample by sample, so nothing of size N x 13 is ever stored.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+__all__ = ["NA", "add_rows", "logdet_s", "merge", "placement_costs", "segment_factor"]
+
+NA = 13
+"""Columns of a row: 10 regressors psi_s, then the 3 force components phi."""
+
+
+@njit(cache=True)
+def _row(p: NDArray[np.float64], f: NDArray[np.float64], p0: NDArray[np.float64], k: int,
+         out: NDArray[np.float64]) -> None:  # fmt: skip
+    out[0] = 1.0
+    for a in range(3):
+        q0 = p[k, a] - p0[a]
+        q1 = p[k - 1, a] - p0[a]
+        q2 = p[k - 2, a] - p0[a]
+        out[1 + a] = 0.25 * (q0 + q2) + 0.5 * q1
+        out[4 + a] = 0.5 * (p[k, a] - p[k - 2, a])
+        out[7 + a] = (p[k, a] - p[k - 1, a]) - (p[k - 1, a] - p[k - 2, a])
+        out[10 + a] = f[k, a] + 2.0 * f[k - 1, a] + f[k - 2, a]
+
+
+@njit(cache=True)
+def _rotate_in(u: NDArray[np.float64], x: NDArray[np.float64]) -> None:
+    """Givens-rotate the row x (13,) into the upper-triangular u (13, 13); x is destroyed."""
+    for i in range(NA):
+        xi = x[i]
+        if xi == 0.0:
+            continue
+        uii = u[i, i]
+        r = math.hypot(uii, xi)
+        c = uii / r
+        s = xi / r
+        u[i, i] = r
+        for j in range(i + 1, NA):
+            uij = u[i, j]
+            xj = x[j]
+            u[i, j] = c * uij + s * xj
+            x[j] = c * xj - s * uij
+        x[i] = 0.0
+
+
+@njit(cache=True)
+def add_rows(u: NDArray[np.float64], p: NDArray[np.float64], f: NDArray[np.float64],
+             du: NDArray[np.float64], p0: NDArray[np.float64], k0: int, k1: int) -> int:  # fmt: skip
+    """Rotate the rows of samples k0 .. k1-1 (k >= 2, du > 0) into u; returns how many."""
+    x = np.empty(NA)
+    n = 0
+    for k in range(max(k0, 2), k1):
+        if du[k] > 0.0:
+            _row(p, f, p0, k, x)
+            _rotate_in(u, x)
+            n += 1
+    return n
+
+
+def segment_factor(
+    p_m: NDArray[np.float64],
+    f_N: NDArray[np.float64],
+    du: NDArray[np.float64],
+    p0_m: NDArray[np.float64],
+    k0: int,
+    k1: int,
+) -> tuple[NDArray[np.float64], int]:
+    """(U (13, 13), n) of the moving samples k0 .. k1-1 (virtual positions p_m (N, 3) [m],
+    forces f_N (N, 3) [N], forgetting distances du (N,), reference p0_m (3,) [m])."""
+    u = np.zeros((NA, NA))
+    n = add_rows(u, p_m, f_N, du, p0_m, int(k0), int(k1))
+    return u, n
+
+
+@njit(cache=True)
+def merge(u1: NDArray[np.float64], u2: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The factor of the union of two segments' rows (13, 13)."""
+    u = u1.copy()
+    x = np.empty(NA)
+    for i in range(NA):
+        for j in range(NA):
+            x[j] = u2[i, j]
+        _rotate_in(u, x)
+    return u
+
+
+@njit(cache=True)
+def logdet_s(u: NDArray[np.float64], floor: float) -> float:
+    """log det(n S + floor I) from the residual block of u (floor = n S0^2 keeps it finite)."""
+    s = np.zeros((3, 3))
+    for a in range(3):
+        for b in range(3):
+            acc = 0.0
+            for i in range(10, NA):
+                acc += u[i, 10 + a] * u[i, 10 + b]
+            s[a, b] = acc
+        s[a, a] += floor
+    # 3x3 determinant by cofactors; S is symmetric positive definite with the floor
+    det = (s[0, 0] * (s[1, 1] * s[2, 2] - s[1, 2] * s[2, 1])
+           - s[0, 1] * (s[1, 0] * s[2, 2] - s[1, 2] * s[2, 0])
+           + s[0, 2] * (s[1, 0] * s[2, 1] - s[1, 1] * s[2, 0]))  # fmt: skip
+    return math.log(det) if det > 0.0 else -math.inf
+
+
+@njit(cache=True)
+def placement_costs(
+    u_left: NDArray[np.float64], n_left: int, u_right: NDArray[np.float64], n_right: int,
+    p: NDArray[np.float64], f: NDArray[np.float64], du: NDArray[np.float64],
+    p0: NDArray[np.float64], lo: int, hi: int, s0_sq: float,
+) -> NDArray[np.float64]:  # fmt: skip
+    """Two-segment cost of each boundary b in lo .. hi (b = first sample of the right segment).
+
+    u_left holds the rows before lo, u_right those from hi on. The cost is the Gaussian
+    log-likelihood of two models (unknown residual covariance each),
+    n_L log det(S_L + S0^2 I) + n_R log det(S_R + S0^2 I), up to a constant. (hi - lo + 1,)
+    """
+    m = hi - lo + 1
+    left = np.empty(m)
+    right = np.empty(m)
+    nl = np.empty(m, dtype=np.int64)
+    nr = np.empty(m, dtype=np.int64)
+    u = u_left.copy()
+    n = n_left
+    x = np.empty(NA)
+    for j in range(m):  # boundary at lo + j: the left segment holds rows < lo + j
+        if j > 0:
+            k = lo + j - 1
+            if k >= 2 and du[k] > 0.0:
+                _row(p, f, p0, k, x)
+                _rotate_in(u, x)
+                n += 1
+        nl[j] = n
+        left[j] = logdet_s(u, n * s0_sq) if n > 0 else 0.0
+    u = u_right.copy()
+    n = n_right
+    for j in range(m - 1, -1, -1):  # the right segment holds rows >= lo + j
+        if j < m - 1:
+            k = lo + j
+            if k >= 2 and du[k] > 0.0:
+                _row(p, f, p0, k, x)
+                _rotate_in(u, x)
+                n += 1
+        nr[j] = n
+        right[j] = logdet_s(u, n * s0_sq) if n > 0 else 0.0
+    out = np.empty(m)
+    for j in range(m):
+        a = nl[j] * (left[j] - 3.0 * math.log(nl[j])) if nl[j] > 0 else 0.0
+        b = nr[j] * (right[j] - 3.0 * math.log(nr[j])) if nr[j] > 0 else 0.0
+        out[j] = a + b
+    return out

@@ -1,0 +1,249 @@
+"""Offline refinement of the paper's on-line segmentation, with all the data of each segment.
+
+The on-line test (eq. (29)-(33)) decides at each instant from the past only. A recorded log
+offers more, so the final segments are built in three steps, each linear in the log's length:
+
+1. **Candidates**: the on-line change instants kappa(k_c), and, with a looser threshold, every
+   instant where e > ``LOOSE_E`` held throughout one U-window (the on-line test at a lower
+   threshold, read off the same e series; ``loose_candidates``).
+2. **Placement**: each boundary moves to where one model to its left and one to its right fit
+   best: the minimum over b of the Gaussian log-likelihood cost
+   n_L log det(S_L + S0^2 I) + n_R log det(S_R + S0^2 I), searched one U-window of forgetting
+   distance either side of the candidate (``placement_costs``).
+3. **Merging**: neighbours whose impedance is the same within the paper's uncertainty measure
+   are merged. Projected on the impedance rows J of Theta_I (K and B), the ellipsoid
+   D(Theta) <= A of eq. (20)-(22) is tr[S^-1 dTheta_J^T G_JJ^-1 dTheta_J] <= A; two neighbours
+   are the same when each one's estimate lies inside the other's ellipsoid enlarged by
+   ``MERGE_FACTOR`` (``impedance_distance``). The offset c (a preload, or friction changing
+   sign with the stroke) and the inertia M are not the constraint, and do not keep a boundary.
+
+No penalty is left to the user: the thresholds are those of the on-line method (A, U) and the
+constants below, chosen on the scenario suite (bench/bench_segmentation.py).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from impercept.estimate.kernel import MIN_MOVING
+from impercept.estimate.result import EstimationResult
+from impercept.segment.batch import BatchEstimate, batch_estimate
+from impercept.segment.factor import merge, placement_costs, segment_factor
+
+__all__ = [
+    "LOOSE_E",
+    "MERGE_FACTOR",
+    "RELATIVE_CHANGE",
+    "Refinement",
+    "loose_candidates",
+    "refine",
+    "stiffness_contrast",
+]
+
+LOOSE_E = 0.5
+"""Candidates also where e > LOOSE_E (instead of 1) held for one U-window."""
+MERGE_FACTOR = 1.0
+"""Neighbours merge when their stiffness contrast is at most this (``stiffness_contrast``)."""
+RELATIVE_CHANGE = 0.5
+"""A different constraint changes the apparent stiffness along some direction by more than
+this fraction of the stiffer value (free -> soft: 1; 215 -> 700 N/m, a spring bottoming out
+through Kv = 700: 0.69)."""
+MIN_SEGMENT_U = 0.25
+"""A segment spans at least this fraction of U of forgetting distance (and MIN_MOVING samples)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Refinement:
+    """Final boundaries (sample index of each segment's first sample after the first) and why."""
+
+    boundaries: NDArray[np.int64]
+    """(B,) sorted; segment i spans boundaries[i-1] .. boundaries[i] (the first from 0)."""
+    candidates: NDArray[np.int64]
+    """(C,) every candidate considered, on-line and loose."""
+    contrast: NDArray[np.float64]
+    """(B,) stiffness contrast between the neighbours of each final boundary (> 1: kept)."""
+    t_detected_s: NDArray[np.float64]
+    """(B,) when the on-line test detected the change each boundary stands for; NaN where the
+    boundary comes from a loose candidate the on-line test never confirmed."""
+
+
+def loose_candidates(result: EstimationResult, threshold: float) -> NDArray[np.int64]:
+    """kappa(k) at the first k of every stretch where e > threshold held over kappa(k)+1 .. k.
+
+    With threshold 1 and no reset this is the paper's detection rule; e is the series of the
+    on-line run, so after a missed change it compares with an estimate that still remembers
+    the old constraint, which is what a looser test wants to catch.
+    """
+    e = result.e
+    n = e.shape[0]
+    kap = result.kappa
+    bad = ~(e > threshold)  # NaN counts as not above
+    idx = np.arange(n)
+    last_bad = np.maximum.accumulate(np.where(bad, idx, -1))
+    holds = (kap >= 0) & (last_bad <= kap)
+    starts = np.flatnonzero(holds & ~np.concatenate(([False], holds[:-1])))
+    return np.unique(kap[starts]).astype(np.int64)
+
+
+def _window(cu: NDArray[np.float64], b: int, u_param: float) -> tuple[int, int]:
+    """Samples within forgetting distance U of b on either side."""
+    lo = int(np.searchsorted(cu, cu[b] - u_param, side="left"))
+    hi = int(np.searchsorted(cu, cu[b] + u_param, side="right")) - 1
+    return min(lo, b), max(hi, b)
+
+
+def stiffness_contrast(a: BatchEstimate, b: BatchEstimate, a_param: float) -> float:
+    """How clearly two estimates differ in stiffness: > 1 means a different constraint.
+
+    Along each principal direction v of either estimate's sym(K), the apparent stiffnesses
+    k_i = v^T K_i v with bands b_i = sqrt(A (v^T S_i v)(v^T G_i,KK v)) (segment/directions.py)
+    must differ by more than both bands together AND by more than ``RELATIVE_CHANGE`` of the
+    stiffer: a contact gained or lost, a spring bottoming out, change k several-fold, while a
+    hand changing its grip or friction changing sign with the stroke moves K by less than its
+    own spread. Returns max over v of min(|dk| / (b_1 + b_2), |dk| / (RELATIVE_CHANGE max|k|)).
+    """
+    out = 0.0
+    ka, kb = a.theta_I[1:4, :].T, b.theta_I[1:4, :].T
+    if not (np.all(np.isfinite(ka)) and np.all(np.isfinite(kb))):
+        return math.inf
+    axes = [np.linalg.eigh(0.5 * (k + k.T))[1] for k in (ka, kb)]
+    for v in np.concatenate(axes, axis=1).T:
+        k1, k2 = float(v @ ka @ v), float(v @ kb @ v)
+        b1 = math.sqrt(max(0.0, a_param * float(v @ a.s_eff @ v) * float(v @ a.g[1:4, 1:4] @ v)))
+        b2 = math.sqrt(max(0.0, a_param * float(v @ b.s_eff @ v) * float(v @ b.g[1:4, 1:4] @ v)))
+        dk = abs(k1 - k2)
+        rel = RELATIVE_CHANGE * max(abs(k1), abs(k2))
+        out = max(out, min(dk / max(b1 + b2, 1e-300), dk / max(rel, 1e-300)))
+    return out
+
+
+class _Segments:
+    """Factors of the current segments, kept as boundaries move and merge."""
+
+    def __init__(self, result: EstimationResult, bounds: list[int]) -> None:
+        self.res = result
+        self.p0 = result.p_r_m[0]
+        self.bounds = bounds
+        edges = [0, *bounds, result.n_samples]
+        self.factors = [
+            segment_factor(result.p_m, result.f_N, result.du, self.p0, a, b)
+            for a, b in itertools.pairwise(edges)
+        ]
+
+    def estimate(self, i: int) -> BatchEstimate | None:
+        u, n = self.factors[i]
+        prm = self.res.params
+        return batch_estimate(u, n, period_s=self.res.period_s, p0_m=self.p0, a_param=prm.A, s0_N=prm.S0)
+
+    def merged_estimate(self, i: int) -> BatchEstimate | None:
+        (u1, n1), (u2, n2) = self.factors[i], self.factors[i + 1]
+        prm = self.res.params
+        return batch_estimate(merge(u1, u2), n1 + n2, period_s=self.res.period_s, p0_m=self.p0,
+                              a_param=prm.A, s0_N=prm.S0)  # fmt: skip
+
+    def distance(self, i: int) -> float:
+        """Impedance distance across boundary i (between segments i and i+1)."""
+        a, b = self.estimate(i), self.estimate(i + 1)
+        if a is None or b is None:
+            return 0.0  # one side cannot be estimated: nothing tells them apart
+        return stiffness_contrast(a, b, self.res.params.A)
+
+    def remove(self, i: int) -> None:
+        (u1, n1), (u2, n2) = self.factors[i], self.factors[i + 1]
+        self.factors[i : i + 2] = [(merge(u1, u2), n1 + n2)]
+        del self.bounds[i]
+
+
+def _place(result: EstimationResult, bounds: list[int], cu: NDArray[np.float64]) -> list[int]:
+    """Move each boundary to the best two-model split between its neighbours (one pass)."""
+    prm = result.params
+    n = result.n_samples
+    p0 = result.p_r_m[0]
+    out = list(bounds)
+    for i, b in enumerate(out):
+        left_edge = out[i - 1] if i > 0 else 0
+        right_edge = out[i + 1] if i + 1 < len(out) else n
+        lo, hi = _window(cu, b, prm.U)
+        lo = max(lo, left_edge + MIN_MOVING + 2)
+        hi = min(hi, right_edge - MIN_MOVING)
+        if hi <= lo:
+            continue
+        ul, nl = segment_factor(result.p_m, result.f_N, result.du, p0, left_edge, lo)
+        ur, nr = segment_factor(result.p_m, result.f_N, result.du, p0, hi, right_edge)
+        cost = placement_costs(ul, nl, ur, nr, result.p_m, result.f_N, result.du, p0, lo, hi, prm.S0**2)
+        if np.all(np.isfinite(cost)):
+            out[i] = lo + int(np.argmin(cost))
+    return out
+
+
+def _thin(bounds: NDArray[np.int64], cu: NDArray[np.float64], min_u: float, n: int) -> list[int]:
+    """Drop boundaries closer than min_u of forgetting distance (or MIN_MOVING samples) to the
+    previous kept one or to the log's ends."""
+    kept: list[int] = []
+    prev = 0
+    for b in np.sort(bounds).tolist():
+        if b - prev < 2 * MIN_MOVING or cu[b] - cu[prev] < min_u or b > n - 2 * MIN_MOVING:
+            continue
+        kept.append(int(b))
+        prev = int(b)
+    return kept
+
+
+def refine(result: EstimationResult) -> Refinement:
+    """Final boundaries from the on-line run's detections and e series (see the module doc)."""
+    prm = result.params
+    n = result.n_samples
+    cu = np.cumsum(result.du)
+    online = result.detections.kappa.astype(np.int64)
+    loose = loose_candidates(result, LOOSE_E) if LOOSE_E < 1.0 else np.zeros(0, np.int64)
+    cand = np.unique(np.concatenate([online, loose]))
+    bounds = _thin(cand, cu, MIN_SEGMENT_U * prm.U, n)
+    bounds = _place(result, bounds, cu)
+    bounds = _thin(np.asarray(bounds, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
+    segs = _Segments(result, bounds)
+    while segs.bounds:
+        dist = np.array([segs.distance(i) for i in range(len(segs.bounds))])
+        weak = dist <= MERGE_FACTOR
+        if not np.any(weak):
+            break
+        # merge the local minima among the weak ones, from the weakest, one per neighbourhood
+        order = np.argsort(dist)
+        taken = np.zeros(len(dist), dtype=bool)
+        remove = []
+        for i in order:
+            if not weak[i]:
+                break
+            if taken[max(i - 1, 0) : i + 2].any():
+                continue
+            taken[i] = True
+            remove.append(int(i))
+        for i in sorted(remove, reverse=True):
+            segs.remove(i)
+    final = _place(result, segs.bounds, cu)
+    final = _thin(np.asarray(final, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
+    segs = _Segments(result, final)
+    contrast = np.array([segs.distance(i) for i in range(len(final))])
+    bounds_arr = np.asarray(final, dtype=np.int64)
+    return Refinement(bounds_arr, cand.astype(np.int64), contrast, _detected(result, bounds_arr, cu))
+
+
+def _detected(
+    result: EstimationResult, bounds: NDArray[np.int64], cu: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Time of the on-line detection whose change instant lies nearest each boundary, within
+    one U-window of forgetting distance; NaN if none does."""
+    det = result.detections
+    out = np.full(bounds.shape[0], np.nan)
+    if len(det) == 0:
+        return out
+    for i, b in enumerate(bounds.tolist()):
+        gap = np.abs(cu[det.kappa] - cu[b])
+        j = int(np.argmin(gap))
+        if gap[j] <= result.params.U:
+            out[i] = det.t_detected_s[j]
+    return out
