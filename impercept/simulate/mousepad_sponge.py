@@ -16,9 +16,11 @@ The board (board_sponge.py) is a 3e4 N/m, 30 N s/m spring in z with stick-slip b
 (mu = 0.5) in the plane; the sponge stands on it with its face 40 mm in -y of the touch-down
 point and pushes back along +y with k0 d (1 + (d / 12 mm)^2) + 2 N s/m * dd/dt. The hand
 (1500 N/m, 40 N s/m, 8-12 Hz tremor, minimum-jerk moves) presses down with about 2 N, so the
-friction while sliding is about 1 N; it aims each push at an indentation of 6-10 mm (less for a
-stiff sponge: at most 6 N of sponge force) and backs off to 1.5 mm (at most half the push)
-between pushes. Sensor and encoders as in weighing_machine.py. The log lasts 8.1 s at speed 1.
+friction while sliding is about 1 N; it aims the three pushes at indentations of 6, 10 and 8 mm
+(each +-10%; less for a stiff sponge: at most 6 N of sponge force) and backs off to 1.5 mm (at
+most half the push) between pushes. Sensor and encoders as in weighing_machine.py. The log lasts
+8.1 s at speed 1; with seed 0 the tip touches down at 0.85 s, meets the sponge at 2.42 s,
+leaves it at 5.46 s and lifts off at 7.33 s, with 20 stick-slip switches in between.
 
 Ground truth ``changes``: kind "constraint" where the set of active constraints changes
 (touch-down on the board, sponge contact, sponge release, lift-off; a contact lost by less than
