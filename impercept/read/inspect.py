@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -11,6 +11,7 @@ import numpy as np
 
 from impercept.errors import ImperceptError, InputError
 from impercept.read.base import find_reader
+from impercept.read.mcap_scan import ChannelScan
 
 __all__ = ["Inspection", "StreamInfo", "inspect_log"]
 
@@ -70,23 +71,22 @@ def _streams(path: Path, reader: str) -> tuple[StreamInfo, ...]:
         lines = path.read_text(encoding="utf-8-sig", errors="replace").splitlines()
         return (StreamInfo("(table)", lines[0] if lines else "", "csv", max(0, len(lines) - 1), None, None),)
     if reader == "mcap":
-        from impercept.read.mcap_log import _scan  # noqa: PLC0415
+        from impercept.read.mcap_scan import scan  # noqa: PLC0415
 
-        topics, messages, _warnings = _scan(path)
-        out = []
-        for topic, (ros, enc) in sorted(topics.items()):
-            times = np.array([t for t, _ in messages.get(topic, [])], dtype=np.float64) / 1e9
-            out.append(
-                StreamInfo(
-                    topic,
-                    ros or "(no schema)",
-                    enc,
-                    len(times),
-                    float(times.min()) if times.size else None,
-                    float(times.max()) if times.size else None,
-                )
+        result = scan(path, lambda _channel: None)
+        if result.damage is not None and result.messages == 0:
+            raise InputError(f"{path}: {result.damage.why}")
+        return tuple(
+            StreamInfo(
+                c.topic,
+                c.ros or "(no schema)",
+                c.encoding,
+                c.count,
+                c.first_ns / 1e9 if c.first_ns is not None else None,
+                c.last_ns / 1e9 if c.last_ns is not None else None,
             )
-        return tuple(out)
+            for c in sorted(_last_per_topic(result.channels.values()), key=lambda c: c.topic)
+        )
     from rosbags.highlevel import AnyReader  # noqa: PLC0415
     from rosbags.typesys import Stores, get_typestore  # noqa: PLC0415
 
@@ -106,6 +106,22 @@ def _streams(path: Path, reader: str) -> tuple[StreamInfo, ...]:
             )
             for c in sorted(r.connections, key=lambda c: c.topic)
         )
+
+
+def _last_per_topic(channels: Iterable[ChannelScan]) -> list[ChannelScan]:
+    """One entry per topic (several channels on one topic: their counts and spans together)."""
+    out: dict[str, ChannelScan] = {}
+    for c in channels:
+        seen = out.get(c.topic)
+        if seen is None:
+            out[c.topic] = dataclasses.replace(c)
+            continue
+        seen.ros, seen.encoding, seen.count = c.ros, c.encoding, seen.count + c.count
+        spans = [x for x in (seen.first_ns, c.first_ns) if x is not None]
+        seen.first_ns = min(spans) if spans else None
+        ends = [x for x in (seen.last_ns, c.last_ns) if x is not None]
+        seen.last_ns = max(ends) if ends else None
+    return list(out.values())
 
 
 def inspect_log(path: Path, config: Mapping[str, Any] | None = None) -> Inspection:

@@ -16,22 +16,21 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from mcap.reader import make_reader
-from mcap.records import Channel, Message, Schema
-from mcap.stream_reader import StreamReader
+from numpy.typing import NDArray
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from impercept.errors import InputError
 from impercept.read.align import streams_from_topics
 from impercept.read.base import register_reader
 from impercept.read.conventions import force_frame
+from impercept.read.mcap_scan import MAGIC, ChannelScan, Decoder, scan
 from impercept.read.records import Streams
 from impercept.read.ros_json import FORCE_TYPES, POSITION_TYPES, field_path, ros_type, stamp_ns, vector
 from impercept.read.rosbag_log import RosbagReader, attr_path, message_stamp_ns
 
 __all__ = ["McapReader"]
-
-MAGIC = b"\x89MCAP0\r\n"
 
 
 class McapReader:
@@ -61,27 +60,41 @@ class McapReader:
                 return _read_ros1(path, cfg, time_source, force_sign)
             if "json" not in encodings and "cdr" in encodings:
                 return RosbagReader().read(path, {"ros": cfg, **config})  # ROS 2, through rosbags
-        topics, messages, warnings = _scan(path)
+        errors: dict[str, InputError] = {}
+
+        def decoder_for(info: ChannelScan) -> Decoder | None:
+            if info.encoding != "json":
+                return None
+            if info.ros in FORCE_TYPES:
+                role = "force"
+            elif info.ros in POSITION_TYPES:
+                role = "position"
+            else:
+                return None  # _choose refuses it, whatever the config says
+            return _json_decoder(path, info, field_path(info.ros, cfg, role), time_source, errors)
+
+        try:
+            result = scan(path, decoder_for)
+        except OSError as exc:
+            raise InputError(f"{path}: cannot read: {exc.strerror}") from None
+        warnings = []
+        if result.damage is not None:
+            if result.messages == 0:
+                raise InputError(
+                    f"{path}: not a readable MCAP file: it breaks off before any message ({result.damage.why})"
+                ) from None
+            warnings.append(
+                f"{path}: the file is damaged at byte {result.damage.offset} ({result.damage.why}) "
+                f"after {result.messages} messages"
+            )
+        topics = result.topics()  # all of them: a summary may lack some
         force_topic = self._choose(path, topics, cfg.get("force_topic"), FORCE_TYPES, "force")
         pos_topic = self._choose(path, topics, cfg.get("position_topic"), POSITION_TYPES, "position")
-        data: dict[str, tuple[list[int], list[tuple[float, float, float]]]] = {}
+        data = {}
         for topic in (force_topic, pos_topic):
-            stamps: list[int] = []
-            values: list[tuple[float, float, float]] = []
-            ros = topics[topic][0]
-            path_in_msg = field_path(ros, cfg, "force" if topic == force_topic else "position")
-            for log_ns, raw in messages.get(topic, []):
-                try:
-                    msg = json.loads(raw)
-                    values.append(vector(msg, path_in_msg))
-                except (ValueError, KeyError, TypeError) as exc:
-                    raise InputError(
-                        f"{path}: topic {topic!r}, message {len(values) + 1}: "
-                        f"not a {ros} in JSON ({type(exc).__name__}: {exc})"
-                    ) from None
-                header = stamp_ns(msg) if time_source == "header" else None
-                stamps.append(header if header is not None else log_ns)
-            data[topic] = (stamps, values)
+            if topic in errors:
+                raise errors[topic]
+            data[topic] = result.by_topic(topic).arrays()
         streams = streams_from_topics(
             path,
             force_topic,
@@ -214,64 +227,43 @@ def _topics(summary: Any) -> dict[str, tuple[str, str]]:
     }
 
 
-def _scan(path: Path) -> tuple[dict[str, tuple[str, str]], dict[str, list[tuple[int, bytes]]], list[str]]:
-    """Channels (topic -> (ROS type, encoding)), messages per topic (log time, data) and warnings.
+def _json_decoder(
+    path: Path, info: ChannelScan, where: tuple[str, ...], time_source: str, errors: dict[str, InputError]
+) -> Decoder:
+    """Messages of one JSON channel -> (stamps (n,) [ns], vectors (n, 3)), one json.loads each.
+    The first bad message's InputError goes into ``errors[topic]`` (raised if the topic is used)."""
+    topic, ros = info.topic, info.ros
 
-    An intact file is read through its summary and index. Where the summary or the index is
-    missing or damaged, the records are read in order up to the damage, with a warning saying
-    where the data stop.
-    """
-    try:
-        with path.open("rb") as fh:
-            reader = make_reader(fh)
-            summary = reader.get_summary()
-            if summary is not None:
-                topics = _topics(summary)
-                messages: dict[str, list[tuple[int, bytes]]] = {}
-                for _schema, channel, message in reader.iter_messages():
-                    messages.setdefault(channel.topic, []).append((message.log_time, message.data))
-                return topics, messages, []
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read: {exc.strerror}") from None
-    except Exception:
-        pass
-    return _scan_in_order(path)
+    def decode(
+        buf: NDArray[np.uint8],
+        start: NDArray[np.int64],
+        end: NDArray[np.int64],
+        log_ns: NDArray[np.int64],
+        first: int,
+    ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        n = start.shape[0]
+        stamps = log_ns.copy()
+        values = np.empty((n, 3), dtype=np.float64)
+        if topic in errors:
+            return stamps[:0], values[:0]
+        raw = buf.tobytes()
+        for i, (s, e) in enumerate(zip(start.tolist(), end.tolist(), strict=True)):
+            try:
+                msg = json.loads(raw[s:e])
+                values[i] = vector(msg, where)
+            except (ValueError, KeyError, TypeError) as exc:
+                errors[topic] = InputError(
+                    f"{path}: topic {topic!r}, message {first + i + 1}: "
+                    f"not a {ros} in JSON ({type(exc).__name__}: {exc})"
+                )
+                return stamps[:0], values[:0]
+            if time_source == "header":
+                head = stamp_ns(msg)
+                if head is not None:
+                    stamps[i] = head
+        return stamps, values
 
-
-def _scan_in_order(
-    path: Path,
-) -> tuple[dict[str, tuple[str, str]], dict[str, list[tuple[int, bytes]]], list[str]]:
-    schemas: dict[int, str] = {}
-    channels: dict[int, tuple[str, str, str]] = {}
-    messages: dict[str, list[tuple[int, bytes]]] = {}
-    warnings = []
-    count = 0
-    with path.open("rb") as fh:
-        try:
-            for rec in StreamReader(fh, skip_magic=False).records:
-                if isinstance(rec, Schema):
-                    schemas[rec.id] = rec.name
-                elif isinstance(rec, Channel):
-                    channels[rec.id] = (
-                        rec.topic,
-                        ros_type(schemas.get(rec.schema_id, "")),
-                        rec.message_encoding,
-                    )
-                elif isinstance(rec, Message) and rec.channel_id in channels:
-                    messages.setdefault(channels[rec.channel_id][0], []).append((rec.log_time, rec.data))
-                    count += 1
-        except Exception as exc:
-            if count == 0:
-                why = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
-                raise InputError(
-                    f"{path}: not a readable MCAP file: it breaks off before any message ({why})"
-                ) from None
-            warnings.append(
-                f"{path}: the file is damaged at byte {fh.tell()} ({type(exc).__name__}) "
-                f"after {count} messages"
-            )
-    topics = {topic: (ros, enc) for topic, ros, enc in channels.values()}
-    return topics, messages, warnings
+    return decode
 
 
 register_reader(McapReader())

@@ -1,0 +1,215 @@
+"""Fixed-layout ROS messages decoded in bulk: many serialised messages in one byte buffer ->
+numpy arrays, with a numba kernel. Shared by the MCAP and ROS bag readers.
+
+Known layouts (as in ROS 2 Humble and ROS 1, checked against the definitions a file carries):
+geometry_msgs WrenchStamped (wrench.force), PointStamped (point), PoseStamped (pose.position):
+``header`` then three float64; impercept_msgs/EncoderCounts: ``header`` + int64[] counts;
+sensor_msgs/JointState: ``header`` + string[] name + float64[] position (+ ...).
+
+ROS 2 CDR: a 4-byte encapsulation header (0x00 0x00 big-endian, 0x00 0x01 little-endian), then
+the data with every primitive aligned to its size relative to the byte after that header;
+``header.stamp`` is int32 sec + uint32 nanosec, ``frame_id`` a uint32 length (with its NUL) and
+the bytes. ROS 1: little-endian, unaligned, ``header`` = uint32 seq + uint32 secs + uint32 nsecs
++ string. Messages the kernel cannot decode (another encapsulation, truncated, not exactly three
+counts or joints) are flagged, and the caller decodes them with rosbags, which gives the message's
+own error.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "KIND_COUNTS",
+    "KIND_JOINTS",
+    "KIND_VECTOR",
+    "decode_messages",
+    "definition_matches",
+    "fast_kind",
+    "join_blobs",
+]
+
+KIND_VECTOR, KIND_COUNTS, KIND_JOINTS = 0, 1, 2
+_KINDS = {
+    "geometry_msgs/WrenchStamped": (KIND_VECTOR, ("wrench", "force")),
+    "geometry_msgs/PointStamped": (KIND_VECTOR, ("point",)),
+    "geometry_msgs/PoseStamped": (KIND_VECTOR, ("pose", "position")),
+    "impercept_msgs/EncoderCounts": (KIND_COUNTS, ()),
+    "sensor_msgs/JointState": (KIND_JOINTS, ()),
+}
+
+OK, BAD = 0, 1
+
+
+def fast_kind(ros: str, field: tuple[str, ...], joint_names: Any) -> int | None:
+    """The kernel's layout for a message type ('geometry_msgs/WrenchStamped') read at ``field``
+    (the field path the reader wants), or None where only the generic decoder will do (another
+    type, another field, or JointState with named joints to pick)."""
+    kind = _KINDS.get(ros)
+    if kind is None:
+        return None
+    if kind[0] == KIND_VECTOR and tuple(field) != kind[1]:
+        return None
+    if kind[0] == KIND_JOINTS and joint_names is not None:
+        return None
+    return kind[0]
+
+
+def definition_matches(full_type: str, defs: Mapping[str, Any], reference: Mapping[str, Any]) -> bool:
+    """Whether ``defs`` (rosbags field definitions parsed from a file, type name -> (consts,
+    fields)) define ``full_type`` ('geometry_msgs/msg/WrenchStamped') and every type it nests
+    exactly as ``reference`` (the typestore the fast layouts were written for) does."""
+    todo, seen = [full_type], set()
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.add(name)
+        if name not in defs or name not in reference:
+            return False
+        mine, ref = defs[name][1], reference[name][1]
+        if list(mine) != list(ref):
+            return False
+        for _field, (node, arg) in ref:
+            if getattr(node, "name", "") == "NAME":
+                todo.append(str(arg))
+    return True
+
+
+def join_blobs(blobs: list[bytes]) -> tuple[NDArray[np.uint8], NDArray[np.int64], NDArray[np.int64]]:
+    """Serialised messages -> one buffer (M,) uint8 and each message's start and end (N,) in it."""
+    lengths = np.fromiter((len(b) for b in blobs), dtype=np.int64, count=len(blobs))
+    ends = np.cumsum(lengths)
+    starts = ends - lengths
+    buf = np.frombuffer(b"".join(blobs), dtype=np.uint8)
+    return buf, starts, ends
+
+
+def decode_messages(
+    buf: NDArray[np.uint8],
+    starts: NDArray[np.int64],
+    ends: NDArray[np.int64],
+    kind: int,
+    *,
+    ros1: bool = False,
+) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.bool_]]:
+    """Decode N messages of one layout (``kind``) held in ``buf[starts[i]:ends[i]]``.
+
+    Returns header stamps (N,) [ns] (sec * 1e9 + nanosec, 0 where unset), the values (N, 3)
+    (the vector in the message's unit, or the three counts / joint positions as float64), and
+    ok (N,): False where the kernel could not decode a message (values NaN, stamp 0 there).
+    """
+    n = starts.shape[0]
+    stamps = np.zeros(n, dtype=np.int64)
+    values = np.full((n, 3), np.nan, dtype=np.float64)
+    status = np.zeros(n, dtype=np.int8)
+    if n:
+        _kernel(buf, starts, ends, kind, ros1, stamps, values, status)
+    return stamps, values, status == OK
+
+
+@numba.njit(cache=True, nogil=True)  # type: ignore[misc]
+def _word(buf: Any, at: int, size: int, big: bool) -> Any:
+    """The unsigned integer of ``size`` bytes at ``buf[at]``, as uint64."""
+    v = np.uint64(0)
+    eight = np.uint64(8)
+    if big:
+        for i in range(size):
+            v = (v << eight) | np.uint64(buf[at + i])
+    else:
+        for i in range(size - 1, -1, -1):
+            v = (v << eight) | np.uint64(buf[at + i])
+    return v
+
+
+@numba.njit(cache=True, nogil=True)  # type: ignore[misc]
+def _uint(buf: Any, at: int, size: int, big: bool) -> int:
+    """A 4-byte (or shorter) unsigned integer as int64."""
+    return np.int64(_word(buf, at, size, big))
+
+
+@numba.njit(cache=True, nogil=True)  # type: ignore[misc]
+def _kernel(  # noqa: C901, PLR0912, PLR0915 - one walk through the message
+    buf: Any, starts: Any, ends: Any, kind: int, ros1: bool, stamps: Any, values: Any, status: Any
+) -> None:
+    word = np.zeros(1, dtype=np.uint64)
+    as_float = word.view(np.float64)
+    as_int = word.view(np.int64)
+    for m in range(starts.shape[0]):
+        s, e = starts[m], ends[m]
+        big = False
+        if ros1:
+            base = s
+            pos = s
+            if e - pos < 16:
+                status[m] = BAD
+                continue
+            pos += 4  # seq
+            sec = _uint(buf, pos, 4, False)
+            nsec = _uint(buf, pos + 4, 4, False)
+            pos += 8
+        else:
+            if e - s < 4 or buf[s] != 0 or buf[s + 1] > 1:
+                status[m] = BAD
+                continue
+            big = buf[s + 1] == 0
+            base = s + 4
+            pos = base
+            if e - pos < 12:
+                status[m] = BAD
+                continue
+            sec = _uint(buf, pos, 4, big)
+            if sec >= 2**31:
+                sec -= 2**32  # int32
+            nsec = _uint(buf, pos + 4, 4, big)
+            pos += 8
+        # frame_id
+        slen = _uint(buf, pos, 4, big)
+        pos += 4 + slen
+        if pos > e:
+            status[m] = BAD
+            continue
+        stamps[m] = sec * 1_000_000_000 + nsec
+        if kind == KIND_JOINTS:
+            # string[] name
+            if not ros1:
+                pos += (4 - (pos - base) % 4) % 4
+            if pos + 4 > e:
+                status[m] = BAD
+                continue
+            count = _uint(buf, pos, 4, big)
+            pos += 4
+            bad = False
+            for _ in range(count):
+                if not ros1:
+                    pos += (4 - (pos - base) % 4) % 4
+                if pos + 4 > e:
+                    bad = True
+                    break
+                pos += 4 + _uint(buf, pos, 4, big)
+            if bad or pos > e:
+                status[m] = BAD
+                continue
+        if kind != KIND_VECTOR:
+            if not ros1:
+                pos += (4 - (pos - base) % 4) % 4
+            if pos + 4 > e or _uint(buf, pos, 4, big) != 3:
+                status[m] = BAD
+                continue
+            pos += 4
+        if not ros1:
+            pos += (8 - (pos - base) % 8) % 8
+        if pos + 24 > e:
+            status[m] = BAD
+            continue
+        for a in range(3):
+            word[0] = _word(buf, pos + 8 * a, 8, big)
+            if kind == KIND_COUNTS:
+                values[m, a] = float(as_int[0])
+            else:
+                values[m, a] = as_float[0]
