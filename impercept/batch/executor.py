@@ -9,21 +9,25 @@
   cluster object such as ``LocalCluster``; its workers must see the same filesystem.
 
 Workers ignore SIGINT (Ctrl-C reaches the whole process group; the parent decides) and turn
-SIGTERM into SystemExit, so that a result folder being written is removed on the way out.
+SIGTERM into SystemExit, so that a result folder being written is removed on the way out; a
+worker whose batch process was killed outright exits within 0.5 s.
 """
 
 from __future__ import annotations
 
 import concurrent.futures
 import multiprocessing
+import os
 import signal
+import threading
+import time
 from collections.abc import Callable, Iterator
 from types import FrameType
 from typing import Any, Protocol, TypeVar
 
 from impercept.errors import ParameterError
 
-__all__ = ["DaskExecutor", "Executor", "FutureLike", "InlineExecutor", "ProcessExecutor"]
+__all__ = ["DaskExecutor", "Executor", "FutureLike", "InlineExecutor", "ProcessExecutor", "pid_alive"]
 
 R_co = TypeVar("R_co", covariant=True)
 
@@ -83,9 +87,27 @@ def _terminate(signum: int, frame: FrameType | None) -> None:  # noqa: ARG001
     raise SystemExit(128 + signum)
 
 
-def _worker_init() -> None:
+def pid_alive(pid: int) -> bool:
+    """Whether a process of this id exists (on this host)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _watch_parent(pid: int) -> None:
+    while pid_alive(pid):
+        time.sleep(0.5)
+    os._exit(70)  # the batch was killed outright: stop too (its next run sweeps what we leave)
+
+
+def _worker_init(batch_pid: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _terminate)
+    threading.Thread(target=_watch_parent, args=(batch_pid,), daemon=True, name="impercept-watch").start()
 
 
 def default_mp_context() -> multiprocessing.context.BaseContext:
@@ -101,7 +123,10 @@ class ProcessExecutor:
 
     def __init__(self, jobs: int, mp_context: multiprocessing.context.BaseContext | None = None) -> None:
         self._pool = concurrent.futures.ProcessPoolExecutor(
-            max_workers=jobs, mp_context=mp_context or default_mp_context(), initializer=_worker_init
+            max_workers=jobs,
+            mp_context=mp_context or default_mp_context(),
+            initializer=_worker_init,
+            initargs=(os.getpid(),),
         )
         self._futures: list[concurrent.futures.Future[Any]] = []
 
@@ -141,7 +166,8 @@ class DaskExecutor:
         try:
             self._client: Any = self._dd.Client(scheduler, timeout=f"{timeout_s}s", set_as_default=False)
         except (OSError, TimeoutError) as exc:
-            raise ParameterError(f"--scheduler {scheduler}: cannot connect to a Dask scheduler ({exc})") from None
+            what = f"--scheduler {scheduler}: cannot connect to a Dask scheduler"
+            raise ParameterError(f"{what} ({exc})") from None
         self._futures: list[Any] = []
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> Any:
@@ -150,7 +176,7 @@ class DaskExecutor:
         return fut
 
     def completed(self) -> Iterator[Any]:
-        yield from self._dd.as_completed(self._futures)
+        yield from self._dd.as_completed(self._futures, loop=self._client.loop)
 
     def shutdown(self, *, cancel: bool = False) -> None:
         if cancel and self._futures:

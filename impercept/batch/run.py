@@ -26,10 +26,21 @@ from types import FrameType
 from typing import Any
 
 from impercept.batch.discover import discover_logs
-from impercept.batch.executor import DaskExecutor, Executor, InlineExecutor, ProcessExecutor
+from impercept.batch.executor import DaskExecutor, Executor, InlineExecutor, ProcessExecutor, pid_alive
 from impercept.batch.names import assign_names
 from impercept.batch.summary import write_summary
-from impercept.batch.task import FAILED, OK, SKIPPED, LogJob, LogResult, analyze_one, internal_error
+from impercept.batch.task import (
+    FAILED,
+    OK,
+    SKIPPED,
+    LogJob,
+    LogResult,
+    analyze_one,
+    internal_error,
+    is_up_to_date,
+    provenance,
+    read_segment_rows,
+)
 from impercept.errors import OutputError
 from impercept.params import Params
 from impercept.pipeline import Progress
@@ -98,16 +109,6 @@ def _sigterm_raises() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
 @contextlib.contextmanager
 def _locked(outdir: Path) -> Iterator[None]:
     lock = outdir / LOCK_NAME
@@ -121,7 +122,7 @@ def _locked(outdir: Path) -> Iterator[None]:
                 pid = int(pid_text)
             except (OSError, ValueError):
                 pid, host = -1, socket.gethostname()  # half-written: its writer died at once
-            if host == socket.gethostname() and (pid <= 0 or not _alive(pid)):
+            if host == socket.gethostname() and (pid <= 0 or not pid_alive(pid)):
                 lock.unlink(missing_ok=True)
                 continue
             raise OutputError(
@@ -159,7 +160,7 @@ def sweep_stale(outdir: Path, before_ns: int | None = None) -> list[Path]:
             elif _TMP.match(name) and entry.is_file():
                 entry.unlink(missing_ok=True)
                 removed.append(entry)
-            elif (m := _OLD.match(name)) and entry.is_dir() and not _alive(int(m["pid"])):
+            elif (m := _OLD.match(name)) and entry.is_dir() and not pid_alive(int(m["pid"])):
                 final = outdir / m["name"]
                 if final.exists():
                     shutil.rmtree(entry, ignore_errors=True)
@@ -245,7 +246,7 @@ def run_batch(
                 )
                 for log, name in zip(found.logs, names, strict=True)
             ]
-            batch = _Batch(outdir, job_list, (not found.single) if summary is None else summary)
+            batch = _Batch(outdir, job_list, (not found.single) if summary is None else summary, started_ns)
             if on_start is not None:
                 on_start(len(job_list))
             return batch.run(ex, on_result, progress)
@@ -260,7 +261,26 @@ class _Batch:
     outdir: Path
     jobs: list[LogJob]
     write_summary_csv: bool
+    started_ns: int
     results: dict[int, LogResult] = dataclasses.field(default_factory=dict)
+
+    def recover_finished(self, started_ns: int) -> None:
+        """After an interruption: the logs whose folder a worker completed (or that were up to
+        date already) but whose result did not reach us yet, read back from their folders."""
+        for i, job in enumerate(self.jobs):
+            if i in self.results or job.error is not None:
+                continue
+            folder = Path(job.outdir) / job.name
+            try:
+                if not Path(job.path).exists() or not is_up_to_date(folder, provenance(job), job.write):
+                    continue
+                fresh = (folder / "report.json").stat().st_mtime_ns >= started_ns
+                rows = read_segment_rows(folder)
+            except (OSError, ValueError):
+                continue
+            self.results[i] = LogResult(
+                job.name, job.source, OK if fresh else SKIPPED, folder=str(folder), segments=rows
+            )
 
     def report(self) -> BatchReport:
         done = tuple(self.results[i] for i in sorted(self.results))
@@ -296,6 +316,7 @@ class _Batch:
                 signum = signal.SIGINT if isinstance(exc, KeyboardInterrupt) else signal.SIGTERM
                 ex.shutdown(cancel=True)
                 sweep_stale(self.outdir)  # the workers are gone: what they were writing is partial
+                self.recover_finished(self.started_ns)
                 raise BatchInterruptedError(signum, self.report()) from None
             except BaseException:
                 ex.shutdown(cancel=True)
