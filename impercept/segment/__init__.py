@@ -1,13 +1,13 @@
 """Segment: cut a log where the constraint changes, and say what it was in each piece."""
 
 from impercept.estimate.result import EstimationResult
-from impercept.segment.refine import Refinement, refine
+from impercept.segment.refine import Refinement, refine_boundaries
 from impercept.segment.table import Segment, segment_label, segments_from_boundaries, segments_from_detections
 
 __all__ = [
     "Refinement",
     "Segment",
-    "refine",
+    "refine_boundaries",
     "segment_label",
     "segment_log",
     "segments_from_boundaries",
@@ -20,5 +20,5 @@ def segment_log(result: EstimationResult) -> tuple[tuple[Segment, ...], Refineme
     ``params.refine`` is false: the paper's on-line segmentation)."""
     if not result.params.refine:
         return segments_from_detections(result), None
-    ref = refine(result)
+    ref = refine_boundaries(result)
     return segments_from_boundaries(result, ref.boundaries, ref.t_detected_s), ref

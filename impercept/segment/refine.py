@@ -4,20 +4,20 @@ The on-line test (eq. (29)-(33)) decides at each instant from the past only. A r
 offers more, so the final segments are built in three steps, each linear in the log's length:
 
 1. **Candidates**: the on-line change instants kappa(k_c), and, with a looser threshold, every
-   instant where e > ``LOOSE_E`` held throughout one U-window (the on-line test at a lower
-   threshold, read off the same e series; ``loose_candidates``).
-2. **Placement**: each boundary moves to where one model to its left and one to its right fit
-   best: the minimum over b of the Gaussian log-likelihood cost
-   n_L log det(S_L + S0^2 I) + n_R log det(S_R + S0^2 I), searched one U-window of forgetting
-   distance either side of the candidate (``placement_costs``).
-3. **Merging**: neighbours whose impedance is the same within the paper's uncertainty measure
-   are merged. Projected on the impedance rows J of Theta_I (K and B), the ellipsoid
-   D(Theta) <= A of eq. (20)-(22) is tr[S^-1 dTheta_J^T G_JJ^-1 dTheta_J] <= A; two neighbours
-   are the same when each one's estimate lies inside the other's ellipsoid enlarged by
-   ``MERGE_FACTOR`` (``impedance_distance``). The offset c (a preload, or friction changing
-   sign with the stroke) and the inertia M are not the constraint, and do not keep a boundary.
+   instant where e > ``LOOSE_E`` held throughout one U-window (the on-line rule at a lower
+   threshold, read off the same e series: ``loose_candidates``).
+2. **Placement**: each boundary moves to where one model on its left and one on its right fit
+   best, anywhere between its neighbours: the minimum over b of the Gaussian log-likelihood
+   cost n_L log det(S_L + S0^2 I) + n_R log det(S_R + S0^2 I) (``factor.placement_costs``, one
+   forward and one backward sweep of Givens updates of the segments' square-root factors).
+3. **Merging**: neighbours that are the same constraint are merged, weakest first, until every
+   boundary left separates two different ones (``stiffness_contrast`` > ``MERGE_FACTOR``): along
+   some principal direction, the stiffness differs by more than its uncertainty AND the
+   environment's own stiffness (the virtual effector removed) changes by more than
+   ``RELATIVE_CHANGE``. The offset c (a preload, or friction changing sign with the stroke),
+   B and M do not keep a boundary. Then the boundaries left are placed once more.
 
-No penalty is left to the user: the thresholds are those of the on-line method (A, U) and the
+No penalty is left to the user: the thresholds are the on-line method's (A, U, Kv) and the
 constants below, chosen on the scenario suite (bench/bench_segmentation.py).
 """
 
@@ -41,7 +41,7 @@ __all__ = [
     "RELATIVE_CHANGE",
     "Refinement",
     "loose_candidates",
-    "refine",
+    "refine_boundaries",
     "stiffness_contrast",
 ]
 
@@ -50,9 +50,11 @@ LOOSE_E = 0.5
 MERGE_FACTOR = 1.0
 """Neighbours merge when their stiffness contrast is at most this (``stiffness_contrast``)."""
 RELATIVE_CHANGE = 0.5
-"""A different constraint changes the apparent stiffness along some direction by more than
-this fraction of the stiffer value (free -> soft: 1; 215 -> 700 N/m, a spring bottoming out
-through Kv = 700: 0.69)."""
+"""A different constraint changes the environment's stiffness along some direction by more
+than this fraction of the stiffer value (free -> soft and soft -> rigid: 1)."""
+MOTION_POWER = 1.0
+"""The significance of a stiffness difference counts each segment's motion (forgetting-scale
+distance, in half-lives) as that many independent windows: SE = band / sqrt(motion)."""
 MIN_SEGMENT_U = 0.25
 """A segment spans at least this fraction of U of forgetting distance (and MIN_MOVING samples)."""
 
@@ -90,22 +92,43 @@ def loose_candidates(result: EstimationResult, threshold: float) -> NDArray[np.i
     return np.unique(kap[starts]).astype(np.int64)
 
 
-def _window(cu: NDArray[np.float64], b: int, u_param: float) -> tuple[int, int]:
-    """Samples within forgetting distance U of b on either side."""
-    lo = int(np.searchsorted(cu, cu[b] - u_param, side="left"))
-    hi = int(np.searchsorted(cu, cu[b] + u_param, side="right")) - 1
-    return min(lo, b), max(hi, b)
+def _k_env(k: float, kv: float) -> float:
+    """The environment's own stiffness behind an apparent one seen through Kv (inf: rigid)."""
+    if not math.isfinite(kv):
+        return k
+    if k >= kv:
+        return math.inf
+    return k * kv / (kv - k) if k > 0 else k
 
 
-def stiffness_contrast(a: BatchEstimate, b: BatchEstimate, a_param: float) -> float:
+def _relative(k1: float, k2: float) -> float:
+    """|k1 - k2| / max(|k1|, |k2|) of two environment stiffnesses (inf: rigid)."""
+    if math.isinf(k1) and math.isinf(k2):
+        return 0.0
+    if math.isinf(k1) or math.isinf(k2):
+        return 1.0
+    top = max(abs(k1), abs(k2))
+    return abs(k1 - k2) / top if top > 0 else 0.0
+
+
+def stiffness_contrast(
+    a: BatchEstimate,
+    b: BatchEstimate,
+    a_param: float,
+    kv: float,
+    motion_a: float = 1.0,
+    motion_b: float = 1.0,
+) -> float:
     """How clearly two estimates differ in stiffness: > 1 means a different constraint.
 
     Along each principal direction v of either estimate's sym(K), the apparent stiffnesses
     k_i = v^T K_i v with bands b_i = sqrt(A (v^T S_i v)(v^T G_i,KK v)) (segment/directions.py)
-    must differ by more than both bands together AND by more than ``RELATIVE_CHANGE`` of the
-    stiffer: a contact gained or lost, a spring bottoming out, change k several-fold, while a
-    hand changing its grip or friction changing sign with the stroke moves K by less than its
-    own spread. Returns max over v of min(|dk| / (b_1 + b_2), |dk| / (RELATIVE_CHANGE max|k|)).
+    must differ by more than both bands together, AND the environment's own stiffnesses
+    k_env = k Kv / (Kv - k) by more than ``RELATIVE_CHANGE`` of the stiffer: a contact gained or
+    lost, a spring bottoming out, change the environment's stiffness several-fold (a rigid stop
+    is infinitely stiff), while a hand changing its grip, or friction changing sign with the
+    stroke, moves K by less than its own spread. Returns the max over v of
+    min(|dk| / (b_1 + b_2), relative change of k_env / RELATIVE_CHANGE).
     """
     out = 0.0
     ka, kb = a.theta_I[1:4, :].T, b.theta_I[1:4, :].T
@@ -116,9 +139,12 @@ def stiffness_contrast(a: BatchEstimate, b: BatchEstimate, a_param: float) -> fl
         k1, k2 = float(v @ ka @ v), float(v @ kb @ v)
         b1 = math.sqrt(max(0.0, a_param * float(v @ a.s_eff @ v) * float(v @ a.g[1:4, 1:4] @ v)))
         b2 = math.sqrt(max(0.0, a_param * float(v @ b.s_eff @ v) * float(v @ b.g[1:4, 1:4] @ v)))
-        dk = abs(k1 - k2)
-        rel = RELATIVE_CHANGE * max(abs(k1), abs(k2))
-        out = max(out, min(dk / max(b1 + b2, 1e-300), dk / max(rel, 1e-300)))
+        se = b1 / max(motion_a, 1.0) ** (MOTION_POWER / 2) + b2 / max(motion_b, 1.0) ** (MOTION_POWER / 2)
+        significance = abs(k1 - k2) / max(se, 1e-300)
+        # a value within its band of Kv is rigid; within its band of 0, free
+        e1 = _k_env(k1 + b1 if k1 >= kv - b1 else k1, kv)
+        e2 = _k_env(k2 + b2 if k2 >= kv - b2 else k2, kv)
+        out = max(out, min(significance, _relative(e1, e2) / RELATIVE_CHANGE))
     return out
 
 
@@ -130,6 +156,8 @@ class _Segments:
         self.p0 = result.p_r_m[0]
         self.bounds = bounds
         edges = [0, *bounds, result.n_samples]
+        cu = np.concatenate(([0.0], np.cumsum(result.du)))
+        self.motion = [float(cu[b] - cu[a]) for a, b in itertools.pairwise(edges)]
         self.factors = [
             segment_factor(result.p_m, result.f_N, result.du, self.p0, a, b)
             for a, b in itertools.pairwise(edges)
@@ -140,37 +168,32 @@ class _Segments:
         prm = self.res.params
         return batch_estimate(u, n, period_s=self.res.period_s, p0_m=self.p0, a_param=prm.A, s0_N=prm.S0)
 
-    def merged_estimate(self, i: int) -> BatchEstimate | None:
-        (u1, n1), (u2, n2) = self.factors[i], self.factors[i + 1]
-        prm = self.res.params
-        return batch_estimate(merge(u1, u2), n1 + n2, period_s=self.res.period_s, p0_m=self.p0,
-                              a_param=prm.A, s0_N=prm.S0)  # fmt: skip
-
     def distance(self, i: int) -> float:
         """Impedance distance across boundary i (between segments i and i+1)."""
         a, b = self.estimate(i), self.estimate(i + 1)
         if a is None or b is None:
             return 0.0  # one side cannot be estimated: nothing tells them apart
-        return stiffness_contrast(a, b, self.res.params.A)
+        ma, mb = self.motion[i], self.motion[i + 1]
+        return stiffness_contrast(a, b, self.res.params.A, self.res.params.Kv, ma, mb)
 
     def remove(self, i: int) -> None:
         (u1, n1), (u2, n2) = self.factors[i], self.factors[i + 1]
         self.factors[i : i + 2] = [(merge(u1, u2), n1 + n2)]
+        self.motion[i : i + 2] = [self.motion[i] + self.motion[i + 1]]
         del self.bounds[i]
 
 
-def _place(result: EstimationResult, bounds: list[int], cu: NDArray[np.float64]) -> list[int]:
+def _place(result: EstimationResult, bounds: list[int]) -> list[int]:
     """Move each boundary to the best two-model split between its neighbours (one pass)."""
     prm = result.params
     n = result.n_samples
     p0 = result.p_r_m[0]
     out = list(bounds)
-    for i, b in enumerate(out):
+    for i in range(len(out)):
         left_edge = out[i - 1] if i > 0 else 0
         right_edge = out[i + 1] if i + 1 < len(out) else n
-        lo, hi = _window(cu, b, prm.U)
-        lo = max(lo, left_edge + MIN_MOVING + 2)
-        hi = min(hi, right_edge - MIN_MOVING)
+        lo = left_edge + 2 * MIN_MOVING + 2  # anywhere between the neighbours
+        hi = right_edge - 2 * MIN_MOVING
         if hi <= lo:
             continue
         ul, nl = segment_factor(result.p_m, result.f_N, result.du, p0, left_edge, lo)
@@ -194,7 +217,7 @@ def _thin(bounds: NDArray[np.int64], cu: NDArray[np.float64], min_u: float, n: i
     return kept
 
 
-def refine(result: EstimationResult) -> Refinement:
+def refine_boundaries(result: EstimationResult) -> Refinement:
     """Final boundaries from the on-line run's detections and e series (see the module doc)."""
     prm = result.params
     n = result.n_samples
@@ -203,7 +226,7 @@ def refine(result: EstimationResult) -> Refinement:
     loose = loose_candidates(result, LOOSE_E) if LOOSE_E < 1.0 else np.zeros(0, np.int64)
     cand = np.unique(np.concatenate([online, loose]))
     bounds = _thin(cand, cu, MIN_SEGMENT_U * prm.U, n)
-    bounds = _place(result, bounds, cu)
+    bounds = _place(result, bounds)
     bounds = _thin(np.asarray(bounds, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
     segs = _Segments(result, bounds)
     while segs.bounds:
@@ -224,7 +247,7 @@ def refine(result: EstimationResult) -> Refinement:
             remove.append(int(i))
         for i in sorted(remove, reverse=True):
             segs.remove(i)
-    final = _place(result, segs.bounds, cu)
+    final = _place(result, segs.bounds)
     final = _thin(np.asarray(final, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
     segs = _Segments(result, final)
     contrast = np.array([segs.distance(i) for i in range(len(final))])

@@ -65,6 +65,24 @@ def _label_phases(
     return out
 
 
+MIN_DWELL_S = 0.02
+"""A bounce off the frame shorter than this (back to the phase it left) is no change: no
+segmentation could place three changes within 20 ms, and the scale is still bottomed out."""
+
+
+def _drop_bounces(phase: NDArray[np.str_], period_s: float) -> NDArray[np.str_]:
+    """Relabel runs shorter than MIN_DWELL_S that return to the phase before them (C D C -> C C C)."""
+    out = phase.copy()
+    edges = np.flatnonzero(out[1:] != out[:-1]) + 1
+    starts = np.concatenate(([0], edges))
+    ends = np.concatenate((edges, [len(out)]))
+    for i in range(1, len(starts) - 1):
+        short = (ends[i] - starts[i]) * period_s < MIN_DWELL_S
+        if short and out[starts[i - 1]] == out[ends[i]] if ends[i] < len(out) else False:
+            out[starts[i] : ends[i]] = out[starts[i - 1]]
+    return out
+
+
 def _adapt_depths(
     wp_z: NDArray[np.float64], spring_N_per_m: float, hand_N_per_m: float
 ) -> NDArray[np.float64]:
@@ -144,7 +162,7 @@ def simulate_weighing_machine(
         p_r, counts = through_encoders(p_r, counts_per_rev)
     f_meas = f_true + rng.uniform(-bias_N, bias_N, size=3) + noise_N * rng.standard_normal((n_out, 3))
 
-    phase = _label_phases(depth_out, travel)
+    phase = _drop_bounces(_label_phases(depth_out, travel), period_s)
     changes = []
     events = {("A", "B"): "contact", ("B", "C"): "bottom-out", ("C", "D"): "lift-off-frame",
               ("D", "E"): "release"}  # fmt: skip
