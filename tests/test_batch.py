@@ -280,6 +280,20 @@ def test_hostile_names_stay_inside_out_and_never_collide(
     assert {r["source"] for r in rows} == set(args)
 
 
+def test_a_link_in_outdir_pointing_elsewhere_is_not_followed(
+    tmp_path: Path, make_log: Callable[[Path, int], Path]
+) -> None:
+    logs = [make_log(tmp_path / "in" / "evil.csv", 0), make_log(tmp_path / "in" / "fine.csv", 1)]
+    out, elsewhere = tmp_path / "out", tmp_path / "elsewhere"
+    out.mkdir()
+    elsewhere.mkdir()
+    (out / "evil").symlink_to(elsewhere, target_is_directory=True)
+    code, err = invoke(*logs, "-o", out, "--no-figure")
+    assert code == 1 and "would land outside" in err
+    assert not any(elsewhere.iterdir()) and (out / "fine" / "segments.csv").is_file()
+    assert [r["status"] for r in summary_rows(out) if r["log"] == "evil"] == ["failed"]
+
+
 def test_single_log_keeps_todays_behaviour(tmp_path: Path, make_log: Callable[[Path, int], Path]) -> None:
     log = make_log(tmp_path / "one.csv", 0)
     out = tmp_path / "out"

@@ -172,10 +172,12 @@ def sweep_stale(outdir: Path, before_ns: int | None = None) -> list[Path]:
     return removed
 
 
-def _inside(outdir: Path, name: str) -> None:
+def _outside(outdir: Path, name: str) -> str | None:
+    """Why OUTDIR/name is not a folder directly inside OUTDIR (a link elsewhere), or None."""
     target = (outdir / name).resolve()
     if target.parent != outdir.resolve() or target.name != name:
-        raise OutputError(f"{outdir / name}: result folder would not be directly inside {outdir}")
+        return f"{outdir / name}: not written, it would land outside {outdir} (at {target})"
+    return None
 
 
 def _choose_executor(jobs: int, n_logs: int, scheduler: Any) -> Executor:
@@ -216,8 +218,10 @@ def run_batch(
     outdir = Path(outdir)
     found = discover_logs(inputs, exclude=[outdir])
     names = assign_names([log.path for log in found.logs])
-    for name in names:
-        _inside(outdir, name)
+    logs = [
+        dataclasses.replace(log, error=log.error or _outside(outdir, name))
+        for log, name in zip(found.logs, names, strict=True)
+    ]
     created = not outdir.exists()
     try:
         outdir.mkdir(parents=True, exist_ok=True)
@@ -227,7 +231,7 @@ def run_batch(
     try:
         with _locked(outdir):
             sweep_stale(outdir, before_ns=started_ns)
-            ex = executor or _choose_executor(jobs, len(found.logs), scheduler)
+            ex = executor or _choose_executor(jobs, len(logs), scheduler)
             local = ex.shares_cwd
             cfg = dict(config or {})
             if not local and cfg.get("kinematics"):
@@ -244,7 +248,7 @@ def run_batch(
                     force=force,
                     error=log.error,
                 )
-                for log, name in zip(found.logs, names, strict=True)
+                for log, name in zip(logs, names, strict=True)
             ]
             batch = _Batch(outdir, job_list, (not found.single) if summary is None else summary, started_ns)
             if on_start is not None:
