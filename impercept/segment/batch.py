@@ -46,19 +46,21 @@ def batch_estimate(
         return None
     ua = u[:N_REG, :N_REG]
     col = np.sqrt(np.sum(u[:, :N_REG] ** 2, axis=0))  # column norms of the data matrix
-    if not np.all(np.abs(np.diag(ua)) > 1e-12 * col):
+    if not np.all(np.abs(ua.diagonal()) > 1e-12 * col):
         return None
-    theta_s = np.linalg.solve(ua, u[:N_REG, N_REG:])  # (16) in square-root form (no pivoting on U)
+    uinv = np.linalg.solve(ua, np.eye(N_REG))  # U_aa^-1 (no pivoting on a triangular matrix)
+    theta_s = uinv @ u[:N_REG, N_REG:]  # (16) in square-root form
     ub = u[N_REG:, N_REG:]
     s_eff = ub.T @ ub / n + s0_N**2 * np.eye(3)  # (17) + S0^2 I
-    d = basis_scale(period_s)
-    uinv = np.linalg.solve(ua, np.eye(N_REG))
-    rs_inv = n * (uinv @ uinv.T)  # R_s^-1 with R_s the mean of psi_s psi_s^T
-    # Theta_I in the base frame: H D Theta_s with H moving the offset, c = c0 - K p0.
-    h = np.diag(d)
-    h[0, :] = offset_band_weights(period_s, p0_m)
-    theta = h @ theta_s
-    g = h @ rs_inv @ h.T
-    band = np.sqrt(np.maximum(0.0, a_param * np.outer(np.diag(g), np.diag(s_eff))))
+    # Theta_I in the base frame: H D Theta_s with H moving the offset, c = c0 - K p0;
+    # G = H D R_s^-1 D H^T with R_s^-1 = n U_aa^-1 U_aa^-T.
+    d = basis_scale(period_s)[:, None]
+    w = offset_band_weights(period_s, p0_m)
+    theta = d * theta_s
+    theta[0] = w @ theta_s
+    hu = d * uinv
+    hu[0] = w @ uinv
+    g = n * (hu @ hu.T)
+    band = np.sqrt(np.maximum(0.0, a_param * np.outer(g.diagonal(), s_eff.diagonal())))
     assert theta.shape == (N_REG, 3)
     return BatchEstimate(theta, band, s_eff, g, n)

@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ["NA", "add_rows", "logdet_s", "merge", "placement_costs", "segment_factor"]
+__all__ = ["NA", "RowBlocks", "add_rows", "logdet_s", "merge", "placement_costs", "segment_factor"]
 
 NA = 13
 """Columns of a row: 10 regressors psi_s, then the 3 force components phi."""
@@ -50,7 +50,7 @@ def _rotate_in(u: NDArray[np.float64], x: NDArray[np.float64]) -> None:
         if xi == 0.0:
             continue
         uii = u[i, i]
-        r = math.hypot(uii, xi)
+        r = math.sqrt(uii * uii + xi * xi)  # no overflow: rows are metres and newtons
         c = uii / r
         s = xi / r
         u[i, i] = r
@@ -85,7 +85,9 @@ def segment_factor(
     k1: int,
 ) -> tuple[NDArray[np.float64], int]:
     """(U (13, 13), n) of the moving samples k0 .. k1-1 (virtual positions p_m (N, 3) [m],
-    forces f_N (N, 3) [N], forgetting distances du (N,), reference p0_m (3,) [m])."""
+    forces f_N (N, 3) [N], forgetting distances du (N,), reference p0_m (3,) [m]).
+
+    """
     u = np.zeros((NA, NA))
     n = add_rows(u, p_m, f_N, du, p0_m, int(k0), int(k1))
     return u, n
@@ -101,6 +103,59 @@ def merge(u1: NDArray[np.float64], u2: NDArray[np.float64]) -> NDArray[np.float6
             x[j] = u2[i, j]
         _rotate_in(u, x)
     return u
+
+
+@njit(cache=True)
+def _block_factors(p: NDArray[np.float64], f: NDArray[np.float64], du: NDArray[np.float64],
+                   p0: NDArray[np.float64], size: int) -> tuple[NDArray[np.float64], NDArray[np.int64]]:  # fmt: skip
+    n = p.shape[0]
+    nb = (n + size - 1) // size
+    us = np.zeros((nb, NA, NA))
+    counts = np.zeros(nb, dtype=np.int64)
+    for j in range(nb):
+        counts[j] = add_rows(us[j], p, f, du, p0, j * size, min((j + 1) * size, n))
+    return us, counts
+
+
+@njit(cache=True)
+def _range_factor(us: NDArray[np.float64], counts: NDArray[np.int64], size: int, p: NDArray[np.float64],
+                  f: NDArray[np.float64], du: NDArray[np.float64], p0: NDArray[np.float64],
+                  a: int, b: int) -> tuple[NDArray[np.float64], int]:  # fmt: skip
+    u = np.zeros((NA, NA))
+    if b <= a:
+        return u, 0
+    first = (a + size - 1) // size  # first whole block
+    last = b // size  # blocks first .. last-1 are whole
+    if first >= last:
+        return u, add_rows(u, p, f, du, p0, a, b)
+    n = add_rows(u, p, f, du, p0, a, first * size) + add_rows(u, p, f, du, p0, last * size, b)
+    x = np.empty(NA)
+    for j in range(first, last):
+        for i in range(NA):
+            for c in range(NA):
+                x[c] = us[j, i, c]
+            _rotate_in(u, x)
+        n += counts[j]
+    return u, n
+
+
+class RowBlocks:
+    """Factors of fixed blocks of samples, so that the factor of any range k0 .. k1-1 costs
+    its two partial blocks' rows plus one 13-row merge per whole block (not one per sample)."""
+
+    SIZE = 256
+
+    def __init__(self, p_m: NDArray[np.float64], f_N: NDArray[np.float64], du: NDArray[np.float64],
+                 p0_m: NDArray[np.float64]) -> None:  # fmt: skip
+        self.p, self.f, self.du, self.p0 = p_m, f_N, du, np.ascontiguousarray(p0_m, dtype=np.float64)
+        self.us, self.counts = _block_factors(p_m, f_N, du, self.p0, self.SIZE)
+
+    def factor(self, k0: int, k1: int) -> tuple[NDArray[np.float64], int]:
+        """(U (13, 13), n) of the moving samples k0 .. k1-1, as ``segment_factor``."""
+        u, n = _range_factor(
+            self.us, self.counts, self.SIZE, self.p, self.f, self.du, self.p0, int(k0), int(k1)
+        )
+        return u, int(n)
 
 
 @njit(cache=True)

@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 from impercept.estimate.kernel import MIN_MOVING
 from impercept.estimate.result import EstimationResult
 from impercept.segment.batch import BatchEstimate, batch_estimate
-from impercept.segment.factor import merge, placement_costs, segment_factor
+from impercept.segment.factor import RowBlocks, merge, placement_costs
 
 __all__ = [
     "LOOSE_E",
@@ -52,6 +52,10 @@ MERGE_FACTOR = 1.0
 RELATIVE_CHANGE = 0.5
 """A different constraint changes the environment's stiffness along some direction by more
 than this fraction of the stiffer value (free -> soft and soft -> rigid: 1)."""
+PLACE_CANDIDATES = True
+PLACE_WINDOW_U = 4.0
+"""A boundary is placed within this many U of forgetting distance of where it was (and between
+its neighbours)."""
 MOTION_POWER = 1.0
 """The significance of a stiffness difference counts each segment's motion (forgetting-scale
 distance, in half-lives) as that many independent windows: SE = band / sqrt(motion)."""
@@ -151,17 +155,14 @@ def stiffness_contrast(
 class _Segments:
     """Factors of the current segments, kept as boundaries move and merge."""
 
-    def __init__(self, result: EstimationResult, bounds: list[int]) -> None:
+    def __init__(self, result: EstimationResult, blocks: RowBlocks, bounds: list[int]) -> None:
         self.res = result
         self.p0 = result.p_r_m[0]
         self.bounds = bounds
         edges = [0, *bounds, result.n_samples]
         cu = np.concatenate(([0.0], np.cumsum(result.du)))
         self.motion = [float(cu[b] - cu[a]) for a, b in itertools.pairwise(edges)]
-        self.factors = [
-            segment_factor(result.p_m, result.f_N, result.du, self.p0, a, b)
-            for a, b in itertools.pairwise(edges)
-        ]
+        self.factors = [blocks.factor(a, b) for a, b in itertools.pairwise(edges)]
 
     def estimate(self, i: int) -> BatchEstimate | None:
         u, n = self.factors[i]
@@ -183,21 +184,25 @@ class _Segments:
         del self.bounds[i]
 
 
-def _place(result: EstimationResult, bounds: list[int]) -> list[int]:
-    """Move each boundary to the best two-model split between its neighbours (one pass)."""
+def _place(
+    result: EstimationResult, blocks: RowBlocks, bounds: list[int], cu: NDArray[np.float64]
+) -> list[int]:
+    """Move each boundary to the best two-model split near it, between its neighbours (one pass)."""
     prm = result.params
     n = result.n_samples
     p0 = result.p_r_m[0]
     out = list(bounds)
+    reach = PLACE_WINDOW_U * prm.U
     for i in range(len(out)):
         left_edge = out[i - 1] if i > 0 else 0
         right_edge = out[i + 1] if i + 1 < len(out) else n
-        lo = left_edge + 2 * MIN_MOVING + 2  # anywhere between the neighbours
-        hi = right_edge - 2 * MIN_MOVING
+        b = out[i]
+        lo = max(left_edge + 2 * MIN_MOVING + 2, int(np.searchsorted(cu, cu[b] - reach)))
+        hi = min(right_edge - 2 * MIN_MOVING, int(np.searchsorted(cu, cu[b] + reach)))
         if hi <= lo:
             continue
-        ul, nl = segment_factor(result.p_m, result.f_N, result.du, p0, left_edge, lo)
-        ur, nr = segment_factor(result.p_m, result.f_N, result.du, p0, hi, right_edge)
+        ul, nl = blocks.factor(left_edge, lo)
+        ur, nr = blocks.factor(hi, right_edge)
         cost = placement_costs(ul, nl, ur, nr, result.p_m, result.f_N, result.du, p0, lo, hi, prm.S0**2)
         if np.all(np.isfinite(cost)):
             out[i] = lo + int(np.argmin(cost))
@@ -225,10 +230,11 @@ def refine_boundaries(result: EstimationResult) -> Refinement:
     online = result.detections.kappa.astype(np.int64)
     loose = loose_candidates(result, LOOSE_E) if LOOSE_E < 1.0 else np.zeros(0, np.int64)
     cand = np.unique(np.concatenate([online, loose]))
+    blocks = RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0])
     bounds = _thin(cand, cu, MIN_SEGMENT_U * prm.U, n)
-    bounds = _place(result, bounds)
+    bounds = _place(result, blocks, bounds, cu) if PLACE_CANDIDATES else bounds
     bounds = _thin(np.asarray(bounds, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
-    segs = _Segments(result, bounds)
+    segs = _Segments(result, blocks, bounds)
     while segs.bounds:
         dist = np.array([segs.distance(i) for i in range(len(segs.bounds))])
         weak = dist <= MERGE_FACTOR
@@ -247,9 +253,9 @@ def refine_boundaries(result: EstimationResult) -> Refinement:
             remove.append(int(i))
         for i in sorted(remove, reverse=True):
             segs.remove(i)
-    final = _place(result, segs.bounds)
+    final = _place(result, blocks, segs.bounds, cu)
     final = _thin(np.asarray(final, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
-    segs = _Segments(result, final)
+    segs = _Segments(result, blocks, final)
     contrast = np.array([segs.distance(i) for i in range(len(final))])
     bounds_arr = np.asarray(final, dtype=np.int64)
     return Refinement(bounds_arr, cand.astype(np.int64), contrast, _detected(result, bounds_arr, cu))

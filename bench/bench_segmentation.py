@@ -1,0 +1,148 @@
+"""Segmentation over the scenario suite: the paper's on-line detections, the refined segments,
+and ruptures' Pelt on the same regressors (its penalty the best on the suite), side by side.
+
+python -m bench.bench_segmentation [--size small|full] [--peer-subset 12] [--no-peer]
+
+A boundary counts when within 0.15 s of a true change not already matched (gains and losses
+of contact, the spring bottoming out); near a stick/slip switch it counts neither way
+(impercept/segment/score.py). Segment stiffness: each refined segment's batch estimate along
+its majority phase's constrained axis, the virtual effector removed, against the truth, where
+its band is narrower than 10%.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from impercept import Params, estimate
+from impercept.estimate.result import EstimationResult
+from impercept.segment import segment_log
+from impercept.segment.score import Score, score_boundaries, total
+from impercept.simulate.log import SimulatedLog
+from impercept.simulate.scenarios import FAMILIES, Scenario, suite
+
+PENALTIES = (0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0)
+
+
+class Case:
+    """One simulated log with its on-line run and its refined segments."""
+
+    def __init__(self, scenario: Scenario, params: Params) -> None:
+        self.scenario = scenario
+        self.sim: SimulatedLog = scenario.simulate()
+        sim = self.sim
+        t0 = time.perf_counter()
+        self.result: EstimationResult = estimate(sim.time_s, sim.p_r_m, sim.f_N, params)
+        t1 = time.perf_counter()
+        self.segments, self.refinement = segment_log(self.result)
+        t2 = time.perf_counter()
+        self.t_online_s = t1 - t0
+        self.t_refine_s = t2 - t1
+        self.changes = [c.t_s for c in sim.constraint_changes]
+        self.neutral = [c.t_s for c in sim.changes if c.kind != "constraint"]
+
+    def score(self, boundaries: NDArray[np.int64]) -> Score:
+        return score_boundaries(self.sim.time_s[boundaries], self.changes, self.neutral)
+
+
+def _axis(family: str, phase: str) -> int:
+    if family == "mousepad-sponge":
+        return 1 if phase == "C" else 2
+    return 2
+
+
+def stiffness_checks(case: Case) -> list[tuple[float, float, float]]:
+    """(true k_env, estimated k_env, relative band) of each refined segment with a finite truth."""
+    out = []
+    res = case.result
+    kv = res.params.Kv
+    for seg in case.segments:
+        if seg.batch is None:
+            continue
+        phases, counts = np.unique(case.sim.phase[seg.k_start : seg.k_end + 1], return_counts=True)
+        phase = str(phases[np.argmax(counts)])
+        truth = case.sim.phase_stiffness_N_per_m.get(phase, math.nan)
+        if not (math.isfinite(truth) and truth > 0):
+            continue
+        a = _axis(case.scenario.family, phase)
+        k = float(seg.batch.theta_I[1 + a, a])
+        band = float(seg.batch.band[1 + a, a])
+        if not k < kv:
+            continue
+        k_env = k * kv / (kv - k)
+        band_env = band * kv * kv / (kv - k) ** 2
+        out.append((truth, k_env, band_env / abs(k_env)))
+    return out
+
+
+def _peer(cases: Sequence[Case], beta: float) -> tuple[list[Score], float, int]:
+    from bench.peer_pelt import pelt_boundaries  # noqa: PLC0415 - ruptures only for the peer
+
+    scores = []
+    elapsed = 0.0
+    samples = 0
+    for c in cases:
+        t0 = time.perf_counter()
+        b = pelt_boundaries(c.result, beta)
+        elapsed += time.perf_counter() - t0
+        samples += c.result.n_samples
+        scores.append(c.score(b))
+    return scores, elapsed, samples
+
+
+def _row(name: str, s: Score, rate: float | None) -> str:
+    speed = f"{rate:12,.0f}" if rate is not None else f"{'':>12}"
+    off = s.median_abs_offset_s * 1e3
+    return (
+        f"  {name:<22} F1 {s.f1:.3f}  P {s.precision:.3f}  R {s.recall:.3f}  "
+        f"(tp {s.true_positives:3d} fp {s.false_positives:3d} miss {s.misses:3d} stick/slip {s.neutral:3d})  "
+        f"median |offset| {off:5.1f} ms  {speed} samples/s"
+    )
+
+
+def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--size", default="small", choices=("small", "full"))
+    ap.add_argument("--peer-subset", type=int, default=8, help="logs per family for the penalty search")
+    ap.add_argument("--no-peer", action="store_true")
+    args = ap.parse_args(argv)
+    params = Params()
+    estimate(np.arange(100) * 1e-3, np.zeros((100, 3)), np.zeros((100, 3)), params)  # compile outside timing
+    for family in FAMILIES:
+        cases = [Case(sc, params) for sc in suite(family, args.size)]
+        n = sum(c.result.n_samples for c in cases)
+        t_on = sum(c.t_online_s for c in cases)
+        t_ref = sum(c.t_refine_s for c in cases)
+        online = total(c.score(c.result.detections.kappa) for c in cases)
+        refined = total(c.score(c.refinement.boundaries) for c in cases if c.refinement is not None)
+        out(f"{family}: {len(cases)} logs, {n:,} samples")
+        out(_row("paper's on-line", online, n / t_on))
+        out(_row("refined (impercept)", refined, n / (t_on + t_ref)))
+        if not args.no_peer:
+            subset = cases[: args.peer_subset]
+            search = {beta: total(_peer(subset, beta)[0]).f1 for beta in PENALTIES}
+            beta = max(search, key=lambda b: search[b])
+            scores, elapsed, samples = _peer(cases, beta)
+            peer = total(scores)
+            grid = ", ".join(f"{b:g}: {f:.3f}" for b, f in search.items())
+            out(_row(f"Pelt, beta={beta:g}", peer, samples / elapsed))
+            out(f"    penalty search on {len(subset)} logs (beta: F1): {grid}")
+            out(f"    speed ratio refined / Pelt: {(n / (t_on + t_ref)) / (samples / elapsed):,.0f}x")
+        checks = [c for case in cases for c in stiffness_checks(case)]
+        narrow = [(t, k) for t, k, rb in checks if rb < 0.10]
+        within = sum(1 for t, k in narrow if abs(k / t - 1) <= 0.10)
+        worst = max((abs(k / t - 1) for t, k in narrow), default=math.nan)
+        out(
+            f"  segment stiffness: {len(checks)} segments with a finite truth, {len(narrow)} with a band "
+            f"< 10%: {within} within 10% of the truth (worst {worst:.1%})"
+        )
+
+
+if __name__ == "__main__":
+    main()
