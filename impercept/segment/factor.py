@@ -106,8 +106,13 @@ def merge(u1: NDArray[np.float64], u2: NDArray[np.float64]) -> NDArray[np.float6
 
 
 @njit(cache=True)
-def _block_factors(p: NDArray[np.float64], f: NDArray[np.float64], du: NDArray[np.float64],
-                   p0: NDArray[np.float64], size: int) -> tuple[NDArray[np.float64], NDArray[np.int64]]:  # fmt: skip
+def _block_factors(
+    p: NDArray[np.float64],
+    f: NDArray[np.float64],
+    du: NDArray[np.float64],
+    p0: NDArray[np.float64],
+    size: int,
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     n = p.shape[0]
     nb = (n + size - 1) // size
     us = np.zeros((nb, NA, NA))
