@@ -21,11 +21,15 @@ from impercept.params import Params
 from impercept.read import Recording, read_log
 from impercept.report.atomic import atomic_directory
 from impercept.report.figure import FigureData, draw_figure, save_figure
-from impercept.report.files import estimates_csv, report_json, segments_csv
+from impercept.report.files import report_json, segments_csv, write_estimates_csv
 from impercept.report.mcap_out import write_results_mcap
+from impercept.report.parquet_out import write_estimates_parquet
 from impercept.segment import Refinement, Segment, segment_log
 
 __all__ = ["Analysis", "Progress", "analyze_log", "analyze_recording", "write_results"]
+
+FIGURE_MAX_POINTS = 200_000
+"""Longer logs are drawn from every n-th kept row: a screen shows no more, and matplotlib slows."""
 
 Progress = Callable[[int, int], None]
 """progress(done, total): called as the estimation advances, in samples."""
@@ -42,11 +46,18 @@ class Analysis:
     refinement: Refinement | None = None
     """Candidates, boundaries and contrasts of the offline refinement."""
 
-    def figure_data(self) -> FigureData:
+    def figure_data(self, max_points: int = FIGURE_MAX_POINTS) -> FigureData:
+        """What the figure draws: the kept rows, thinned to at most ``max_points`` per line."""
         res = self.result
+        step = max(1, -(-res.sample_rows.shape[0] // max_points))
+        rows = res.sample_rows[::step]
+        elements = {}
+        for name in ELEMENT_NAMES:
+            value, band = res.element(name)
+            elements[name] = (value[::step], band[::step])
         return FigureData(
-            time_s=res.time_s, p_r_m=res.p_r_m, f_N=res.f_N, e=res.e,
-            elements={n: res.element(n) for n in ELEMENT_NAMES},
+            time_s=res.time_s[rows], p_r_m=res.p_r_m[rows], f_N=res.f_N[rows], e=res.e[rows],
+            elements=elements,
             t_detected_s=res.detections.t_detected_s, t_change_s=res.detections.t_change_s,
             segments=[(s.label, s.t_start_s, s.t_end_s) for s in self.segments],
             kv=res.params.Kv, title=self.recording.source.name,
@@ -98,15 +109,18 @@ def write_results(
     name: str | None = None,
     figure: bool = True,
     mcap: bool = False,
+    parquet: bool = False,
     provenance: Mapping[str, Any] | None = None,
+    progress: Progress | None = None,
 ) -> Path:
     """Write OUTDIR/<name>/ whole (estimates.csv, segments.csv, report.json, impedance.png,
-    and results.mcap if asked); ``name`` (a relative path) defaults to the log's name;
-    ``provenance`` goes into report.json as given. Returns the folder."""
+    results.mcap and estimates.parquet (every sample, report/parquet_out.py) if asked);
+    ``name`` (a relative path) defaults to the log's name; ``provenance`` goes into
+    report.json as given; progress(done, total) follows the Parquet pass. Returns the folder."""
     rec = analysis.recording
     final = Path(outdir) / (name or rec.name)
     with atomic_directory(final) as tmp:
-        (tmp / "estimates.csv").write_text(estimates_csv(analysis.result), encoding="utf-8")
+        write_estimates_csv(analysis.result, tmp / "estimates.csv")
         (tmp / "segments.csv").write_text(segments_csv(analysis.segments), encoding="utf-8")
         (tmp / "report.json").write_text(
             report_json(
@@ -115,6 +129,7 @@ def write_results(
                 source=rec.source,
                 details=rec.details,
                 provenance=provenance,
+                refinement=analysis.refinement,
             ),
             encoding="utf-8",
         )
@@ -122,4 +137,13 @@ def write_results(
             save_figure(draw_figure(analysis.figure_data()), tmp / "impedance.png")
         if mcap:
             write_results_mcap(analysis, tmp / "results.mcap")
+        if parquet:
+            write_estimates_parquet(
+                tmp / "estimates.parquet",
+                rec.time_s,
+                rec.p_r_m,
+                rec.f_N,
+                analysis.result.params,
+                progress=progress,
+            )
     return final

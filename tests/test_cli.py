@@ -64,9 +64,18 @@ def test_analyze_writes_interface_files(tmp_path: Path) -> None:
     assert report["parameters"]["Kv"] == 700.0
     assert len(report["detections"]) == 4
     assert set(report["detections"][0]) >= {"t_detected_s", "t_change_s"}
-    # segments start where the paper's detections placed the changes
+    # the refined segments start at the true changes (the paper's detections stay in report.json)
     starts = [float(s["t_start_s"]) for s in seg[1:]]
-    assert starts == [d["t_change_s"] for d in report["detections"]]
+    truth = np.loadtxt(
+        SAMPLE_LOG.with_name("weighing-machine.truth.csv"), delimiter=",", skiprows=1, usecols=0
+    )
+    assert np.max(np.abs(np.array(starts) - truth)) < 0.05
+    assert report["segmentation"]["method"] == "refined"
+    with_refinement = run("analyze", SAMPLE_LOG, "-o", tmp_path / "paper", "--param", "refine=false")
+    assert with_refinement.returncode == 0, with_refinement.stderr
+    with (tmp_path / "paper" / "weighing-machine" / "segments.csv").open() as fh:
+        paper_starts = [float(s["t_start_s"]) for s in list(csv.DictReader(fh))[1:]]
+    assert paper_starts == [d["t_change_s"] for d in report["detections"]]
 
 
 def test_estimates_csv_round_trips_the_numbers(tmp_path: Path) -> None:

@@ -13,9 +13,17 @@ from numpy.typing import NDArray
 
 from impercept.estimate.model import ELEMENT_NAMES
 from impercept.estimate.result import EstimationResult
+from impercept.segment.refine import Refinement
 from impercept.segment.table import Segment
 
-__all__ = ["estimates_csv", "report_json", "segments_csv"]
+__all__ = [
+    "ESTIMATE_COLUMNS",
+    "chunk_columns",
+    "estimate_columns",
+    "report_json",
+    "segments_csv",
+    "write_estimates_csv",
+]
 
 
 def _value_columns() -> list[str]:
@@ -58,26 +66,58 @@ def _elements_interleaved(theta: NDArray[np.float64], band: NDArray[np.float64])
     return out
 
 
-def _csv_text(header: Sequence[str], table: NDArray[np.float64]) -> str:
-    """Shortest round-trip text of every number; NaN as an empty field."""
-    lines = [",".join(header)]
-    lines += [",".join(map(repr, row)) for row in table.tolist()]
-    return "\n".join(lines).replace("nan", "") + "\n"
+def estimate_columns(result: EstimationResult) -> dict[str, NDArray[np.float64]]:
+    """estimates.csv's columns (ESTIMATE_COLUMNS) at the result's kept rows (``sample_rows``)."""
+    rows = result.sample_rows
+    return chunk_columns(
+        result.time_s[rows], result.p_r_m[rows], result.p_m[rows], result.f_N[rows], result.e[rows],
+        result.theta_I, result.band,
+    )  # fmt: skip
 
 
-def estimates_csv(result: EstimationResult) -> str:
-    """One row per sample: time, real and virtual position, force, e, every element and band."""
-    table = np.column_stack(
-        [
-            result.time_s,
-            result.p_r_m,
-            result.p_m,
-            result.f_N,
-            result.e,
-            _elements_interleaved(result.theta_I, result.band),
-        ]
-    )
-    return _csv_text(ESTIMATE_COLUMNS, table)
+def chunk_columns(
+    time_s: NDArray[np.float64],
+    p_r_m: NDArray[np.float64],
+    p_m: NDArray[np.float64],
+    f_N: NDArray[np.float64],
+    e: NDArray[np.float64],
+    theta_I: NDArray[np.float64],
+    band: NDArray[np.float64],
+) -> dict[str, NDArray[np.float64]]:
+    """The columns of estimates.csv from per-row arrays: (R,), (R, 3) x3, (R,), (R, 10, 3) x2."""
+    values = _elements_interleaved(theta_I, band)
+    cols: dict[str, NDArray[np.float64]] = {"time_s": time_s}
+    for prefix, arr in (("pr", p_r_m), ("p", p_m)):
+        for j, axis in enumerate("xyz"):
+            cols[f"{prefix}{axis}_m"] = arr[:, j]
+    for j, axis in enumerate("xyz"):
+        cols[f"f{axis}_N"] = f_N[:, j]
+    cols["e"] = e
+    for j, name in enumerate(_value_columns()):
+        cols[name] = values[:, j]
+    return cols
+
+
+CSV_BATCH_ROWS = 1 << 16
+
+
+def write_estimates_csv(result: EstimationResult, path: Path) -> None:
+    """estimates.csv: the shortest text that reads back as the same double, NaN as an empty field.
+
+    Written by Arrow's C++ CSV writer in batches of rows: several times faster than Python's
+    repr, which matters for long logs.
+    """
+    import pyarrow as pa  # noqa: PLC0415 - heavy; only when writing
+    import pyarrow.csv as pacsv  # noqa: PLC0415
+
+    cols = estimate_columns(result)
+    opts = pacsv.WriteOptions(include_header=False, batch_size=8192)
+    n = cols["time_s"].shape[0]
+    with path.open("wb") as fh:
+        fh.write((",".join(ESTIMATE_COLUMNS) + "\n").encode())
+        for lo in range(0, n, CSV_BATCH_ROWS):
+            part = {k: pa.array(v[lo : lo + CSV_BATCH_ROWS], from_pandas=True) for k, v in cols.items()}
+            pacsv.write_csv(pa.table(part), fh, opts)
 
 
 K_NAMES = [n for n in ELEMENT_NAMES if n.startswith("K_")]
@@ -175,6 +215,7 @@ def report_json(
     source: Path,
     details: dict[str, Any],
     provenance: Mapping[str, Any] | None = None,
+    refinement: Refinement | None = None,
 ) -> str:
     """Parameters, sample period, counts and the paper's on-line detections; ``provenance``
     (what produced the folder, for up-to-date checks) is kept as given under "provenance"."""
@@ -197,11 +238,28 @@ def report_json(
             {"t_detected_s": float(td), "t_change_s": float(tc), "k_detected": int(kd), "k_change": int(kc)}
             for td, tc, kd, kc in zip(det.t_detected_s, det.t_change_s, det.k_c, det.kappa, strict=True)
         ],
+        "segmentation": _segmentation_doc(result, refinement),
         "input": details,
     }
     if provenance is not None:
         doc["provenance"] = dict(provenance)
     return json.dumps(doc, indent=2, allow_nan=False) + "\n"
+
+
+def _segmentation_doc(result: EstimationResult, ref: Refinement | None) -> dict[str, Any]:
+    """How segments.csv was cut: the paper's on-line detections, or the offline refinement."""
+    if ref is None:
+        return {
+            "method": "online",
+            "note": "segments cut at each on-line change instant (params.refine = false)",
+        }
+    t = result.time_s
+    return {
+        "method": "refined",
+        "candidates_s": [float(t[k]) for k in ref.candidates],
+        "boundaries_s": [float(t[k]) for k in ref.boundaries],
+        "stiffness_contrast": [float(c) if math.isfinite(c) else None for c in ref.contrast],
+    }
 
 
 def _version() -> str:

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from impercept.errors import InputError
 from impercept.estimate.model import ELEMENT_NAMES
@@ -31,19 +32,40 @@ def _not_results(folder: Path) -> InputError:
     )
 
 
+def _read_estimates(path: Path) -> tuple[list[str], NDArray[np.float64]]:
+    """Header and (R, C) table of estimates.csv, empty fields as NaN (Arrow's C++ reader: an
+    hour of 100 Hz estimates reads in about a second)."""
+    import pyarrow as pa  # noqa: PLC0415 - heavy; only when reading results back
+    import pyarrow.csv as pacsv  # noqa: PLC0415
+
+    try:
+        table = pacsv.read_csv(path, convert_options=pacsv.ConvertOptions(strings_can_be_null=True))
+    except pa.ArrowInvalid as exc:
+        raise ValueError(str(exc).splitlines()[0]) from None
+    header = [str(n) for n in table.column_names]
+    cols = []
+    for name in header:
+        column = table.column(name)
+        if not (
+            pa.types.is_floating(column.type)
+            or pa.types.is_integer(column.type)
+            or pa.types.is_null(column.type)
+        ):
+            raise ValueError(f"{path.name}: column {name!r} is not numeric")
+        cols.append(np.asarray(column.to_numpy(zero_copy_only=False), dtype=np.float64))
+    n = table.num_rows
+    return header, (np.column_stack(cols) if cols else np.zeros((n, 0)))
+
+
 def load_figure_data(folder: Path) -> FigureData:
     """FigureData of a results folder written by ``impercept analyze``."""
     if not folder.is_dir() or not all((folder / n).is_file() for n in REQUIRED):
         raise _not_results(folder)
     try:
         report: dict[str, Any] = json.loads((folder / "report.json").read_text(encoding="utf-8"))
-        with (folder / "estimates.csv").open(encoding="utf-8") as fh:
-            header = fh.readline().strip().split(",")
-        table = np.genfromtxt(folder / "estimates.csv", delimiter=",", skip_header=1, dtype=np.float64)
+        header, table = _read_estimates(folder / "estimates.csv")
     except (OSError, ValueError) as exc:
         raise InputError(f"{folder}: cannot read the results: {exc}") from None
-    if table.ndim != 2 or table.shape[1] != len(header):
-        raise InputError(f"{folder / 'estimates.csv'}: {len(header)} columns in the header, rows disagree")
     col = {name: i for i, name in enumerate(header)}
     missing = [n for n in ("time_s", "prx_m", "fx_N", "e", *ELEMENT_NAMES) if n not in col]
     if missing:

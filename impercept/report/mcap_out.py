@@ -78,18 +78,19 @@ def write_results_mcap(analysis: Analysis, path: Path) -> Path:
         ):
             sid = w.register_schema(name=title, encoding="jsonschema", data=schema)
             ids[topic] = w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
-        values = {n: res.element(n) for n in ELEMENT_NAMES}
-        for k, t in enumerate(res.time_s.tolist()):
+        values = {n: res.element(n) for n in ELEMENT_NAMES}  # at the kept rows (every N-th sample)
+        rows = res.sample_rows
+        for j, (k, t) in enumerate(zip(rows.tolist(), res.time_s[rows].tolist(), strict=True)):
             msg: dict[str, Any] = {"time_s": t, "e": _num(float(res.e[k])), "valid": bool(res.valid[k])}
             for n, (val, band) in values.items():
-                msg[n] = _num(float(val[k]))
-                msg[f"{n}_band"] = _num(float(band[k]))
+                msg[n] = _num(float(val[j]))
+                msg[f"{n}_band"] = _num(float(band[j]))
             w.add_message(
                 ids["/impercept/estimate"],
                 log_time=ns(t),
                 publish_time=ns(t),
                 data=json.dumps(msg).encode(),
-                sequence=k,
+                sequence=j,
             )
         det = res.detections
         for i, (td, tc) in enumerate(zip(det.t_detected_s.tolist(), det.t_change_s.tolist(), strict=True)):
