@@ -239,7 +239,9 @@ def _impercept() -> str:
 
 
 def _has_every() -> bool:
-    out = subprocess.run([_impercept(), "analyze", "--help"], capture_output=True, text=True, cwd=ROOT)
+    out = subprocess.run(
+        [_impercept(), "analyze", "--help"], capture_output=True, text=True, cwd=ROOT, check=False
+    )
     return "--every" in out.stdout
 
 

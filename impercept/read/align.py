@@ -12,7 +12,10 @@ from numpy.typing import NDArray
 from impercept.errors import InputError
 from impercept.read.records import Streams
 
-__all__ = ["align_streams", "streams_from_topics"]
+__all__ = ["StampedData", "align_streams", "streams_from_topics"]
+
+StampedData = tuple[Sequence[int] | NDArray[np.int64], Sequence[Sequence[float]] | NDArray[np.float64]]
+"""One topic's stamps [ns] and values (x, y, z): lists, or arrays (N,) int64 and (N, 3) float64."""
 
 
 def align_streams(
@@ -47,38 +50,47 @@ def align_streams(
 def streams_from_topics(
     path: Path,
     force_topic: str,
-    force: tuple[Sequence[int], Sequence[Sequence[float]]],
+    force: StampedData,
     pos_topic: str,
-    pos: tuple[Sequence[int], Sequence[Sequence[float]]],
+    pos: StampedData,
     *,
     force_sign: float,
     q_unit: str,
     details: dict[str, Any],
     force_frame: str = "base",
+    in_place: bool = False,
 ) -> Streams:
-    """Streams from two topics' (stamps ns, values) lists: sorted, counted in seconds from the
-    first sample (the origin kept in ns), aligned onto one time axis."""
+    """Streams from two topics' (stamps ns, values) lists or arrays ((N,) int64, (N, 3)):
+    sorted, counted in seconds from the first sample (the origin kept in ns), aligned onto one
+    time axis. ``in_place``: the force values are an array the caller hands over, scaled by
+    ``force_sign`` where they are (no copy of an hour's samples)."""
     arrays = {}
     for topic, (stamps, values) in ((force_topic, force), (pos_topic, pos)):
         if len(values) < 2:
             raise InputError(f"{path}: topic {topic!r} has {len(values)} messages; need a stream of them")
         ns = np.asarray(stamps, dtype=np.int64)
-        order = np.argsort(ns, kind="stable")
-        arrays[topic] = (ns[order], np.asarray(values, dtype=np.float64)[order])
+        vals = np.asarray(values, dtype=np.float64)
+        if np.any(ns[1:] < ns[:-1]):  # sorted already, as nearly always: no copies
+            order = np.argsort(ns, kind="stable")
+            ns, vals = ns[order], vals[order]
+        arrays[topic] = (ns, vals)
     origin = int(min(arrays[force_topic][0][0], arrays[pos_topic][0][0]))
     times = {}
     for topic, (ns, _vals) in arrays.items():
-        t = (ns - origin) / 1e9  # correctly rounded, unlike * 1e-9
-        dup = np.flatnonzero(np.diff(t) <= 0)
+        t = np.empty(ns.shape[0], dtype=np.float64)
+        np.subtract(ns, origin, out=t, casting="unsafe")  # exact in int64, then rounded once
+        np.divide(t, 1e9, out=t)  # as (ns - origin) / 1e9: correctly rounded, unlike * 1e-9
+        dup = np.flatnonzero(t[1:] <= t[:-1])
         if dup.size:
             raise InputError(f"{path}: topic {topic!r}, message {int(dup[0]) + 2}: time stamp repeats")
         times[topic] = t
+    f_values = arrays[force_topic][1]
+    if in_place and f_values.flags.writeable:
+        f_values *= force_sign
+    else:
+        f_values = force_sign * f_values
     t, p, f, idx = align_streams(
-        times[pos_topic],
-        arrays[pos_topic][1],
-        times[force_topic],
-        force_sign * arrays[force_topic][1],
-        str(path),
+        times[pos_topic], arrays[pos_topic][1], times[force_topic], f_values, str(path)
     )
     return Streams(
         source=path,

@@ -17,6 +17,7 @@ own error.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Mapping
 from typing import Any
 
@@ -44,6 +45,7 @@ _KINDS = {
 }
 
 OK, BAD = 0, 1
+_HOST_BIG = sys.byteorder == "big"
 
 
 def fast_kind(ros: str, field: tuple[str, ...], joint_names: Any) -> int | None:
@@ -105,111 +107,95 @@ def decode_messages(
     ok (N,): False where the kernel could not decode a message (values NaN, stamp 0 there).
     """
     n = starts.shape[0]
-    stamps = np.zeros(n, dtype=np.int64)
-    values = np.full((n, 3), np.nan, dtype=np.float64)
-    status = np.zeros(n, dtype=np.int8)
+    stamps = np.empty(n, dtype=np.int64)
+    values = np.empty((n, 3), dtype=np.float64)
+    status = np.empty(n, dtype=np.int8)
     if n:
         _kernel(buf, starts, ends, kind, ros1, stamps, values, status)
     return stamps, values, status == OK
 
 
-@numba.njit(cache=True, nogil=True)  # type: ignore[misc]
-def _word(buf: Any, at: int, size: int, big: bool) -> Any:
-    """The unsigned integer of ``size`` bytes at ``buf[at]``, as uint64."""
-    v = np.uint64(0)
-    eight = np.uint64(8)
+@numba.njit(cache=True, nogil=True, inline="always")
+def _u32(buf: Any, at: int, big: bool) -> int:
+    """The uint32 at ``buf[at]`` (big- or little-endian), as int64."""
+    b0, b1, b2, b3 = int(buf[at]), int(buf[at + 1]), int(buf[at + 2]), int(buf[at + 3])
     if big:
-        for i in range(size):
-            v = (v << eight) | np.uint64(buf[at + i])
-    else:
-        for i in range(size - 1, -1, -1):
-            v = (v << eight) | np.uint64(buf[at + i])
-    return v
+        return (b0 << 24) | (b1 << 16) | (b2 << 8) | b3
+    return (b3 << 24) | (b2 << 16) | (b1 << 8) | b0
 
 
-@numba.njit(cache=True, nogil=True)  # type: ignore[misc]
-def _uint(buf: Any, at: int, size: int, big: bool) -> int:
-    """A 4-byte (or shorter) unsigned integer as int64."""
-    return np.int64(_word(buf, at, size, big))
-
-
-@numba.njit(cache=True, nogil=True)  # type: ignore[misc]
-def _kernel(  # noqa: C901, PLR0912, PLR0915 - one walk through the message
+@numba.njit(cache=True, nogil=True)
+def _kernel(  # noqa: C901, PLR0912, PLR0915 - one walk through each message, in one function for speed
     buf: Any, starts: Any, ends: Any, kind: int, ros1: bool, stamps: Any, values: Any, status: Any
 ) -> None:
     word = np.zeros(1, dtype=np.uint64)
-    as_float = word.view(np.float64)
-    as_int = word.view(np.int64)
+    raw, as_float, as_int = word.view(np.uint8), word.view(np.float64), word.view(np.int64)
     for m in range(starts.shape[0]):
         s, e = starts[m], ends[m]
-        big = False
-        if ros1:
-            base = s
-            pos = s
-            if e - pos < 16:
-                status[m] = BAD
-                continue
-            pos += 4  # seq
-            sec = _uint(buf, pos, 4, False)
-            nsec = _uint(buf, pos + 4, 4, False)
+        ok = False
+        for _once in range(1):  # break = give up on this message
+            big = False
+            if ros1:
+                base = s
+                if e - s < 16:
+                    break
+                pos = s + 4  # seq
+                sec = _u32(buf, pos, False)
+                nsec = _u32(buf, pos + 4, False)
+            else:
+                if e - s < 16 or buf[s] != 0 or buf[s + 1] > 1:
+                    break
+                big = buf[s + 1] == 0
+                base = s + 4
+                pos = base
+                sec = _u32(buf, pos, big)
+                if sec >= 2**31:
+                    sec -= 2**32  # int32
+                nsec = _u32(buf, pos + 4, big)
             pos += 8
-        else:
-            if e - s < 4 or buf[s] != 0 or buf[s + 1] > 1:
-                status[m] = BAD
-                continue
-            big = buf[s + 1] == 0
-            base = s + 4
-            pos = base
-            if e - pos < 12:
-                status[m] = BAD
-                continue
-            sec = _uint(buf, pos, 4, big)
-            if sec >= 2**31:
-                sec -= 2**32  # int32
-            nsec = _uint(buf, pos + 4, 4, big)
-            pos += 8
-        # frame_id
-        slen = _uint(buf, pos, 4, big)
-        pos += 4 + slen
-        if pos > e:
-            status[m] = BAD
-            continue
-        stamps[m] = sec * 1_000_000_000 + nsec
-        if kind == KIND_JOINTS:
-            # string[] name
-            if not ros1:
-                pos += (4 - (pos - base) % 4) % 4
-            if pos + 4 > e:
-                status[m] = BAD
-                continue
-            count = _uint(buf, pos, 4, big)
-            pos += 4
-            bad = False
-            for _ in range(count):
+            pos += 4 + _u32(buf, pos, big)  # frame_id
+            if pos > e:
+                break
+            stamps[m] = sec * 1_000_000_000 + nsec
+            if kind == KIND_JOINTS:  # string[] name
                 if not ros1:
                     pos += (4 - (pos - base) % 4) % 4
                 if pos + 4 > e:
-                    bad = True
                     break
-                pos += 4 + _uint(buf, pos, 4, big)
-            if bad or pos > e:
-                status[m] = BAD
-                continue
-        if kind != KIND_VECTOR:
+                count = _u32(buf, pos, big)
+                pos += 4
+                for _ in range(count):
+                    if not ros1:
+                        pos += (4 - (pos - base) % 4) % 4
+                    if pos + 4 > e:
+                        break
+                    pos += 4 + _u32(buf, pos, big)
+                if pos > e:
+                    break
+            if kind != KIND_VECTOR:  # the sequence's length: exactly three
+                if not ros1:
+                    pos += (4 - (pos - base) % 4) % 4
+                if pos + 4 > e or _u32(buf, pos, big) != 3:
+                    break
+                pos += 4
             if not ros1:
-                pos += (4 - (pos - base) % 4) % 4
-            if pos + 4 > e or _uint(buf, pos, 4, big) != 3:
-                status[m] = BAD
-                continue
-            pos += 4
-        if not ros1:
-            pos += (8 - (pos - base) % 8) % 8
-        if pos + 24 > e:
-            status[m] = BAD
-            continue
-        for a in range(3):
-            word[0] = _word(buf, pos + 8 * a, 8, big)
-            if kind == KIND_COUNTS:
-                values[m, a] = float(as_int[0])
-            else:
-                values[m, a] = as_float[0]
+                pos += (8 - (pos - base) % 8) % 8
+            if pos + 24 > e:
+                break
+            swap = big != _HOST_BIG
+            for a in range(3):
+                at = pos + 8 * a
+                if swap:
+                    for i in range(8):
+                        raw[i] = buf[at + 7 - i]
+                else:
+                    for i in range(8):
+                        raw[i] = buf[at + i]
+                values[m, a] = float(as_int[0]) if kind == KIND_COUNTS else as_float[0]
+            ok = True
+        status[m] = OK if ok else BAD
+        if not ok:
+            stamps[m] = 0
+            values[m, 0] = np.nan
+            values[m, 1] = np.nan
+            values[m, 2] = np.nan

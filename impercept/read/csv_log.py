@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import io
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -35,6 +37,23 @@ class CsvReader:
 
     def read(self, path: Path, config: Mapping[str, Any]) -> Streams:
         layout = CsvLayout.from_config(config.get("csv", {}))
+        quick = _plain_header(path, layout)
+        parsed = None
+        if quick is not None:
+            header_line, body_at = quick
+            header = [h.strip() for h in next(csv.reader([header_line], delimiter=layout.delimiter))]
+            cols, q_unit = self._columns(path, layout.rename(header))
+            parsed = _parse_plain(path, body_at, cols, layout)
+        if parsed is None:  # anything unusual: the line-by-line reading, which says what is wrong
+            header, cols, q_unit, parsed = self._read_lines(path, layout)
+        data, line_no = parsed
+        return self._streams(
+            path, config, layout, header, cols, q_unit, layout.to_si(data, q_unit, copy=False), line_no
+        )
+
+    def _read_lines(
+        self, path: Path, layout: CsvLayout
+    ) -> tuple[list[str], list[int], str, tuple[NDArray[np.float64], NDArray[np.int64]]]:
         try:
             text = path.read_text(encoding="utf-8-sig")
         except UnicodeDecodeError as exc:
@@ -49,10 +68,21 @@ class CsvReader:
             )
         header = [h.strip() for h in next(csv.reader([lines[0]], delimiter=layout.delimiter))]
         cols, q_unit = self._columns(path, layout.rename(header))
-        data, line_no = _parse_numbers(path, lines, header, cols, layout)
-        data = layout.to_si(data, q_unit)
+        return header, cols, q_unit, _parse_numbers(path, lines, header, cols, layout)
+
+    def _streams(
+        self,
+        path: Path,
+        config: Mapping[str, Any],
+        layout: CsvLayout,
+        header: Sequence[str],
+        cols: Sequence[int],
+        q_unit: str,
+        data: NDArray[np.float64],
+        line_no: NDArray[np.int64],
+    ) -> Streams:
         t = data[:, 0]
-        back = np.flatnonzero(np.diff(t) <= 0)
+        back = np.flatnonzero(t[1:] <= t[:-1])
         if back.size:
             i = int(back[0])
             verb = "repeats" if t[i + 1] == t[i] else "goes backwards"
@@ -104,6 +134,103 @@ class CsvReader:
             f"{path}: no position columns: expected x_m,y_m,z_m (base frame), enc1,enc2,enc3 (encoder "
             f"counts) or q1_rad,q2_rad,q3_rad; found {found}"
         )
+
+
+_BLOCK = 1 << 24
+"""Bytes read at a time when checking a file's lines."""
+
+
+def _plain_header(path: Path, layout: CsvLayout) -> tuple[str, int] | None:
+    """The header line and the byte offset of the first data line, where the lines up to the
+    header are plain UTF-8 text ending in newlines; None otherwise (or when unreadable)."""
+    try:
+        with path.open("rb") as fh:
+            lines = [fh.readline() for _ in range(layout.header_line)]
+            at = fh.tell()
+    except OSError:
+        return None
+    try:
+        texts = [line.decode("utf-8-sig" if i == 0 else "utf-8") for i, line in enumerate(lines)]
+    except UnicodeDecodeError:
+        return None
+    if any(_unusual(line.encode()) for line in texts) or not texts[-1].strip():
+        return None
+    return texts[-1].rstrip("\r\n"), at
+
+
+def _unusual(raw: bytes) -> bool:
+    """Bytes that str.splitlines breaks lines at (besides \\n and \\r\\n) or that numpy and the
+    csv module read differently: then the line-by-line path decides."""
+    stripped = raw[:-2] if raw.endswith(b"\r\n") else raw[:-1] if raw.endswith(b"\n") else raw
+    return any(
+        b in stripped
+        for b in (
+            b"\r",
+            b"\n",
+            b"\x0b",
+            b"\x0c",
+            b"\x1c",
+            b"\x1d",
+            b"\x1e",
+            b"\xc2\x85",
+            b"\xe2\x80\xa8",
+            b"\xe2\x80\xa9",
+        )
+    )
+
+
+@numba.njit(cache=True, nogil=True)
+def _count_lines(buf: NDArray[np.uint8], prev: int) -> tuple[int, bool, int]:
+    """Newlines in ``buf`` (a block of the file; ``prev`` the byte before it, 10 at the start of
+    the data), whether any line is empty or holds a byte that splitlines breaks at or a lone
+    carriage return, and the block's last byte."""
+    n = 0
+    odd = False
+    for i in range(buf.shape[0]):
+        c = buf[i]
+        if c == 10:
+            if prev == 10 or (prev == 13 and i >= 2 and buf[i - 2] == 10):
+                odd = True
+            n += 1
+        elif prev == 13:
+            odd = True  # a carriage return not followed by a newline
+        if c == 11 or c == 12 or c == 28 or c == 29 or c == 30 or c == 0x85 or c == 0xE2:  # noqa: PLR1714
+            odd = True  # (0x85 and 0xE2 may be harmless UTF-8; the careful path decides)
+        prev = c
+    return n, odd, prev
+
+
+def _parse_plain(
+    path: Path, body_at: int, cols: Sequence[int], layout: CsvLayout
+) -> tuple[NDArray[np.float64], NDArray[np.int64]] | None:
+    """(N, 7) numbers of the chosen columns and the line numbers (N,), parsed by numpy straight
+    from the file, where every data line is plain; None where anything needs the careful path
+    (an empty or unusual line, a field numpy cannot parse, a non-finite number)."""
+    lines, odd, last = 0, False, 10
+    try:
+        with path.open("rb") as fh:
+            fh.seek(body_at)
+            while block := fh.read(_BLOCK):
+                n, odd_here, last = _count_lines(np.frombuffer(block, dtype=np.uint8), last)
+                lines += n
+                odd = odd or odd_here
+                if odd:
+                    return None
+            if last != 10:
+                lines += 1  # the last line has no newline
+            if last == 13:
+                return None
+            fh.seek(body_at)
+            text = io.TextIOWrapper(fh, encoding="utf-8", newline=None)
+            data = np.loadtxt(
+                text, delimiter=layout.delimiter, usecols=cols, ndmin=2, dtype=np.float64, comments=None
+            )
+    except (ValueError, OSError):  # UnicodeDecodeError is a ValueError
+        return None
+    if lines == 0 or data.shape[0] != lines or not np.isfinite(data).all():
+        return None
+    first = layout.header_line + 1
+    return data, np.arange(first, first + lines, dtype=np.int64)
 
 
 def _parse_numbers(
@@ -241,21 +368,29 @@ class CsvLayout:
         theirs = {v.strip().lower(): k for k, v in self.columns.items()}
         return [theirs.get(h.lower(), h) for h in header]
 
-    def to_si(self, data: NDArray[np.float64], q_unit: str) -> NDArray[np.float64]:
-        """(time, 3 positions, 3 forces) in the file's units -> s, m (or rad, counts), N, scaled."""
-        out = data.copy()
-        out[:, 0] *= _TIME_UNITS[self.units.get("time", "s")]
-        if q_unit:
-            out[:, 1:4] *= _JOINT_UNITS[self.units.get("joints", q_unit)]
-        else:
-            out[:, 1:4] *= _POSITION_UNITS[self.units.get("position", "m")]
-        out[:, 4:7] *= _FORCE_UNITS[self.units.get("force", "N")]
+    def to_si(self, data: NDArray[np.float64], q_unit: str, *, copy: bool = True) -> NDArray[np.float64]:
+        """(time, 3 positions, 3 forces) (N, 7) in the file's units -> s, m (or rad, counts), N,
+        scaled; in place where ``copy`` is False. Factors of 1 are skipped (x * 1.0 is x)."""
+        out = data.copy() if copy else data
+        pos_unit = _JOINT_UNITS[self.units.get("joints", q_unit)] if q_unit else None
+        factors = [
+            (slice(0, 1), _TIME_UNITS[self.units.get("time", "s")]),
+            (
+                slice(1, 4),
+                pos_unit if pos_unit is not None else _POSITION_UNITS[self.units.get("position", "m")],
+            ),
+            (slice(4, 7), _FORCE_UNITS[self.units.get("force", "N")]),
+        ]
+        for cols, factor in factors:
+            if factor != 1.0:
+                out[:, cols] *= factor
         names = ["time_s", "x_m", "y_m", "z_m", "fx_N", "fy_N", "fz_N"]
         joint_names = {"counts": ["enc1", "enc2", "enc3"], "rad": ["q1_rad", "q2_rad", "q3_rad"]}.get(q_unit)
         if joint_names:
             names[1:4] = joint_names
         for i, name in enumerate(names):
-            out[:, i] *= self.scale.get(name, 1.0)
+            if self.scale.get(name, 1.0) != 1.0:
+                out[:, i] *= self.scale[name]
         return out
 
     def describe(self) -> dict[str, Any]:

@@ -7,8 +7,6 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from impercept.errors import ImperceptError, InputError
 from impercept.read.base import find_reader
 from impercept.read.mcap_scan import ChannelScan

@@ -25,7 +25,7 @@ from impercept.errors import InputError
 from impercept.read.align import streams_from_topics
 from impercept.read.base import register_reader
 from impercept.read.conventions import force_frame
-from impercept.read.mcap_scan import MAGIC, ChannelScan, Decoder, scan
+from impercept.read.mcap_scan import MAGIC, ChannelScan, Decoder, McapScan, scan
 from impercept.read.records import Streams
 from impercept.read.ros_json import FORCE_TYPES, POSITION_TYPES, field_path, ros_type, stamp_ns, vector
 from impercept.read.rosbag_log import RosbagReader, attr_path, message_stamp_ns
@@ -61,32 +61,7 @@ class McapReader:
             if "json" not in encodings and "cdr" in encodings:
                 return RosbagReader().read(path, {"ros": cfg, **config})  # ROS 2, through rosbags
         errors: dict[str, InputError] = {}
-
-        def decoder_for(info: ChannelScan) -> Decoder | None:
-            if info.encoding != "json":
-                return None
-            if info.ros in FORCE_TYPES:
-                role = "force"
-            elif info.ros in POSITION_TYPES:
-                role = "position"
-            else:
-                return None  # _choose refuses it, whatever the config says
-            return _json_decoder(path, info, field_path(info.ros, cfg, role), time_source, errors)
-
-        try:
-            result = scan(path, decoder_for)
-        except OSError as exc:
-            raise InputError(f"{path}: cannot read: {exc.strerror}") from None
-        warnings = []
-        if result.damage is not None:
-            if result.messages == 0:
-                raise InputError(
-                    f"{path}: not a readable MCAP file: it breaks off before any message ({result.damage.why})"
-                ) from None
-            warnings.append(
-                f"{path}: the file is damaged at byte {result.damage.offset} ({result.damage.why}) "
-                f"after {result.messages} messages"
-            )
+        result, warnings = _scan_json(path, cfg, time_source, errors)
         topics = result.topics()  # all of them: a summary may lack some
         force_topic = self._choose(path, topics, cfg.get("force_topic"), FORCE_TYPES, "force")
         pos_topic = self._choose(path, topics, cfg.get("position_topic"), POSITION_TYPES, "position")
@@ -103,6 +78,7 @@ class McapReader:
             data[pos_topic],
             force_sign=force_sign,
             q_unit="",
+            in_place=True,  # the scan's own arrays
             details={
                 "reader": self.name,
                 "force_topic": force_topic,
@@ -225,6 +201,37 @@ def _topics(summary: Any) -> dict[str, tuple[str, str]]:
         )
         for ch in summary.channels.values()
     }
+
+
+def _scan_json(
+    path: Path, cfg: Mapping[str, Any], time_source: str, errors: dict[str, InputError]
+) -> tuple[McapScan, list[str]]:
+    """One pass, decoding every JSON channel of a force or position type; and the warning where
+    the file breaks off after some messages (InputError where it does before any)."""
+
+    def decoder_for(info: ChannelScan) -> Decoder | None:
+        if info.encoding != "json":
+            return None
+        if info.ros in FORCE_TYPES:
+            role = "force"
+        elif info.ros in POSITION_TYPES:
+            role = "position"
+        else:
+            return None  # _choose refuses it, whatever the config says
+        return _json_decoder(path, info, field_path(info.ros, cfg, role), time_source, errors)
+
+    try:
+        result = scan(path, decoder_for)
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read: {exc.strerror}") from None
+    damage = result.damage
+    if damage is None:
+        return result, []
+    if result.messages == 0:
+        raise InputError(f"{path}: not a readable MCAP file: it breaks off before any message ({damage.why})")
+    return result, [
+        f"{path}: the file is damaged at byte {damage.offset} ({damage.why}) after {result.messages} messages"
+    ]
 
 
 def _json_decoder(

@@ -5,7 +5,7 @@ found by a numba kernel, so that a batch of messages reaches the caller as array
 log time, start and end of each message's data in one byte buffer), never as one Python object
 per message. Schema and Channel records (top level or inside chunks) are parsed with the mcap
 package's record classes. Reading stops at DataEnd or the Footer; the summary and the indexes are
-not needed. Where the file is truncated or damaged, :class:`McapDamage` says where, and the
+not needed. Where the file is truncated or damaged, :class:`DamagedMcapError` says where, and the
 batches before it have been delivered.
 """
 
@@ -25,11 +25,13 @@ from mcap.data_stream import ReadDataStream
 from mcap.records import Channel, Schema
 from numpy.typing import NDArray
 
+from impercept.read.buffers import StampedValues
+
 __all__ = [
     "MAGIC",
     "ChannelScan",
+    "DamagedMcapError",
     "Decoder",
-    "McapDamage",
     "McapScan",
     "MessageBatch",
     "iter_batches",
@@ -42,7 +44,7 @@ _TOP_LEVEL_BATCH = 4096
 """Messages outside chunks are handed on in batches of this many."""
 
 
-class McapDamage(Exception):
+class DamagedMcapError(Exception):
     """The file breaks off or is damaged at byte ``offset``; ``why`` says how."""
 
     def __init__(self, offset: int, why: str) -> None:
@@ -69,15 +71,15 @@ class MessageBatch:
     channels: dict[int, Channel]
 
 
-@numba.njit(cache=True, nogil=True)  # type: ignore[misc]
+@numba.njit(cache=True, nogil=True, inline="always")
 def _u(buf: NDArray[np.uint8], at: int, size: int) -> int:
     v = np.uint64(0)
     for i in range(size - 1, -1, -1):
         v = (v << np.uint64(8)) | np.uint64(buf[at + i])
-    return np.int64(v)
+    return int(v)
 
 
-@numba.njit(cache=True, nogil=True)  # type: ignore[misc]
+@numba.njit(cache=True, nogil=True)
 def _walk(
     buf: NDArray[np.uint8], msg_out: NDArray[np.int64], other_out: NDArray[np.int64]
 ) -> tuple[int, int, int]:
@@ -121,7 +123,7 @@ def _decompress(compression: str, data: bytes, size: int) -> bytes:
 
         return zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
     if compression == "lz4":
-        import lz4.frame  # noqa: PLC0415 - a dependency of mcap, only needed for lz4 chunks
+        import lz4.frame  # type: ignore[import-untyped]  # noqa: PLC0415 - mcap's, for lz4 chunks
 
         out: bytes = lz4.frame.decompress(data)
         return out
@@ -159,95 +161,133 @@ def _parse(op: int, body: bytes, schemas: dict[int, Schema], channels: dict[int,
 def _read_exact(fh: BinaryIO, size: int, offset: int) -> bytes:
     data = fh.read(size)
     if len(data) != size:
-        raise McapDamage(offset, f"the file ends inside a record ({len(data)} of {size} bytes)")
+        raise DamagedMcapError(offset, f"the file ends inside a record ({len(data)} of {size} bytes)")
     return data
+
+
+class _Records:
+    """The state of one pass: Schema and Channel records so far, and top-level messages waiting
+    to be handed on as a batch."""
+
+    def __init__(self) -> None:
+        self.schemas: dict[int, Schema] = {}
+        self.channels: dict[int, Channel] = {}
+        self.pending: list[tuple[int, int, bytes]] = []
+
+    def flush(self) -> MessageBatch:
+        """The waiting top-level messages as one batch (possibly empty)."""
+        p = self.pending
+        chan = np.fromiter((m[0] for m in p), dtype=np.int64, count=len(p))
+        log = np.fromiter((m[1] for m in p), dtype=np.int64, count=len(p))
+        lengths = np.fromiter((len(m[2]) for m in p), dtype=np.int64, count=len(p))
+        end = np.cumsum(lengths)
+        data = np.frombuffer(b"".join(m[2] for m in p), dtype=np.uint8)
+        self.pending = []
+        return MessageBatch(data, chan, log, end - lengths, end, self.schemas, self.channels)
+
+    def message(self, body: bytes, offset: int) -> None:
+        """A top-level Message record's body, kept for the next batch."""
+        if len(body) < 22:
+            raise DamagedMcapError(offset, "message record too short")
+        chan, _seq, log_ns, _pub = struct.unpack_from("<HIQQ", body)
+        self.pending.append((chan, log_ns, body[22:]))
+
+    def parse(self, op: int, body: bytes, offset: int) -> None:
+        """A Schema or Channel record's body."""
+        try:
+            _parse(op, body, self.schemas, self.channels)
+        except Exception as exc:
+            raise DamagedMcapError(offset, f"{type(exc).__name__}: {exc}") from None
+
+    def chunk(self, body: bytes, offset: int) -> MessageBatch:
+        """The messages of a Chunk record's body (its Schema and Channel records parsed)."""
+        try:
+            records = np.frombuffer(_chunk_records(body), dtype=np.uint8)
+        except Exception as exc:
+            raise DamagedMcapError(offset, f"{type(exc).__name__}: {exc}") from None
+        most = records.shape[0] // 9 + 1
+        msgs = np.empty((min(most, records.shape[0] // 31 + 1), 4), dtype=np.int64)
+        others = np.empty((most, 3), dtype=np.int64)
+        nm, no, bad = _walk(records, msgs, others)
+        for op_in, b0, b1 in others[:no].tolist():
+            if op_in in (_SCHEMA, _CHANNEL):
+                self.parse(op_in, records[b0:b1].tobytes(), offset)
+        if bad >= 0:
+            raise DamagedMcapError(offset, "a record inside a chunk runs past the chunk")
+        m = msgs[:nm]
+        return MessageBatch(
+            records,
+            m[:, 0].copy(),
+            m[:, 1].copy(),
+            m[:, 2].copy(),
+            m[:, 3].copy(),
+            self.schemas,
+            self.channels,
+        )
+
+
+def _next_record(fh: BinaryIO, size: int) -> tuple[int, int, bytes | None]:
+    """(offset, opcode, body) of the next record; body None for records this pass skips,
+    opcode 0 at DataEnd or the Footer."""
+    offset = fh.tell()
+    head = fh.read(9)
+    if len(head) == 0:
+        raise DamagedMcapError(offset, "the file ends without a footer")
+    if len(head) != 9:
+        raise DamagedMcapError(offset, "the file ends inside a record header")
+    op, length = head[0], struct.unpack_from("<Q", head, 1)[0]
+    if op in (_DATA_END, _FOOTER):
+        return offset, 0, None
+    if op == 0 or offset + 9 + length > size:
+        raise DamagedMcapError(
+            offset, f"a record (opcode {op:#04x}) of {length} bytes runs past the end of the file"
+        )
+    if op not in (_SCHEMA, _CHANNEL, _MESSAGE, _CHUNK, _HEADER):
+        fh.seek(length, io.SEEK_CUR)
+        return offset, op, None
+    return offset, op, _read_exact(fh, length, offset)
+
+
+def _start(fh: BinaryIO) -> int:
+    """The file's size, after its magic (DamagedMcapError without)."""
+    if fh.read(len(MAGIC)) != MAGIC:
+        raise DamagedMcapError(0, "no MCAP magic at the start")
+    return os.fstat(fh.fileno()).st_size
 
 
 def iter_batches(path: Path) -> Iterator[MessageBatch]:
     """The file's messages, batch by batch (one per chunk), in file order.
 
     The last batch may be empty: it carries the channels announced after the last message.
-    Raises McapDamage where the data break off (after yielding every complete batch before; a
+    Raises DamagedMcapError where the data break off (after yielding every complete batch before; a
     file without DataEnd or Footer is cut off), OSError where the file cannot be opened.
     """
-    schemas: dict[int, Schema] = {}
-    channels: dict[int, Channel] = {}
-    pending: list[tuple[int, int, bytes]] = []
-
-    def flush() -> MessageBatch:
-        chan = np.fromiter((p[0] for p in pending), dtype=np.int64, count=len(pending))
-        log = np.fromiter((p[1] for p in pending), dtype=np.int64, count=len(pending))
-        lengths = np.fromiter((len(p[2]) for p in pending), dtype=np.int64, count=len(pending))
-        end = np.cumsum(lengths)
-        data = np.frombuffer(b"".join(p[2] for p in pending), dtype=np.uint8)
-        pending.clear()
-        return MessageBatch(data, chan, log, end - lengths, end, schemas, channels)
-
+    state = _Records()
     with path.open("rb") as fh:
         try:
-            size = os.fstat(fh.fileno()).st_size
-            if fh.read(len(MAGIC)) != MAGIC:
-                raise McapDamage(0, "no MCAP magic at the start")
+            size = _start(fh)
             while True:
-                offset = fh.tell()
-                head = fh.read(9)
-                if len(head) == 0:
-                    raise McapDamage(offset, "the file ends without a footer")
-                if len(head) != 9:
-                    raise McapDamage(offset, "the file ends inside a record header")
-                op, length = head[0], struct.unpack_from("<Q", head, 1)[0]
-                if op in (_DATA_END, _FOOTER):
+                offset, op, body = _next_record(fh, size)
+                if op == 0:
                     break
-                if op == 0 or offset + 9 + length > size:
-                    raise McapDamage(
-                        offset, f"a record (opcode {op:#04x}) of {length} bytes runs past the end of the file"
-                    )
-                if op not in (_SCHEMA, _CHANNEL, _MESSAGE, _CHUNK, _HEADER):
-                    fh.seek(length, io.SEEK_CUR)
+                if body is None:
                     continue
-                body = _read_exact(fh, length, offset)
                 if op == _MESSAGE:
-                    if length < 22:
-                        raise McapDamage(offset, "message record too short")
-                    chan, _seq, log_ns, _pub = struct.unpack_from("<HIQQ", body)
-                    pending.append((chan, log_ns, body[22:]))
-                    if len(pending) >= _TOP_LEVEL_BATCH:
-                        yield flush()
+                    state.message(body, offset)
+                    if len(state.pending) >= _TOP_LEVEL_BATCH:
+                        yield state.flush()
                     continue
-                if pending:
-                    yield flush()
-                if op != _CHUNK:
-                    try:
-                        _parse(op, body, schemas, channels)
-                    except Exception as exc:
-                        raise McapDamage(offset, f"{type(exc).__name__}: {exc}") from None
-                    continue
-                try:
-                    records = np.frombuffer(_chunk_records(body), dtype=np.uint8)
-                except Exception as exc:
-                    raise McapDamage(offset, f"{type(exc).__name__}: {exc}") from None
-                del body
-                most = records.shape[0] // 9 + 1
-                msgs = np.empty((min(most, records.shape[0] // 31 + 1), 4), dtype=np.int64)
-                others = np.empty((most, 3), dtype=np.int64)
-                nm, no, bad = _walk(records, msgs, others)
-                for op_in, b0, b1 in others[:no].tolist():
-                    if op_in in (_SCHEMA, _CHANNEL):
-                        try:
-                            _parse(op_in, records[b0:b1].tobytes(), schemas, channels)
-                        except Exception as exc:
-                            raise McapDamage(offset, f"{type(exc).__name__}: {exc}") from None
-                if bad >= 0:
-                    raise McapDamage(offset, "a record inside a chunk runs past the chunk")
-                m = msgs[:nm]
-                yield MessageBatch(
-                    records, m[:, 0].copy(), m[:, 1].copy(), m[:, 2].copy(), m[:, 3].copy(), schemas, channels
-                )
-        except McapDamage:
-            if pending:
-                yield flush()  # the top-level messages before the damage
+                if state.pending:
+                    yield state.flush()
+                if op == _CHUNK:
+                    yield state.chunk(body, offset)
+                else:
+                    state.parse(op, body, offset)
+        except DamagedMcapError:
+            if state.pending:
+                yield state.flush()  # the top-level messages before the damage
             raise
-        yield flush()  # the rest, and the channels announced after the last message
+        yield state.flush()  # the rest, and the channels announced after the last message
 
 
 Decoder = Callable[
@@ -270,15 +310,13 @@ class ChannelScan:
     count: int = 0
     first_ns: int | None = None
     last_ns: int | None = None
-    stamps: list[NDArray[np.int64]] = dataclasses.field(default_factory=list)
-    values: list[NDArray[np.float64]] = dataclasses.field(default_factory=list)
-    decoded: bool = False
+    decoded: StampedValues | None = None
 
     def arrays(self) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
         """Stamps (N,) [ns] and values (N, 3) of the decoded messages, in file order."""
-        if not self.stamps:
+        if self.decoded is None:
             return np.zeros(0, dtype=np.int64), np.zeros((0, 3), dtype=np.float64)
-        return np.concatenate(self.stamps), np.concatenate(self.values)
+        return self.decoded.arrays()
 
 
 @dataclasses.dataclass
@@ -288,7 +326,7 @@ class McapScan:
 
     channels: dict[int, ChannelScan]
     messages: int
-    damage: McapDamage | None
+    damage: DamagedMcapError | None
 
     def topics(self) -> dict[str, tuple[str, str]]:
         """topic -> (ROS type, encoding)."""
@@ -298,10 +336,29 @@ class McapScan:
         return next(c for c in reversed(self.channels.values()) if c.topic == topic)
 
 
-def scan(path: Path, decoder_for: Callable[[ChannelScan], Decoder | None]) -> McapScan:
+def _take(
+    info: ChannelScan, batch: MessageBatch, sel: NDArray[np.int64], dec: Decoder | None, expected: int
+) -> None:
+    """Count (and decode, with ``dec``) the messages ``sel`` of a batch, all on ``info``'s channel."""
+    log = batch.log_ns[sel]
+    lo, hi = int(log.min()), int(log.max())
+    info.first_ns = lo if info.first_ns is None else min(info.first_ns, lo)
+    info.last_ns = hi if info.last_ns is None else max(info.last_ns, hi)
+    if dec is not None:
+        st, val = dec(batch.data, batch.start[sel], batch.end[sel], log, info.count)
+        if info.decoded is None:
+            info.decoded = StampedValues(expected)
+        info.decoded.append(st, val)
+    info.count += int(sel.shape[0])
+
+
+def scan(
+    path: Path, decoder_for: Callable[[ChannelScan], Decoder | None], expected: dict[int, int] | None = None
+) -> McapScan:
     """One pass over ``path``: every channel's count and log-time span, and the messages of the
     channels ``decoder_for`` gives a decoder for (asked once per channel, on its first batch),
-    decoded batch by batch. The channel's ``ros`` type is the schema name without '/msg/'."""
+    decoded batch by batch. The channel's ``ros`` type is the schema name without '/msg/'.
+    ``expected``: channel id -> message count (a summary's statistics), to size the arrays."""
     from impercept.read.ros_json import ros_type  # noqa: PLC0415 - keeps this module format-neutral
 
     found: dict[int, ChannelScan] = {}
@@ -324,20 +381,10 @@ def scan(path: Path, decoder_for: Callable[[ChannelScan], Decoder | None]) -> Mc
                 info = found.get(cid)
                 if info is None:
                     continue  # a message on a channel never announced: unusable, as in the mcap reader
-                sel = np.flatnonzero(batch.channel == cid) if ids.shape[0] > 1 else np.arange(count)
-                log = batch.log_ns[sel]
-                lo, hi = int(log.min()), int(log.max())
-                info.first_ns = lo if info.first_ns is None else min(info.first_ns, lo)
-                info.last_ns = hi if info.last_ns is None else max(info.last_ns, hi)
                 if cid not in decoders:
                     decoders[cid] = decoder_for(info)
-                dec = decoders[cid]
-                if dec is not None:
-                    st, val = dec(batch.data, batch.start[sel], batch.end[sel], log, info.count)
-                    info.stamps.append(st)
-                    info.values.append(val)
-                    info.decoded = True
-                info.count += count
-    except McapDamage as exc:
+                sel = np.flatnonzero(batch.channel == cid) if ids.shape[0] > 1 else np.arange(count)
+                _take(info, batch, sel, decoders[cid], (expected or {}).get(cid, 0))
+    except DamagedMcapError as exc:
         damage = exc
     return McapScan(found, total, damage)

@@ -18,6 +18,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 from mcap.reader import make_reader
 from numpy.typing import NDArray
@@ -27,9 +28,10 @@ from rosbags.typesys.store import Typestore
 from ruamel.yaml import YAML
 
 from impercept.errors import InputError
-from impercept.read.align import streams_from_topics
+from impercept.read.align import StampedData, streams_from_topics
 from impercept.read.base import register_reader
-from impercept.read.cdr_fast import decode_messages, definition_matches, fast_kind, join_blobs
+from impercept.read.buffers import StampedValues
+from impercept.read.cdr_fast import decode_messages, definition_matches, fast_kind
 from impercept.read.conventions import force_frame
 from impercept.read.mcap_scan import ChannelScan, Decoder, scan
 from impercept.read.records import Streams
@@ -90,7 +92,6 @@ class RosbagReader:
     def read_generic(self, path: Path, cfg: Mapping[str, Any]) -> Streams:
         """Every message decoded by rosbags into a Python object: any type, any field."""
         time_source = str(cfg.get("time", "header"))
-        force_sign = float(cfg.get("force_sign", -1.0))
         store = typestore()
         try:
             with AnyReader([path], default_typestore=store) as reader:
@@ -132,9 +133,9 @@ def _streams(
     path: Path,
     cfg: Mapping[str, Any],
     force: str,
-    force_data: tuple[Sequence[int], Sequence[Sequence[float]]],
+    force_data: StampedData,
     pos: str,
-    pos_data: tuple[Sequence[int], Sequence[Sequence[float]]],
+    pos_data: StampedData,
     pos_type: str,
 ) -> Streams:
     time_source = str(cfg.get("time", "header"))
@@ -148,6 +149,7 @@ def _streams(
         force_sign=float(cfg.get("force_sign", -1.0)),
         q_unit=q_unit,
         force_frame=force_frame(cfg, joints=bool(q_unit), path=path),
+        in_place=True,  # the arrays are this reader's own
         details={
             "reader": RosbagReader.name,
             "force_topic": force,
@@ -212,12 +214,8 @@ def _value(
     return angles
 
 
-class _Generic(Exception):
+class _NeedsGenericError(Exception):
     """The fast path cannot decode this file exactly; rosbags' deserialiser will."""
-
-
-_FETCH = 65536
-"""Rows fetched from sqlite3 at a time: the blobs of one fetch are decoded together."""
 
 
 def read_fast(path: Path, cfg: Mapping[str, Any]) -> Streams | None:
@@ -233,13 +231,13 @@ def read_fast(path: Path, cfg: Mapping[str, Any]) -> Streams | None:
         if storage == "mcap":
             return _fast_mcap(path, files, cfg)
         return _fast_sqlite(path, files, listed, cfg)
-    except _Generic:
+    except _NeedsGenericError:
         return None
 
 
-def _storage(path: Path) -> tuple[str, list[Path], set[str] | None] | None:
-    """("sqlite3" or "mcap", the storage files, the topics metadata.yaml lists (None: all in the
-    file)) of an uncompressed ROS 2 bag folder or standalone file."""
+def _storage(path: Path) -> tuple[str, list[Path], dict[str, int] | None] | None:
+    """("sqlite3" or "mcap", the storage files, the topics metadata.yaml lists with their message
+    counts (None: all in the file)) of an uncompressed ROS 2 bag folder or standalone file."""
     if path.is_file():
         kind = {".db3": "sqlite3", ".mcap": "mcap"}.get(path.suffix.lower())
         return (kind, [path], None) if kind else None
@@ -248,7 +246,10 @@ def _storage(path: Path) -> tuple[str, list[Path], set[str] | None] | None:
         storage = str(meta.get("storage_identifier", ""))
         files = [path / str(f) for f in meta["relative_file_paths"]]
         compressed = bool(meta.get("compression_mode") or meta.get("compression_format"))
-        listed = {str(t["topic_metadata"]["name"]) for t in meta.get("topics_with_message_count") or []}
+        listed = {
+            str(t["topic_metadata"]["name"]): int(t.get("message_count", 0))
+            for t in meta.get("topics_with_message_count") or []
+        }
     except Exception:  # let rosbags say what is wrong with it
         return None
     if compressed or storage not in {"sqlite3", "mcap"} or not files or not all(f.is_file() for f in files):
@@ -259,18 +260,18 @@ def _storage(path: Path) -> tuple[str, list[Path], set[str] | None] | None:
 def _check(
     types: Mapping[str, str], topic: str, role: str, cfg: Mapping[str, Any], defs: Any, full: str
 ) -> int:
-    """The cdr_fast layout for ``topic``, or _Generic where the fast path does not apply."""
+    """The cdr_fast layout for ``topic``, or _NeedsGenericError where the fast path does not apply."""
     kind = fast_kind(types[topic], field_path(types[topic], cfg, role), cfg.get("joints"))
     if kind is None:
-        raise _Generic
+        raise _NeedsGenericError
     if defs is not None and not definition_matches(full, defs, typestore().fielddefs):
-        raise _Generic
+        raise _NeedsGenericError
     return kind
 
 
 def _parse_definition(encoding: str, text: str, full: str) -> Any:
     """rosbags field definitions from a ROS 2 message definition; None where the file has none
-    (rosbags then uses its own); _Generic where it is in a form not checked here."""
+    (rosbags then uses its own); _NeedsGenericError where it is in a form not checked here."""
     if not text.strip():
         return None
     try:
@@ -279,8 +280,8 @@ def _parse_definition(encoding: str, text: str, full: str) -> Any:
         if encoding == "ros2idl":
             return get_types_from_idl(text)
     except Exception:
-        raise _Generic from None
-    raise _Generic
+        raise _NeedsGenericError from None
+    raise _NeedsGenericError
 
 
 def _stamps(head: NDArray[np.int64], log_ns: NDArray[np.int64], time_source: str) -> NDArray[np.int64]:
@@ -295,77 +296,144 @@ def _cdr(
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     head, values, ok = decode_messages(buf, start, end, kind)
     if not ok.all():
-        raise _Generic  # rosbags decodes it, or says what is wrong with the message
+        raise _NeedsGenericError  # rosbags decodes it, or says what is wrong with the message
     return head, values
 
 
-def _fast_sqlite(path: Path, files: list[Path], listed: set[str] | None, cfg: Mapping[str, Any]) -> Streams:
+def _fast_sqlite(
+    path: Path, files: list[Path], listed: dict[str, int] | None, cfg: Mapping[str, Any]
+) -> Streams:
     time_source = str(cfg.get("time", "header"))
-    conns = []
-    for f in files:
-        con = sqlite3.connect(f"file:{f}?mode=ro&immutable=1", uri=True)
-        conns.append(con)
+    conns = [sqlite3.connect(f"file:{f}?mode=ro&immutable=1", uri=True) for f in files]
     try:
         tables = [
             {r[0] for r in c.execute("SELECT name FROM sqlite_master WHERE type='table'")} for c in conns
         ]
         if not all({"topics", "messages"} <= t for t in tables):
-            raise _Generic
-        ids: list[dict[str, int]] = []
-        types: dict[str, str] = {}
-        full: dict[str, str] = {}
-        formats: dict[str, str] = {}
-        for c in conns:
-            rows = c.execute("SELECT id, name, type, serialization_format FROM topics").fetchall()
-            ids.append({str(name): int(tid) for tid, name, _ty, _fmt in rows})
-            for _tid, name, ty, fmt in rows:
-                if listed is not None and name not in listed:
-                    continue  # as rosbags: the bag's topics are those metadata.yaml lists
-                types[str(name)], full[str(name)], formats[str(name)] = ros_type(str(ty)), str(ty), str(fmt)
+            raise _NeedsGenericError
+        if any(c.execute("PRAGMA encoding").fetchone()[0] != "UTF-8" for c in conns):
+            raise _NeedsGenericError  # group_concat would convert the blobs
+        ids, types, full, formats = _sqlite_topics(conns, listed)
         found = ", ".join(f"{t} ({ty})" for t, ty in sorted(types.items())) or "none"
         force = _choose(path, types, cfg.get("force_topic"), FORCE_TYPES, "force", found)
         pos = _choose(path, types, cfg.get("position_topic"), JOINT_TYPES + POSITION_TYPES, "position", found)
         data = {}
         for topic, role in ((force, "force"), (pos, "position")):
             if formats[topic] != "cdr":
-                raise _Generic
-            defs = None
-            if "message_definitions" in tables[0]:
-                row = (
-                    conns[0]
-                    .execute(
-                        "SELECT encoding, encoded_message_definition FROM message_definitions "
-                        "WHERE topic_type = ?",
-                        (full[topic],),
-                    )
-                    .fetchone()
-                )
-                if row is not None:
-                    defs = _parse_definition(str(row[0]), str(row[1]), full[topic])
+                raise _NeedsGenericError
+            defs = _sqlite_definition(conns[0], tables[0], full[topic])
             kind = _check(types, topic, role, cfg, defs, full[topic])
-            stamps: list[NDArray[np.int64]] = []
-            values: list[NDArray[np.float64]] = []
-            for c, tid in zip(conns, ids, strict=True):
-                if topic not in tid:
-                    continue
-                cur = c.execute(
-                    "SELECT timestamp, data FROM messages WHERE topic_id = ? ORDER BY timestamp",
-                    (tid[topic],),
-                )
-                while rows := cur.fetchmany(_FETCH):
-                    log_ns = np.fromiter((r[0] for r in rows), dtype=np.int64, count=len(rows))
-                    buf, start, end = join_blobs([r[1] for r in rows])
-                    del rows
-                    head, vals = _cdr(buf, start, end, kind)
-                    stamps.append(_stamps(head, log_ns, time_source))
-                    values.append(vals)
-            data[topic] = _joined(stamps, values)
+            hint = (listed or {}).get(topic, 0) if len(conns) == 1 else 0
+            parts = [
+                _sqlite_messages(c, tid[topic], kind, time_source, hint)
+                for c, tid in zip(conns, ids, strict=True)
+                if topic in tid
+            ]
+            data[topic] = _joined([p[0] for p in parts], [p[1] for p in parts])
     except sqlite3.Error:
-        raise _Generic from None
+        raise _NeedsGenericError from None
     finally:
         for c in conns:
             c.close()
     return _streams(path, cfg, force, data[force], pos, data[pos], types[pos])
+
+
+def _sqlite_topics(
+    conns: list[sqlite3.Connection], listed: dict[str, int] | None
+) -> tuple[list[dict[str, int]], dict[str, str], dict[str, str], dict[str, str]]:
+    """Per file topic name -> id; and per topic its ROS type, full type name and serialisation."""
+    ids: list[dict[str, int]] = []
+    types: dict[str, str] = {}
+    full: dict[str, str] = {}
+    formats: dict[str, str] = {}
+    for c in conns:
+        rows = c.execute("SELECT id, name, type, serialization_format FROM topics").fetchall()
+        ids.append({str(name): int(tid) for tid, name, _ty, _fmt in rows})
+        for _tid, name, ty, fmt in rows:
+            if listed is not None and name not in listed:
+                continue  # as rosbags: the bag's topics are those metadata.yaml lists
+            types[str(name)], full[str(name)], formats[str(name)] = ros_type(str(ty)), str(ty), str(fmt)
+    return ids, types, full, formats
+
+
+def _sqlite_definition(con: sqlite3.Connection, tables: set[str], full: str) -> Any:
+    """The field definitions of ``full`` stored in the bag (schema 4+), or None."""
+    if "message_definitions" not in tables:
+        return None
+    row = con.execute(
+        "SELECT encoding, encoded_message_definition FROM message_definitions WHERE topic_type = ?", (full,)
+    ).fetchone()
+    return None if row is None else _parse_definition(str(row[0]), str(row[1]), full)
+
+
+_BLOCK = 1 << 18
+"""Message ids per query: one query hands over the blobs of up to this many rows as one buffer."""
+
+
+def _sqlite_messages(
+    con: sqlite3.Connection, topic_id: int, kind: int, time_source: str, expected: int
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """Stamps (N,) [ns] and values (N, 3) of one topic, in the order ``ORDER BY timestamp`` gives
+    (ties in row order), decoded block by block: SQLite concatenates each block's blobs
+    (group_concat, in row order) so that no Python object is made per message."""
+    lo, hi = con.execute("SELECT min(id), max(id) FROM messages").fetchone()
+    out = StampedValues(expected)
+    if lo is None:
+        return out.arrays()
+    query = (
+        "SELECT CAST(group_concat(data, '') AS BLOB), CAST(group_concat(timestamp, ',') AS BLOB), "
+        "min(length(data)), max(length(data)), count(*) FROM messages "
+        "WHERE id >= ? AND id < ? AND topic_id = ?"
+    )
+    lengths_query = (
+        "SELECT CAST(group_concat(length(data), ',') AS BLOB) FROM messages "
+        "WHERE id >= ? AND id < ? AND topic_id = ?"
+    )
+    last = 0
+    for first in range(int(lo), int(hi) + 1, _BLOCK):
+        args = (first, first + _BLOCK, topic_id)
+        blob, stamp_text, shortest, longest, n = con.execute(query, args).fetchone()
+        if not n:
+            continue
+        buf = np.frombuffer(blob, dtype=np.uint8)
+        log_ns = _parse_ints(np.frombuffer(stamp_text, dtype=np.uint8), int(n))
+        if shortest == longest:
+            start = np.arange(n, dtype=np.int64) * int(shortest)
+            end = start + int(shortest)
+        else:
+            (length_text,) = con.execute(lengths_query, args).fetchone()
+            end = np.cumsum(_parse_ints(np.frombuffer(length_text, dtype=np.uint8), int(n)))
+            start = np.concatenate(([0], end[:-1]))
+        if end[-1] != buf.shape[0]:
+            raise _NeedsGenericError
+        head, vals = _cdr(buf, start, end, kind)
+        if np.any(log_ns[1:] < log_ns[:-1]) or (out.n and log_ns[0] < last):
+            raise _NeedsGenericError  # not in time order: rosbags sorts them by log time
+        last = int(log_ns[-1])
+        out.append(_stamps(head, log_ns, time_source), vals)
+    return out.arrays()
+
+
+@numba.njit(cache=True, nogil=True)
+def _parse_ints(text: NDArray[np.uint8], n: int) -> NDArray[np.int64]:
+    """n comma-separated decimal integers (SQLite's group_concat of an integer column)."""
+    out = np.zeros(n, dtype=np.int64)
+    k = 0
+    v = 0
+    neg = False
+    for c in text:
+        if c == 44:  # ','
+            out[k] = -v if neg else v
+            k += 1
+            v = 0
+            neg = False
+        elif c == 45:  # '-'
+            neg = True
+        else:
+            v = v * 10 + (c - 48)
+    if k < n:
+        out[k] = -v if neg else v
+    return out
 
 
 def _joined(
@@ -373,21 +441,34 @@ def _joined(
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     if not stamps:
         return np.zeros(0, dtype=np.int64), np.zeros((0, 3), dtype=np.float64)
+    if len(stamps) == 1:
+        return stamps[0], values[0]
     return np.concatenate(stamps), np.concatenate(values)
+
+
+def _mcap_kind(
+    types: Mapping[str, str], topic: str, role: str, cfg: Mapping[str, Any], schema: Any, encoding: str
+) -> int:
+    """The cdr_fast layout of an MCAP channel (its schema checked), or _NeedsGenericError."""
+    if encoding != "cdr" or schema is None:
+        raise _NeedsGenericError
+    full = schema.name if "/msg/" in schema.name else schema.name.replace("/", "/msg/", 1)
+    defs = _parse_definition(schema.encoding, schema.data.decode(errors="replace"), full)
+    return _check(types, topic, role, cfg, defs, full)
 
 
 def _fast_mcap(path: Path, files: list[Path], cfg: Mapping[str, Any]) -> Streams:
     if len(files) != 1:
-        raise _Generic
+        raise _NeedsGenericError
     (file,) = files
     time_source = str(cfg.get("time", "header"))
     try:
         with file.open("rb") as fh:
             summary = make_reader(fh).get_summary()
     except Exception:
-        raise _Generic from None
+        raise _NeedsGenericError from None
     if summary is None:
-        raise _Generic
+        raise _NeedsGenericError
     types: dict[str, str] = {}
     schema_of: dict[str, Any] = {}
     for ch in summary.channels.values():
@@ -397,14 +478,10 @@ def _fast_mcap(path: Path, files: list[Path], cfg: Mapping[str, Any]) -> Streams
     found = ", ".join(f"{t} ({ty})" for t, ty in sorted(types.items())) or "none"
     force = _choose(path, types, cfg.get("force_topic"), FORCE_TYPES, "force", found)
     pos = _choose(path, types, cfg.get("position_topic"), JOINT_TYPES + POSITION_TYPES, "position", found)
-    kinds = {}
-    for topic, role in ((force, "force"), (pos, "position")):
-        schema, encoding = schema_of[topic]
-        if encoding != "cdr" or schema is None:
-            raise _Generic
-        full = schema.name if "/msg/" in schema.name else schema.name.replace("/", "/msg/", 1)
-        defs = _parse_definition(schema.encoding, schema.data.decode(errors="replace"), full)
-        kinds[topic] = _check(types, topic, role, cfg, defs, full)
+    kinds = {
+        topic: _mcap_kind(types, topic, role, cfg, *schema_of[topic])
+        for topic, role in ((force, "force"), (pos, "position"))
+    }
 
     def decoder_for(info: ChannelScan) -> Decoder | None:
         if info.topic not in kinds or info.encoding != "cdr":
@@ -423,9 +500,10 @@ def _fast_mcap(path: Path, files: list[Path], cfg: Mapping[str, Any]) -> Streams
 
         return decode
 
-    result = scan(file, decoder_for)
+    counts = dict(summary.statistics.channel_message_counts) if summary.statistics else {}
+    result = scan(file, decoder_for, counts)
     if result.damage is not None:
-        raise _Generic  # rosbags says where
+        raise _NeedsGenericError  # rosbags says where
     data = {}
     for topic in (force, pos):
         stamps, values = result.by_topic(topic).arrays()
