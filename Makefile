@@ -3,7 +3,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup demo test lint bench bench-read bench-batch clean
+.PHONY: setup demo test lint bench bench-read bench-long bench-batch clean
 
 $(BIN)/impercept: pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -28,6 +28,9 @@ bench: setup
 
 bench-read: setup
 	$(BIN)/python -m bench.bench_read
+
+bench-long: setup
+	$(BIN)/python -m bench.bench_long
 
 bench-batch: setup
 	$(BIN)/python -m bench.bench_batch
