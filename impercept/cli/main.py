@@ -10,6 +10,7 @@ import click
 
 from impercept.cli.analyze_batch import run_analyze
 from impercept.cli.options import Reporter, config_options, params_from_options, quiet_option
+from impercept.cli.tune import tune_command
 from impercept.errors import ImperceptError
 from impercept.estimate.model import ELEMENT_NAMES
 from impercept.params import load_config
@@ -280,3 +281,6 @@ def simulate(scenario: str, out: Path, fmt: str | None, seed: int, rate_hz: floa
         rep.error(str(exc))
         sys.exit(1)
     rep.info(f"{out}: {len(log.time_s)} samples, {len(log.changes)} changes (truth: {truth})")
+
+
+cli.add_command(tune_command)

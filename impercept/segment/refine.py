@@ -52,7 +52,10 @@ MERGE_FACTOR = 1.0
 RELATIVE_CHANGE = 0.5
 """A different constraint changes the environment's stiffness along some direction by more
 than this fraction of the stiffer value (free -> soft and soft -> rigid: 1)."""
-PLACE_CANDIDATES = True
+SECOND_MINIMUM = 0.2
+"""A second local minimum of a placement cost within this fraction of the cost's range (median
+minus minimum) of the best one becomes a candidate too: two changes close together (a contact
+let go, then the tip sticking) leave two dips, and merging decides which stay."""
 PLACE_WINDOW_U = 4.0
 """A boundary is placed within this many U of forgetting distance of where it was (and between
 its neighbours)."""
@@ -185,7 +188,11 @@ class _Segments:
 
 
 def _place(
-    result: EstimationResult, blocks: RowBlocks, bounds: list[int], cu: NDArray[np.float64]
+    result: EstimationResult,
+    blocks: RowBlocks,
+    bounds: list[int],
+    cu: NDArray[np.float64],
+    extra: list[int] | None = None,
 ) -> list[int]:
     """Move each boundary to the best two-model split near it, between its neighbours (one pass)."""
     prm = result.params
@@ -205,7 +212,25 @@ def _place(
         ur, nr = blocks.factor(hi, right_edge)
         cost = placement_costs(ul, nl, ur, nr, result.p_m, result.f_N, result.du, p0, lo, hi, prm.S0**2)
         if np.all(np.isfinite(cost)):
-            out[i] = lo + int(np.argmin(cost))
+            best = int(np.argmin(cost))
+            out[i] = lo + best
+            if extra is not None and SECOND_MINIMUM > 0:
+                extra.extend(lo + j for j in _second_minima(cost, best, 2 * MIN_MOVING))
+    return out
+
+
+def _second_minima(cost: NDArray[np.float64], best: int, half_width: int) -> list[int]:
+    """Local minima (over +-half_width) other than ``best`` within SECOND_MINIMUM of the range."""
+    depth = float(np.median(cost) - cost[best])
+    if not depth > 0:
+        return []
+    out = []
+    for j in np.flatnonzero(cost <= cost[best] + SECOND_MINIMUM * depth).tolist():
+        if abs(j - best) <= half_width:
+            continue
+        lo, hi = max(0, j - half_width), min(cost.shape[0], j + half_width + 1)
+        if cost[j] == cost[lo:hi].min():
+            out.append(int(j))
     return out
 
 
@@ -222,18 +247,23 @@ def _thin(bounds: NDArray[np.int64], cu: NDArray[np.float64], min_u: float, n: i
     return kept
 
 
-def refine_boundaries(result: EstimationResult) -> Refinement:
-    """Final boundaries from the on-line run's detections and e series (see the module doc)."""
+def refine_boundaries(
+    result: EstimationResult, extra_candidates: NDArray[np.int64] | None = None
+) -> Refinement:
+    """Final boundaries from the on-line run's detections and e series (see the module doc);
+    ``extra_candidates`` (sample indices, e.g. another detector's) are considered too."""
     prm = result.params
     n = result.n_samples
     cu = np.cumsum(result.du)
     online = result.detections.kappa.astype(np.int64)
     loose = loose_candidates(result, LOOSE_E) if LOOSE_E < 1.0 else np.zeros(0, np.int64)
-    cand = np.unique(np.concatenate([online, loose]))
+    extra_c = np.zeros(0, np.int64) if extra_candidates is None else np.asarray(extra_candidates, np.int64)
+    cand = np.unique(np.concatenate([online, loose, extra_c]))
     blocks = RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0])
     bounds = _thin(cand, cu, MIN_SEGMENT_U * prm.U, n)
-    bounds = _place(result, blocks, bounds, cu) if PLACE_CANDIDATES else bounds
-    bounds = _thin(np.asarray(bounds, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
+    extra: list[int] = []
+    bounds = _place(result, blocks, bounds, cu, extra)
+    bounds = _thin(np.asarray(bounds + extra, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
     segs = _Segments(result, blocks, bounds)
     while segs.bounds:
         dist = np.array([segs.distance(i) for i in range(len(segs.bounds))])
