@@ -220,8 +220,9 @@ _PLAIN = {
 }
 
 
-def measure(argv: list[str]) -> tuple[float, float, int, str]:
-    """(wall time [s], peak RSS [MiB], exit status, last output line) of one child process."""
+def measure(argv: list[str]) -> tuple[float, float, float, int, str]:
+    """(wall time [s], CPU time [s], peak RSS [MiB], exit status, last output line) of one child
+    process. On a shared machine the CPU time is the steadier number."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, cwd=ROOT)
     assert proc.stdout is not None
@@ -230,7 +231,8 @@ def measure(argv: list[str]) -> tuple[float, float, int, str]:
     wall = time.perf_counter() - t0
     proc.returncode = os.waitstatus_to_exitcode(status)
     lines = out.strip().splitlines()
-    return wall, usage.ru_maxrss / 1024, proc.returncode, lines[-1] if lines else ""
+    cpu = usage.ru_utime + usage.ru_stime
+    return wall, cpu, usage.ru_maxrss / 1024, proc.returncode, lines[-1] if lines else ""
 
 
 def _impercept() -> str:
@@ -258,29 +260,33 @@ def main() -> None:
     if not args.no_analyze and not every:
         print("note: this impercept has no `analyze --every`: analyze runs without it (every sample written)")
     names = {"csv": "CSV", "mcap": "MCAP, ROS 2 CDR (zstd)", "ros2": "ROS 2 bag, sqlite3"}
-    head = f"{'format':<24}{'what':<22}{'wall s':>8}{'peak MiB':>10}{'msgs/s':>12}{'vs plain':>10}  result"
+    head = (
+        f"{'format':<24}{'what':<22}{'wall s':>8}{'cpu s':>8}{'peak MiB':>10}{'msgs/s':>12}{'vs plain':>10}"
+    )
+    head += "  result"
     print(head)
     print("-" * len(head))
     for fmt in args.formats.split(","):
         path = paths[fmt]
         messages = 0
         plain_name, plain_code = _PLAIN[fmt]
-        wall_p, rss_p, rc_p, out_p = measure([py, "-c", plain_code, str(path)])
-        rows = [(plain_name, wall_p, rss_p, rc_p, out_p)]
-        wall_r, rss_r, rc_r, out_r = measure([py, "-c", _READ_LOG, str(path)])
-        rows.append(("impercept read_log", wall_r, rss_r, rc_r, out_r))
+        wall_p, cpu_p, rss_p, rc_p, out_p = measure([py, "-c", plain_code, str(path)])
+        rows = [(plain_name, wall_p, cpu_p, rss_p, rc_p, out_p)]
+        wall_r, cpu_r, rss_r, rc_r, out_r = measure([py, "-c", _READ_LOG, str(path)])
+        rows.append(("impercept read_log", wall_r, cpu_r, rss_r, rc_r, out_r))
         if out_r.isdigit():
             messages = int(out_r) * (1 if fmt == "csv" else 2)
         if not args.no_analyze:
             with tempfile.TemporaryDirectory() as tmp:
                 argv = [_impercept(), "analyze", str(path), "-o", tmp, *analyze_extra]
                 rows.append(("impercept analyze", *measure(argv)))
-        for what, wall, rss, rc, out in rows:
+        for what, wall, cpu, rss, rc, out in rows:
             rate = f"{messages / wall:,.0f}" if messages else ""
             ratio = f"{wall / wall_p:.2f}x" if what != plain_name else ""
             result = out if rc == 0 else f"exit {rc}: {out[:60]}"
             print(
-                f"{names[fmt]:<24}{what:<22}{wall:>8.1f}{rss:>10.0f}{rate:>12}{ratio:>10}  {result}",
+                f"{names[fmt]:<24}{what:<22}{wall:>8.1f}{cpu:>8.1f}{rss:>10.0f}{rate:>12}{ratio:>10}"
+                f"  {result}",
                 flush=True,
             )
 

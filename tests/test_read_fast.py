@@ -339,3 +339,57 @@ def test_unusual_csv_lines_take_the_careful_path(tmp_path: Path) -> None:
     short.write_text("\n".join([*lines[:40], lines[40].rsplit(",", 3)[0], *lines[41:]]) + "\n")
     with pytest.raises(InputError, match=r"line 41 has 5 fields, the header has 8"):
         read_log(short)
+
+
+def test_float_parser_is_float_bit_for_bit() -> None:
+    """repr, %.18e (19 digits, near halfway) and %.6g forms of doubles of every magnitude."""
+    import struct  # noqa: PLC0415
+
+    from impercept.read.text_numbers import parse_float  # noqa: PLC0415
+
+    rng = np.random.default_rng(3)
+    values = [float(v) for v in rng.standard_normal(15000) * 10.0 ** rng.integers(-300, 300, 15000)]
+    values += [
+        float(v) for v in rng.integers(0, 2**63, 15000, dtype=np.int64).view(np.float64) if np.isfinite(v)
+    ]
+    texts = [repr(v) for v in values] + [f"{v:.18e}" for v in values[::5]] + [f"{v:.6g}" for v in values[::5]]
+    texts += [
+        "9007199254740993",
+        "9007199254740992.5",
+        "7.2057594037927933e16",
+        "1e23",
+        "8.988465674311579e307",
+    ]
+    texts += [
+        "-0.0",
+        "+3.5",
+        "  2.5",
+        ".5",
+        "5.",
+        "1E-5",
+        "0.1",
+        "123456789012345678",
+        "2.2250738585072014e-308",
+    ]
+    deferred = 0
+    for text in texts:
+        got = parse_float(text)
+        if got is None:
+            deferred += 1
+            continue
+        assert struct.pack("<d", got) == struct.pack("<d", float(text)), text
+    assert deferred < 0.01 * len(texts)  # subnormals only
+    for other in [
+        "inf",
+        "nan",
+        "1e",
+        "1.2.3",
+        "0x10",
+        "1_000",
+        "12345678901234567890",
+        "",
+        "-",
+        "e5",
+        "1e999999",
+    ]:
+        assert parse_float(other) is None, other

@@ -4,13 +4,11 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import io
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -18,6 +16,7 @@ from impercept.errors import InputError, ParameterError
 from impercept.read.base import register_reader
 from impercept.read.conventions import force_frame
 from impercept.read.records import Streams
+from impercept.read.text_numbers import parse_columns
 
 __all__ = ["CsvReader"]
 
@@ -179,58 +178,39 @@ def _unusual(raw: bytes) -> bool:
     )
 
 
-@numba.njit(cache=True, nogil=True)
-def _count_lines(buf: NDArray[np.uint8], prev: int) -> tuple[int, bool, int]:
-    """Newlines in ``buf`` (a block of the file; ``prev`` the byte before it, 10 at the start of
-    the data), whether any line is empty or holds a byte that splitlines breaks at or a lone
-    carriage return, and the block's last byte."""
-    n = 0
-    odd = False
-    for i in range(buf.shape[0]):
-        c = buf[i]
-        if c == 10:
-            if prev == 10 or (prev == 13 and i >= 2 and buf[i - 2] == 10):
-                odd = True
-            n += 1
-        elif prev == 13:
-            odd = True  # a carriage return not followed by a newline
-        if c == 11 or c == 12 or c == 28 or c == 29 or c == 30 or c == 0x85 or c == 0xE2:  # noqa: PLR1714
-            odd = True  # (0x85 and 0xE2 may be harmless UTF-8; the careful path decides)
-        prev = c
-    return n, odd, prev
-
-
 def _parse_plain(
     path: Path, body_at: int, cols: Sequence[int], layout: CsvLayout
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]] | None:
-    """(N, 7) numbers of the chosen columns and the line numbers (N,), parsed by numpy straight
-    from the file, where every data line is plain; None where anything needs the careful path
-    (an empty or unusual line, a field numpy cannot parse, a non-finite number)."""
-    lines, odd, last = 0, False, 10
+    """(N, 7) numbers of the chosen columns and the line numbers (N,), parsed block by block
+    straight from the file (text_numbers: correctly rounded, as float() and numpy), where every
+    data line is plain; None where anything needs the careful path (an empty or unusual line, a
+    field that is not a plain decimal number, a non-finite number)."""
     try:
+        size = path.stat().st_size
         with path.open("rb") as fh:
             fh.seek(body_at)
-            while block := fh.read(_BLOCK):
-                n, odd_here, last = _count_lines(np.frombuffer(block, dtype=np.uint8), last)
-                lines += n
-                odd = odd or odd_here
-                if odd:
-                    return None
-            if last != 10:
-                lines += 1  # the last line has no newline
-            if last == 13:
-                return None
+            first = fh.read(1 << 16)
+            per_line = max(1, len(first) // max(1, first.count(b"\n")))
+            out = np.empty((int((size - body_at) / per_line * 1.02) + 16, len(cols)), dtype=np.float64)
             fh.seek(body_at)
-            text = io.TextIOWrapper(fh, encoding="utf-8", newline=None)
-            data = np.loadtxt(
-                text, delimiter=layout.delimiter, usecols=cols, ndmin=2, dtype=np.float64, comments=None
-            )
-    except (ValueError, OSError):  # UnicodeDecodeError is a ValueError
+            done, carry, final = 0, b"", False
+            while not final:
+                block = fh.read(_BLOCK)
+                final = not block
+                data = carry + block
+                cut = len(data) if final else data.rfind(b"\n") + 1
+                data, carry = data[:cut], data[cut:]
+                if data:
+                    out, done, ok = parse_columns(data, layout.delimiter, list(cols), out, done)
+                    if not ok:
+                        return None
+    except OSError:
         return None
-    if lines == 0 or data.shape[0] != lines or not np.isfinite(data).all():
+    data_out = out[:done]
+    if done == 0 or not np.isfinite(data_out).all():
         return None
-    first = layout.header_line + 1
-    return data, np.arange(first, first + lines, dtype=np.int64)
+    first_line = layout.header_line + 1
+    return data_out, np.arange(first_line, first_line + done, dtype=np.int64)
 
 
 def _parse_numbers(

@@ -1,0 +1,278 @@
+"""Decimal numbers in delimited text parsed in bulk, correctly rounded (numba).
+
+A field is ``[+-]digits[.digits][(e|E)[+-]digits]`` with up to 19 significant digits, possibly
+surrounded by spaces or tabs. Its float64 is the correctly rounded value, the one Python's
+``float()`` gives: Clinger's exact path where the digits fit in 53 bits and the power of ten is
+exact, else the Eisel-Lemire algorithm (as in fast_float, whose product is proven sufficient for
+19 digits). Anything else (more digits, inf, nan, subnormal or overflowing results, other
+characters, short or empty lines, carriage returns not before a newline) stops the parse with the
+line where it happened, and the caller takes its careful path.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["parse_columns", "parse_float"]
+
+_SMALLEST_Q, _LARGEST_Q = -342, 308
+
+
+def _powers_of_five() -> NDArray[np.uint64]:
+    """(2 * 651,) the 128-bit truncated, normalised 5**q for q in [-342, 308], (high, low) words."""
+    out = []
+    for q in range(_SMALLEST_Q, 0):
+        p5 = 5**-q
+        z = p5.bit_length() if p5 & (p5 - 1) else p5.bit_length() - 1  # smallest z with 2**z >= p5
+        if q >= -27:
+            c = 2 ** (z + 127) // p5 + 1
+        else:
+            c = 2 ** (2 * z + 128) // p5 + 1
+            while c >= 1 << 128:
+                c //= 2
+        out.append(c)
+    for q in range(_LARGEST_Q + 1):
+        p5 = 5**q
+        while p5 < 1 << 127:
+            p5 *= 2
+        while p5 >= 1 << 128:
+            p5 //= 2
+        out.append(p5)
+    words = []
+    for c in out:
+        words += [c >> 64, c & (2**64 - 1)]
+    return np.array(words, dtype=np.uint64)
+
+
+_POW5 = _powers_of_five()
+_EXACT = np.array([10.0**k for k in range(23)], dtype=np.float64)  # exactly representable
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _mul128(a: np.uint64, b: np.uint64) -> tuple[np.uint64, np.uint64]:
+    """(high, low) 64-bit words of the 128-bit product a * b."""
+    m32 = np.uint64(0xFFFFFFFF)
+    s32 = np.uint64(32)
+    a_lo, a_hi = a & m32, a >> s32
+    b_lo, b_hi = b & m32, b >> s32
+    p0 = a_lo * b_lo
+    p1 = a_lo * b_hi
+    p2 = a_hi * b_lo
+    p3 = a_hi * b_hi
+    mid = (p0 >> s32) + (p1 & m32) + (p2 & m32)
+    low = (p0 & m32) | (mid << s32)
+    high = p3 + (p1 >> s32) + (p2 >> s32) + (mid >> s32)
+    return high, low
+
+
+@numba.njit(cache=True, nogil=True)
+def _lemire(w: np.uint64, q: int, pow5: NDArray[np.uint64]) -> np.int64:
+    """The float64 bits of w * 10**q (w != 0, q in range), or -1 where the result is subnormal
+    or overflows (left to the careful path)."""
+    one = np.uint64(1)
+    lz = 0
+    while (w >> np.uint64(63)) == np.uint64(0):
+        w = w << one
+        lz += 1
+    index = 2 * (q - _SMALLEST_Q)
+    high, low = _mul128(w, pow5[index])
+    if (high & np.uint64(0x1FF)) == np.uint64(0x1FF):
+        high2, _low2 = _mul128(w, pow5[index + 1])
+        low = low + high2
+        if high2 > low:
+            high = high + one
+    upper = int(high >> np.uint64(63))
+    shift = np.uint64(upper + 9)
+    mantissa = high >> shift
+    power2 = (((152170 + 65536) * q) >> 16) + 63 + upper - lz + 1023
+    if power2 <= 0:
+        return np.int64(-1)
+    if low <= one and -4 <= q <= 23 and (mantissa & np.uint64(3)) == one and (mantissa << shift) == high:
+        mantissa = mantissa & ~one
+    mantissa = mantissa + (mantissa & one)
+    mantissa = mantissa >> one
+    if mantissa >= (np.uint64(2) << np.uint64(52)):
+        mantissa = one << np.uint64(52)
+        power2 += 1
+    mantissa = mantissa & ~(one << np.uint64(52))
+    if power2 >= 0x7FF:
+        return np.int64(-1)
+    return np.int64(mantissa | (np.uint64(power2) << np.uint64(52)))
+
+
+@numba.njit(cache=True, nogil=True)
+def _number(  # noqa: C901, PLR0911, PLR0912, PLR0915 - one scan of one field
+    buf: NDArray[np.uint8], i: int, n: int, pow5: NDArray[np.uint64], bits: NDArray[np.uint64]
+) -> tuple[float, int]:
+    """(value, index after the number) of the field starting at buf[i] (spaces skipped), or
+    (nan, -1) where it is not a number this parser takes."""
+    while i < n and (buf[i] == 32 or buf[i] == 9):
+        i += 1
+    neg = False
+    if i < n and (buf[i] == 45 or buf[i] == 43):
+        neg = buf[i] == 45
+        i += 1
+    w = np.uint64(0)
+    digits = 0  # significant digits in w
+    seen = 0  # digits of any kind
+    q = 0
+    ten = np.uint64(10)
+    while i < n and 48 <= buf[i] <= 57:
+        seen += 1
+        if digits > 0 or buf[i] != 48:
+            if digits == 19:
+                return np.nan, -1
+            w = w * ten + np.uint64(buf[i] - 48)
+            digits += 1
+        i += 1
+    if i < n and buf[i] == 46:
+        i += 1
+        while i < n and 48 <= buf[i] <= 57:
+            seen += 1
+            if digits > 0 or buf[i] != 48:
+                if digits == 19:
+                    return np.nan, -1
+                w = w * ten + np.uint64(buf[i] - 48)
+                digits += 1
+            q -= 1
+            i += 1
+    if seen == 0:
+        return np.nan, -1
+    if i < n and (buf[i] == 101 or buf[i] == 69):
+        i += 1
+        eneg = False
+        if i < n and (buf[i] == 45 or buf[i] == 43):
+            eneg = buf[i] == 45
+            i += 1
+        e = 0
+        edigits = 0
+        while i < n and 48 <= buf[i] <= 57:
+            e = e * 10 + int(buf[i] - 48)
+            edigits += 1
+            i += 1
+        if edigits == 0 or edigits > 5:
+            return np.nan, -1
+        q += -e if eneg else e
+    if w == np.uint64(0):
+        return (-0.0 if neg else 0.0), i
+    if w <= np.uint64(1 << 53) and -22 <= q <= 22:
+        value = float(w) * _EXACT[q] if q >= 0 else float(w) / _EXACT[-q]
+        return (-value if neg else value), i
+    if q < _SMALLEST_Q or q > _LARGEST_Q:
+        return np.nan, -1
+    b = _lemire(w, q, pow5)
+    if b < 0:
+        return np.nan, -1
+    bits[0] = np.uint64(b)
+    value = bits.view(np.float64)[0]
+    return (-value if neg else value), i
+
+
+def parse_float(text: str) -> float | None:
+    """One number as the column parser reads it (None where it would defer to the careful path)."""
+    raw = np.frombuffer(text.encode(), dtype=np.uint8)
+    value, end = _number(raw, 0, raw.shape[0], _POW5, np.zeros(1, dtype=np.uint64))
+    if end < 0 or end != raw.shape[0]:
+        return None
+    return float(value)
+
+
+@numba.njit(cache=True, nogil=True)
+def _columns(  # noqa: C901, PLR0911, PLR0912 - one scan of the text
+    buf: NDArray[np.uint8],
+    delimiter: int,
+    slot: NDArray[np.int64],
+    width: int,
+    out: NDArray[np.float64],
+    pow5: NDArray[np.uint64],
+) -> tuple[int, int]:
+    """Parse whole lines of ``buf`` into out rows: field f goes to column slot[f] (-1: skipped).
+    Returns (rows parsed, -1) or (rows parsed before the line that stopped it, its index)."""
+    n = buf.shape[0]
+    bits = np.zeros(1, dtype=np.uint64)
+    need = 0
+    for f in range(slot.shape[0]):
+        if slot[f] >= 0:
+            need = f + 1
+    row = 0
+    i = 0
+    while i < n:
+        if row >= out.shape[0]:
+            return row, -2  # out is full
+        f = 0
+        filled = 0
+        while True:
+            if f < slot.shape[0] and slot[f] >= 0:
+                value, j = _number(buf, i, n, pow5, bits)
+                if j < 0:
+                    return row, row
+                out[row, slot[f]] = value
+                filled += 1
+                i = j
+                while i < n and (buf[i] == 32 or buf[i] == 9):
+                    i += 1
+            else:
+                while i < n and buf[i] != delimiter and buf[i] != 10 and buf[i] != 13:
+                    c = buf[i]
+                    if c == 11 or c == 12 or c == 28 or c == 29 or c == 30 or c >= 0x80:  # noqa: PLR1714
+                        return row, row  # where splitlines breaks lines, or not ASCII: the careful path
+                    i += 1
+            if i >= n:
+                break
+            c = buf[i]
+            if c == delimiter:
+                f += 1
+                i += 1
+                continue
+            if c == 13:
+                if i + 1 < n and buf[i + 1] == 10:
+                    i += 1
+                else:
+                    return row, row
+            if buf[i] != 10:
+                return row, row
+            i += 1
+            break
+        if filled < width or f + 1 < need:
+            return row, row
+        row += 1
+    return row, -1
+
+
+def parse_columns(
+    data: bytes, delimiter: str, cols: list[int], out: NDArray[np.float64], done: int
+) -> tuple[NDArray[np.float64], int, bool]:
+    """Numbers of fields ``cols`` (0-based) of every line of ``data`` (whole lines, the last
+    newline optional) into rows ``done``, ``done + 1``, ... of ``out`` (M, len(cols)), which is
+    replaced by a larger copy where it runs out of rows. Returns (out, rows filled, True), or
+    (out, rows, False) where a line is one this parser does not take."""
+    buf = np.frombuffer(data, dtype=np.uint8)
+    slot = np.full(max(cols) + 1, -1, dtype=np.int64)
+    for j, c in enumerate(cols):
+        slot[c] = j
+    start = 0
+    while True:
+        rows, stop = _columns(buf[start:], ord(delimiter), slot, len(cols), out[done:], _POW5)
+        done += rows
+        if stop != -2:
+            return out, done, stop == -1
+        start += _line_offset(buf[start:], rows)  # out of room: grow, go on after the last row
+        grown = np.empty((max(2 * out.shape[0], 1024), len(cols)), dtype=np.float64)
+        grown[:done] = out[:done]
+        out = grown
+
+
+@numba.njit(cache=True, nogil=True)
+def _line_offset(buf: NDArray[np.uint8], lines: int) -> int:
+    """Index just after the ``lines``-th newline of buf."""
+    seen = 0
+    if lines == 0:
+        return 0
+    for i in range(buf.shape[0]):
+        if buf[i] == 10:
+            seen += 1
+            if seen == lines:
+                return i + 1
+    return int(buf.shape[0])
