@@ -393,3 +393,24 @@ def test_float_parser_is_float_bit_for_bit() -> None:
         "1e999999",
     ]:
         assert parse_float(other) is None, other
+
+
+def test_csv_in_many_blocks_with_more_lines_than_guessed(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Small blocks on two threads, and lines that get shorter after the first 64 KiB (the row
+    count guessed from them is too small): the same numbers as the line-by-line reading."""
+    from impercept.read import csv_log  # noqa: PLC0415
+
+    monkeypatch.setattr(csv_log, "_BLOCK", 4096)
+    lines = SAMPLE_LOG.read_text().splitlines()
+    path = tmp_path / "grow.csv"
+    body = [line + ("," + "x" * 80 if k < 1500 else ",") for k, line in enumerate(lines[1:])]
+    path.write_text("\n".join([lines[0] + ",note", *body]))  # no final newline
+    fast = _parse_plain(path, len(lines[0]) + 6, list(range(7)), CsvLayout())
+    assert fast is not None
+    slow = _parse_numbers(
+        path, path.read_text().splitlines(), [*lines[0].split(","), "note"], list(range(7)), CsvLayout()
+    )
+    np.testing.assert_array_equal(fast[0], slow[0])
+    np.testing.assert_array_equal(fast[1], slow[1])

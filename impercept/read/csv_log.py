@@ -6,6 +6,7 @@ import csv
 import dataclasses
 import math
 from collections.abc import Mapping, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -16,7 +17,7 @@ from impercept.errors import InputError, ParameterError
 from impercept.read.base import register_reader
 from impercept.read.conventions import force_frame
 from impercept.read.records import Streams
-from impercept.read.text_numbers import parse_columns
+from impercept.read.text_numbers import parse_into
 
 __all__ = ["CsvReader"]
 
@@ -181,29 +182,43 @@ def _unusual(raw: bytes) -> bool:
 def _parse_plain(
     path: Path, body_at: int, cols: Sequence[int], layout: CsvLayout
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]] | None:
-    """(N, 7) numbers of the chosen columns and the line numbers (N,), parsed block by block
-    straight from the file (text_numbers: correctly rounded, as float() and numpy), where every
-    data line is plain; None where anything needs the careful path (an empty or unusual line, a
-    field that is not a plain decimal number, a non-finite number)."""
+    """(N, 7) numbers of the chosen columns and the line numbers (N,), parsed straight from the
+    file's bytes (text_numbers: correctly rounded, as float() and numpy), blocks of lines on two
+    threads; None where anything needs the careful path (an empty or unusual line, a field that
+    is not a plain decimal number, a non-finite number)."""
     try:
         size = path.stat().st_size
-        with path.open("rb") as fh:
+        with path.open("rb") as fh, ThreadPoolExecutor(max_workers=2) as pool:
             fh.seek(body_at)
             first = fh.read(1 << 16)
             per_line = max(1, len(first) // max(1, first.count(b"\n")))
             out = np.empty((int((size - body_at) / per_line * 1.02) + 16, len(cols)), dtype=np.float64)
             fh.seek(body_at)
             done, carry, final = 0, b"", False
+            running: list[Future[bool]] = []
             while not final:
                 block = fh.read(_BLOCK)
                 final = not block
                 data = carry + block
                 cut = len(data) if final else data.rfind(b"\n") + 1
                 data, carry = data[:cut], data[cut:]
-                if data:
-                    out, done, ok = parse_columns(data, layout.delimiter, list(cols), out, done)
-                    if not ok:
+                rows = data.count(b"\n") + (1 if data and not data.endswith(b"\n") else 0)
+                if done + rows > out.shape[0]:  # more lines than guessed: grow, once the others are done
+                    if not all(f.result() for f in running):
                         return None
+                    running = []
+                    grown = np.empty((max(2 * out.shape[0], done + rows), len(cols)), dtype=np.float64)
+                    grown[:done] = out[:done]
+                    out = grown
+                if rows:
+                    running.append(
+                        pool.submit(parse_into, data, layout.delimiter, list(cols), out[done : done + rows])
+                    )
+                    done += rows
+                if len(running) > 2 and not running.pop(0).result():
+                    return None
+            if not all(f.result() for f in running):
+                return None
     except OSError:
         return None
     data_out = out[:done]

@@ -15,7 +15,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["parse_columns", "parse_float"]
+__all__ = ["parse_float", "parse_into"]
 
 _SMALLEST_Q, _LARGEST_Q = -342, 308
 
@@ -67,7 +67,7 @@ def _mul128(a: np.uint64, b: np.uint64) -> tuple[np.uint64, np.uint64]:
     return high, low
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _lemire(w: np.uint64, q: int, pow5: NDArray[np.uint64]) -> np.int64:
     """The float64 bits of w * 10**q (w != 0, q in range), or -1 where the result is subnormal
     or overflows (left to the careful path)."""
@@ -102,7 +102,7 @@ def _lemire(w: np.uint64, q: int, pow5: NDArray[np.uint64]) -> np.int64:
     return np.int64(mantissa | (np.uint64(power2) << np.uint64(52)))
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _number(  # noqa: C901, PLR0911, PLR0912, PLR0915 - one scan of one field
     buf: NDArray[np.uint8], i: int, n: int, pow5: NDArray[np.uint64], bits: NDArray[np.uint64]
 ) -> tuple[float, int]:
@@ -241,38 +241,13 @@ def _columns(  # noqa: C901, PLR0911, PLR0912 - one scan of the text
     return row, -1
 
 
-def parse_columns(
-    data: bytes, delimiter: str, cols: list[int], out: NDArray[np.float64], done: int
-) -> tuple[NDArray[np.float64], int, bool]:
-    """Numbers of fields ``cols`` (0-based) of every line of ``data`` (whole lines, the last
-    newline optional) into rows ``done``, ``done + 1``, ... of ``out`` (M, len(cols)), which is
-    replaced by a larger copy where it runs out of rows. Returns (out, rows filled, True), or
-    (out, rows, False) where a line is one this parser does not take."""
+def parse_into(data: bytes, delimiter: str, cols: list[int], out: NDArray[np.float64]) -> bool:
+    """Numbers of fields ``cols`` (0-based) of the lines of ``data`` (whole lines, the last
+    newline optional) into ``out`` (exactly one row per line, len(cols) columns). False where a
+    line is one this parser does not take, or the line count differs. Releases the GIL."""
     buf = np.frombuffer(data, dtype=np.uint8)
     slot = np.full(max(cols) + 1, -1, dtype=np.int64)
     for j, c in enumerate(cols):
         slot[c] = j
-    start = 0
-    while True:
-        rows, stop = _columns(buf[start:], ord(delimiter), slot, len(cols), out[done:], _POW5)
-        done += rows
-        if stop != -2:
-            return out, done, stop == -1
-        start += _line_offset(buf[start:], rows)  # out of room: grow, go on after the last row
-        grown = np.empty((max(2 * out.shape[0], 1024), len(cols)), dtype=np.float64)
-        grown[:done] = out[:done]
-        out = grown
-
-
-@numba.njit(cache=True, nogil=True)
-def _line_offset(buf: NDArray[np.uint8], lines: int) -> int:
-    """Index just after the ``lines``-th newline of buf."""
-    seen = 0
-    if lines == 0:
-        return 0
-    for i in range(buf.shape[0]):
-        if buf[i] == 10:
-            seen += 1
-            if seen == lines:
-                return i + 1
-    return int(buf.shape[0])
+    rows, stop = _columns(buf, ord(delimiter), slot, len(cols), out, _POW5)
+    return bool(stop == -1 and rows == out.shape[0])
