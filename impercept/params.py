@@ -1,13 +1,18 @@
 """Estimator parameters (ALGORITHM.md names), their defaults, and how they are read.
 
-Defaults are for a hand-guided arm logged at 100 Hz to 1 kHz with a small 6-axis sensor. They
-were chosen by a grid search of the paper's on-line detection on 36 simulated weighing-machine
-runs (12 seeds x hand speeds 0.75, 1, 1.3; ``impercept simulate weighing-machine``): every true
-change within 0.15 s and no other detection on 35 of 36 runs, 144 of 144 changes found, 0 false.
-Kv = 700 N/m is the value the paper's 312 -> 216 N/m implies. The half-life TH = 0.5 s (with U =
-0.5, a 0.25 s window back to kappa) beat 0.05-0.3 s, which lose the spring's bottoming-out: a
-window that slides past a change before e has exceeded 1 throughout it swallows the change.
-S0 = 0.1 N, about sqrt(6) x the sensor noise in phi, keeps e defined on rigid contact.
+Defaults are for a hand-guided arm logged at 100 Hz to 1 kHz with a small 6-axis sensor, chosen
+for the final (refined) segments on the scenario suite (impercept/simulate/scenarios.py: both
+experiments, 24 takes each, environment 50-5000 N/m, hand speed and stiffness, noise, bias,
+100-1000 Hz, 4000-64000 counts/rev; bench/bench_segmentation.py). Grid over TH 0.2-1.0 s,
+U 0.35-0.7, A 0.35-0.7, Kv 700-3000 N/m, S0 0.05-0.2 N: TH = 0.3 s, U = 0.5, A = 0.5 gave the best
+F1 on both families together (weighing machine 0.990, mousepad-sponge 0.941; TH = 0.5: 0.974 /
+0.923; TH = 1: 0.923 / 0.829, too slow to follow a 1 s phase). Kv = 700 N/m is what the paper's
+312 -> 216 N/m implies, and beat 1500 and 3000 (a stiffer virtual effector makes the hand's own
+compliance look like the environment's; 3000: 0.918 / 0.908). S0 = 0.1 N, about sqrt(6) x 2 x
+the sensor noise in phi, keeps e defined on rigid contact; deriving it from each log's noise
+(2 x the MAD of the force's second difference) did worse (0.964 / 0.908), so it stays fixed and
+the measured noise is reported (report.json "data"). XH = 1 mm hardly matters: du is capped by
+T/TH for any motion faster than XH/TH (3 mm/s), and the virtual position always moves that fast.
 """
 
 from __future__ import annotations
@@ -42,7 +47,7 @@ class Params:
 
     Kv: float = 700.0
     Bv: float = 5.0
-    TH: float = 0.5
+    TH: float = 0.3
     XH: float = 0.001
     A: float = 0.5
     U: float = 0.5

@@ -10,7 +10,7 @@ import pytest
 from conftest import ROOT
 from numpy.typing import NDArray
 
-from impercept import Params, estimate
+from impercept import estimate
 from impercept.estimate.regressors import regressors
 from impercept.estimate.result import EstimationResult
 from impercept.read import read_log
@@ -123,11 +123,12 @@ def test_no_boundary_inside_a_minute_of_one_spring(seed: int) -> None:
     assert ref.boundaries.size == 0, sim.time_s[ref.boundaries]
 
 
-def test_candidates_inside_one_spring_are_all_merged_away() -> None:
-    sim = simulate_constant_spring(3, duration_s=30.0)
-    res = estimate(sim.time_s, sim.p_r_m, sim.f_N, Params(A=0.2))  # the on-line test never fires here
-    assert len(res.detections) == 0
-    fake = np.sort(np.random.default_rng(0).choice(np.arange(500, res.n_samples - 500), 40, replace=False))
+@pytest.mark.parametrize("seed", [3, 4])
+def test_candidates_inside_one_spring_are_all_merged_away(seed: int) -> None:
+    sim = simulate_constant_spring(seed, duration_s=30.0)
+    res = estimate(sim.time_s, sim.p_r_m, sim.f_N)
+    assert len(res.detections) == 0  # the on-line test never fires here: give it 40 candidates
+    fake = np.sort(np.random.default_rng(seed).choice(np.arange(500, res.n_samples - 500), 40, replace=False))
     ref = refine_boundaries(res, fake)
     assert ref.candidates.size == 40
     assert ref.boundaries.size == 0, sim.time_s[ref.boundaries]
