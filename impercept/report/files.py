@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 from impercept.estimate.model import ELEMENT_NAMES
 from impercept.estimate.result import EstimationResult
+from impercept.read.levels import data_levels
 from impercept.segment.refine import Refinement
 from impercept.segment.table import Segment
 
@@ -238,6 +239,7 @@ def report_json(
             {"t_detected_s": float(td), "t_change_s": float(tc), "k_detected": int(kd), "k_change": int(kc)}
             for td, tc, kd, kc in zip(det.t_detected_s, det.t_change_s, det.k_c, det.kappa, strict=True)
         ],
+        "data": {"sample_period_s": result.period_s, **data_levels(result.p_r_m, result.f_N)},
         "segmentation": _segmentation_doc(result, refinement),
         "input": details,
     }
