@@ -27,7 +27,7 @@ from impercept.segment.score import Score, score_boundaries, total
 from impercept.simulate.log import SimulatedLog
 from impercept.simulate.scenarios import FAMILIES, Scenario, suite
 
-PENALTIES = (0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0)
+PENALTIES = (10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0, 10000.0, 30000.0)
 
 
 class Case:
@@ -38,7 +38,8 @@ class Case:
         self.sim: SimulatedLog = scenario.simulate()
         sim = self.sim
         t0 = time.perf_counter()
-        self.result: EstimationResult = estimate(sim.time_s, sim.p_r_m, sim.f_N, params)
+        used, _ = params.for_period(float(sim.time_s[1] - sim.time_s[0]))  # as analyze does
+        self.result: EstimationResult = estimate(sim.time_s, sim.p_r_m, sim.f_N, used)
         t1 = time.perf_counter()
         self.segments, self.refinement = segment_log(self.result)
         t2 = time.perf_counter()

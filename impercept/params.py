@@ -43,6 +43,7 @@ class Params:
     reseed: after a detection, re-seed R, Q, F with the samples kappa(k_c)+1 .. k_c.
     refine: build the final segments offline from the on-line detections (segment/refine.py);
         false: the segments are the paper's, cut at each on-line change instant.
+    TH_samples: a half-life spans at least this many samples (``for_period``); 0: TH as given.
     """
 
     Kv: float = 700.0
@@ -54,6 +55,20 @@ class Params:
     S0: float = 0.1
     reseed: bool = False
     refine: bool = True
+    TH_samples: float = 50.0
+
+    def for_period(self, period_s: float) -> tuple[Params, dict[str, Any]]:
+        """The parameters used for a log of this sample period, and what was derived from it.
+
+        A half-life of forgetting spans at least TH_samples samples (TH >= TH_samples * T): the
+        30 unknowns of Theta need that many rows, and at the suite's rates (>= 100 Hz) TH = 0.3 s
+        already gives 30-300; a 74 Hz demonstration gets 0.68 s. TH_samples = 0 disables it.
+        """
+        floor = self.TH_samples * period_s
+        if not floor > self.TH:
+            return self, {}
+        why = f"TH raised from {self.TH:g} s to {floor:g} s: {self.TH_samples:g} samples of {period_s:g} s"
+        return self.replace(TH=floor), {"TH": floor, "reason": why}
 
     def __post_init__(self) -> None:
         checks: list[tuple[str, bool, str]] = [
@@ -64,6 +79,7 @@ class Params:
             ("A", self.A > 0 and math.isfinite(self.A), "a positive finite number"),
             ("U", self.U > 0 and math.isfinite(self.U), "a positive finite number"),
             ("S0", self.S0 >= 0 and math.isfinite(self.S0), "a force >= 0 in N (0 is the paper)"),
+            ("TH_samples", self.TH_samples >= 0 and math.isfinite(self.TH_samples), "a count >= 0"),
         ]
         for name, ok, expected in checks:
             value = getattr(self, name)

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from impercept.estimate import EstimationResult, estimate
+from impercept.estimate.estimator import check_uniform_time
 from impercept.estimate.model import ELEMENT_NAMES
 from impercept.params import Params
 from impercept.read import Recording, read_log
@@ -83,9 +84,11 @@ def analyze_recording(
     every: keep the on-line Theta_I and bands at every N-th sample only (long logs); detection
     and segmentation still use every sample.
     """
-    result = estimate(
-        recording.time_s, recording.p_r_m, recording.f_N, params or Params(), every=every, progress=progress
-    )
+    period = check_uniform_time(recording.time_s)
+    used, derived = (params or Params()).for_period(period)
+    if derived:
+        recording = dataclasses.replace(recording, details={**recording.details, "derived": derived})
+    result = estimate(recording.time_s, recording.p_r_m, recording.f_N, used, every=every, progress=progress)
     segments, refinement = segment_log(result)
     return Analysis(recording, result, segments, refinement)
 

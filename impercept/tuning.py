@@ -84,7 +84,8 @@ def evaluate(recordings: Sequence[Recording], truths: Sequence[Truth], params: P
     """The pooled score of the refined segments of every log with these parameters."""
     scores = []
     for rec, truth in zip(recordings, truths, strict=True):
-        res = estimate(rec.time_s, rec.p_r_m, rec.f_N, params)
+        used, _ = params.for_period(rec.period_s)
+        res = estimate(rec.time_s, rec.p_r_m, rec.f_N, used)
         segments, _ = segment_log(res)
         starts = [s.t_start_s for s in segments[1:]]
         scores.append(score_boundaries(starts, truth.changes_s, truth.neutral_s))
