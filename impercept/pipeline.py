@@ -15,6 +15,7 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+from impercept.errors import ParameterError
 from impercept.estimate import EstimationResult, estimate
 from impercept.estimate.estimator import check_uniform_time
 from impercept.estimate.model import ELEMENT_NAMES
@@ -98,11 +99,28 @@ def analyze_log(
     params: Params | None = None,
     config: Mapping[str, Any] | None = None,
     *,
-    every: int = 1,
+    every: int | None = None,
     progress: Progress | None = None,
 ) -> Analysis:
-    """Read, estimate and segment one log; progress(done, total) in samples of the estimation."""
+    """Read, estimate and segment one log; progress(done, total) in samples of the estimation.
+
+    every: keep on-line estimates at every N-th sample (default: the config's [output] every,
+    else 1).
+    """
+    config = config or {}
+    if every is None:
+        every = output_every(config)
     return analyze_recording(read_log(path, config), params, every=every, progress=progress)
+
+
+def output_every(config: Mapping[str, Any]) -> int:
+    """The config's ``[output] every = N`` (1 if absent), checked."""
+    raw = config.get("output", {}).get("every", 1) if isinstance(config.get("output", {}), Mapping) else 1
+    if isinstance(raw, bool) or not isinstance(raw, int) or raw < 1:
+        raise ParameterError(
+            f"[output] every = {raw!r}: expected a whole number >= 1 (estimates kept every N samples)"
+        )
+    return raw
 
 
 def write_results(

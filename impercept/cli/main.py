@@ -14,6 +14,7 @@ from impercept.cli.tune import tune_command
 from impercept.errors import ImperceptError
 from impercept.estimate.model import ELEMENT_NAMES
 from impercept.params import load_config
+from impercept.pipeline import output_every
 from impercept.read.inspect import inspect_log
 from impercept.report.figure import DEFAULT_ELEMENTS, draw_figure, save_figure
 from impercept.report.load import load_figure_data
@@ -68,6 +69,18 @@ def cli() -> None:
     show_default=True,
     help="Logs analysed at once, each in its own worker process (1: one after the other, in this process).",
 )
+@click.option(
+    "--every",
+    type=click.IntRange(min=1),
+    help="Write on-line estimates (estimates.csv, the figure, results.mcap) at every N-th sample only, "
+    "for long logs; detection and segments still use every sample. Default 1 (or [output] every).",
+)
+@click.option(
+    "--parquet",
+    is_flag=True,
+    help="Also write estimates.parquet: every sample's estimates (the columns of estimates.csv), "
+    "written while the estimator runs, for pandas/polars/DuckDB.",
+)
 @click.option("--force", is_flag=True, help="Analyse again the logs whose results are up to date.")
 @click.option(
     "--scheduler",
@@ -83,6 +96,8 @@ def analyze(
     kinematics: Path | None,
     figure: bool,
     mcap_out: bool,
+    every: int | None,
+    parquet: bool,
     jobs: int,
     force: bool,
     scheduler: str | None,
@@ -110,6 +125,7 @@ def analyze(
     Example:
       impercept analyze sample_logs/weighing-machine.csv -o results/ --param A=0.5
       impercept analyze 'logs/**/*.bag' sessions/ -o results/ --jobs 2
+      impercept analyze teleop-1h.mcap -o results/ --every 10 --parquet
     """
     rep = Reporter(quiet)
     try:
@@ -120,7 +136,14 @@ def analyze(
     if kinematics is not None:
         config = {**config, "kinematics": str(kinematics)}
     # keyword options of write_results, forwarded as they are (and part of the up-to-date check)
-    write_options = {"figure": figure, "mcap": mcap_out}
+    write_options = {"figure": figure, "mcap": mcap_out, "parquet": parquet}
+    if every is not None:
+        config = {**config, "output": {**config.get("output", {}), "every": every}}
+    try:
+        output_every(config)
+    except ImperceptError as exc:
+        rep.error(str(exc))
+        sys.exit(2)
     sys.exit(
         run_analyze(
             rep, logs, outdir, params, config, write_options, jobs=jobs, force=force, scheduler=scheduler
