@@ -24,7 +24,9 @@ from impercept import Params, estimate
 from impercept.estimate.result import EstimationResult
 from impercept.segment import segment_log
 from impercept.segment.score import Score, score_boundaries, total
+from impercept.simulate.board_sponge import sponge_force
 from impercept.simulate.log import SimulatedLog
+from impercept.simulate.mousepad_sponge import run_mousepad_sponge
 from impercept.simulate.scenarios import FAMILIES, Scenario, suite
 
 PENALTIES = (10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0, 10000.0, 30000.0)
@@ -35,7 +37,18 @@ class Case:
 
     def __init__(self, scenario: Scenario, params: Params) -> None:
         self.scenario = scenario
-        self.sim: SimulatedLog = scenario.simulate()
+        self.sponge: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
+        if scenario.family == "mousepad-sponge":  # keep the true indentation for the sponge's truth
+            run = run_mousepad_sponge(
+                scenario.seed, period_s=1.0 / scenario.rate_hz, sponge_N_per_m=scenario.env_N_per_m,
+                noise_N=scenario.noise_N, bias_N=scenario.bias_N, speed=scenario.speed,
+                hand_N_per_m=scenario.hand_N_per_m, counts_per_rev=scenario.counts_per_rev,
+            )  # fmt: skip
+            self.sim: SimulatedLog = run.log
+            depth = run.true.sponge_depth_m
+            self.sponge = (depth, sponge_force(run.surface, depth))
+        else:
+            self.sim = scenario.simulate()
         sim = self.sim
         t0 = time.perf_counter()
         used, _ = params.for_period(float(sim.time_s[1] - sim.time_s[0]))  # as analyze does
@@ -59,7 +72,8 @@ def _axis(family: str, phase: str) -> int:
 
 
 def stiffness_checks(case: Case) -> list[tuple[float, float, float]]:
-    """(true k_env, estimated k_env, relative band) of each refined segment with a finite truth."""
+    """(true k_env, estimated k_env, relative band) of each refined segment with a finite truth
+    (the sponge's: the slope of its force over the segment's indentations)."""
     out = []
     res = case.result
     kv = res.params.Kv
@@ -69,6 +83,14 @@ def stiffness_checks(case: Case) -> list[tuple[float, float, float]]:
         phases, counts = np.unique(case.sim.phase[seg.k_start : seg.k_end + 1], return_counts=True)
         phase = str(phases[np.argmax(counts)])
         truth = case.sim.phase_stiffness_N_per_m.get(phase, math.nan)
+        if case.sponge is not None and phase == "C":
+            # the sponge is nonlinear: its truth over this segment is the least-squares slope of
+            # its own force against its indentation over the segment's samples
+            depth, force = (x[seg.k_start : seg.k_end + 1] for x in case.sponge)
+            inside = depth > 0
+            if np.count_nonzero(inside) < 10:
+                continue
+            truth = float(np.polyfit(depth[inside], force[inside], 1)[0])
         if not (math.isfinite(truth) and truth > 0):
             continue
         a = _axis(case.scenario.family, phase)
@@ -110,7 +132,7 @@ def _row(name: str, s: Score, rate: float | None) -> str:
 def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--size", default="small", choices=("small", "full"))
-    ap.add_argument("--peer-subset", type=int, default=8, help="logs per family for the penalty search")
+    ap.add_argument("--peer-subset", type=int, default=24, help="logs per family for the penalty search")
     ap.add_argument("--no-peer", action="store_true")
     args = ap.parse_args(argv)
     params = Params()
