@@ -3,7 +3,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup demo test lint bench bench-read bench-long bench-batch clean
+.PHONY: setup demo test lint bench bench-read bench-long bench-batch bench-segmentation clean
 
 $(BIN)/impercept: pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -34,6 +34,10 @@ bench-long: setup
 
 bench-batch: setup
 	$(BIN)/python -m bench.bench_batch
+
+bench-segmentation: setup
+	$(BIN)/pip install -q -e '.[test,bench]'
+	$(BIN)/python -m bench.bench_segmentation
 
 clean:
 	rm -rf $(VENV) results .pytest_cache .mypy_cache .ruff_cache
