@@ -166,25 +166,45 @@ class _Segments:
         cu = np.concatenate(([0.0], np.cumsum(result.du)))
         self.motion = [float(cu[b] - cu[a]) for a, b in itertools.pairwise(edges)]
         self.factors = [blocks.factor(a, b) for a, b in itertools.pairwise(edges)]
+        self._estimates: list[BatchEstimate | None] = [None] * len(self.factors)
+        self._known = [False] * len(self.factors)
+        self._distances: list[float | None] = [None] * len(bounds)
 
     def estimate(self, i: int) -> BatchEstimate | None:
-        u, n = self.factors[i]
-        prm = self.res.params
-        return batch_estimate(u, n, period_s=self.res.period_s, p0_m=self.p0, a_param=prm.A, s0_N=prm.S0)
+        if not self._known[i]:
+            u, n = self.factors[i]
+            prm = self.res.params
+            t, p0 = self.res.period_s, self.p0
+            self._estimates[i] = batch_estimate(u, n, period_s=t, p0_m=p0, a_param=prm.A, s0_N=prm.S0)
+            self._known[i] = True
+        return self._estimates[i]
 
     def distance(self, i: int) -> float:
-        """Impedance distance across boundary i (between segments i and i+1)."""
+        """Stiffness contrast across boundary i (between segments i and i+1)."""
+        cached = self._distances[i]
+        if cached is not None:
+            return cached
         a, b = self.estimate(i), self.estimate(i + 1)
         if a is None or b is None:
-            return 0.0  # one side cannot be estimated: nothing tells them apart
-        ma, mb = self.motion[i], self.motion[i + 1]
-        return stiffness_contrast(a, b, self.res.params.A, self.res.params.Kv, ma, mb)
+            out = 0.0  # one side cannot be estimated: nothing tells them apart
+        else:
+            ma, mb = self.motion[i], self.motion[i + 1]
+            out = stiffness_contrast(a, b, self.res.params.A, self.res.params.Kv, ma, mb)
+        self._distances[i] = out
+        return out
 
     def remove(self, i: int) -> None:
+        """Merge segments i and i+1 (drop boundary i)."""
         (u1, n1), (u2, n2) = self.factors[i], self.factors[i + 1]
         self.factors[i : i + 2] = [(merge(u1, u2), n1 + n2)]
         self.motion[i : i + 2] = [self.motion[i] + self.motion[i + 1]]
+        self._estimates[i : i + 2] = [None]
+        self._known[i : i + 2] = [False]
         del self.bounds[i]
+        del self._distances[i]
+        for j in (i - 1, i):  # the boundaries on either side of the merged segment
+            if 0 <= j < len(self._distances):
+                self._distances[j] = None
 
 
 def _place(
