@@ -62,6 +62,10 @@ its neighbours)."""
 MOTION_POWER = 1.0
 """The significance of a stiffness difference counts each segment's motion (forgetting-scale
 distance, in half-lives) as that many independent windows: SE = band / sqrt(motion)."""
+ROUNDS = 1
+"""Merge-and-place rounds at most. A placement can leave a boundary at contrast <= 1 (reported
+as it is); merging again lost more real changes than it removed false ones on the suite (3
+rounds: mousepad-sponge F1 0.913 vs 0.941), so one round it is."""
 MIN_SEGMENT_U = 0.25
 """A segment spans at least this fraction of U of forgetting distance (and MIN_MOVING samples)."""
 
@@ -267,6 +271,27 @@ def _thin(bounds: NDArray[np.int64], cu: NDArray[np.float64], min_u: float, n: i
     return kept
 
 
+def _merge_weak(segs: _Segments) -> None:
+    """Merge across boundaries with contrast <= MERGE_FACTOR, weakest first, until none is left."""
+    while segs.bounds:
+        dist = np.array([segs.distance(i) for i in range(len(segs.bounds))])
+        weak = dist <= MERGE_FACTOR
+        if not np.any(weak):
+            return
+        # merge the local minima among the weak ones, from the weakest, one per neighbourhood
+        taken = np.zeros(len(dist), dtype=bool)
+        remove = []
+        for i in np.argsort(dist):
+            if not weak[i]:
+                break
+            if taken[max(i - 1, 0) : i + 2].any():
+                continue
+            taken[i] = True
+            remove.append(int(i))
+        for i in sorted(remove, reverse=True):
+            segs.remove(i)
+
+
 def refine_boundaries(
     result: EstimationResult, extra_candidates: NDArray[np.int64] | None = None
 ) -> Refinement:
@@ -285,28 +310,14 @@ def refine_boundaries(
     bounds = _place(result, blocks, bounds, cu, extra)
     bounds = _thin(np.asarray(bounds + extra, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
     segs = _Segments(result, blocks, bounds)
-    while segs.bounds:
-        dist = np.array([segs.distance(i) for i in range(len(segs.bounds))])
-        weak = dist <= MERGE_FACTOR
-        if not np.any(weak):
+    for _ in range(int(ROUNDS)):  # merge, place again, until every boundary left is a change
+        _merge_weak(segs)
+        final = _place(result, blocks, segs.bounds, cu)
+        final = _thin(np.asarray(final, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
+        segs = _Segments(result, blocks, final)
+        contrast = np.array([segs.distance(i) for i in range(len(final))])
+        if not np.any(contrast <= MERGE_FACTOR):
             break
-        # merge the local minima among the weak ones, from the weakest, one per neighbourhood
-        order = np.argsort(dist)
-        taken = np.zeros(len(dist), dtype=bool)
-        remove = []
-        for i in order:
-            if not weak[i]:
-                break
-            if taken[max(i - 1, 0) : i + 2].any():
-                continue
-            taken[i] = True
-            remove.append(int(i))
-        for i in sorted(remove, reverse=True):
-            segs.remove(i)
-    final = _place(result, blocks, segs.bounds, cu)
-    final = _thin(np.asarray(final, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
-    segs = _Segments(result, blocks, final)
-    contrast = np.array([segs.distance(i) for i in range(len(final))])
     bounds_arr = np.asarray(final, dtype=np.int64)
     return Refinement(bounds_arr, cand.astype(np.int64), contrast, _detected(result, bounds_arr, cu))
 
