@@ -241,7 +241,8 @@ def test_rerun_skips_up_to_date_force_redoes_touch_redoes_one(
     prov = report["provenance"]
     assert prov["input"] == str(logs[0].resolve()) and prov["size"] == logs[0].stat().st_size
     assert prov["mtime_ns"] == logs[0].stat().st_mtime_ns and prov["params"]["A"] == 0.4
-    assert prov["write"] == {"figure": False, "mcap": True} and "impercept_version" in prov
+    assert prov["write"]["figure"] is False and prov["write"]["mcap"] is True
+    assert prov["impercept_version"]
 
     (out / "log2" / "report.json").write_text("{not json")  # damaged: redone
     assert invoke(tmp_path / "in", "-o", out, "--no-figure", "--param", "A=0.4", "--mcap-out")[0] == 0
@@ -397,7 +398,7 @@ def test_sigterm_and_ctrl_c_stop_workers_and_leave_no_partial(
         proc.send_signal(sig)  # kill PID: the batch alone
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == code, err
-    assert "interrupted by" in err and "Traceback" not in err
+    assert "interrupted by" in err and "Traceback" not in err, err
     assert hidden(out) == []
     done = result_folders(out)
     assert 0 < len(done) < 10
@@ -425,9 +426,9 @@ def test_dask_local_cluster_gives_the_same_summary_as_jobs_2(batch_in: Path, tmp
         )
         ran = time.perf_counter() - t0 - started
         assert code == 1, err
-        again = run_batch(
-            logs, tmp_path / "dask", scheduler=cluster, write_options={"figure": False, "mcap": False}
-        )
+        report = json.loads((tmp_path / "dask" / "log0" / "report.json").read_text())
+        options = report["provenance"]["write"]  # the CLI's write options, as the library takes them
+        again = run_batch(logs, tmp_path / "dask", scheduler=cluster, write_options=options)
         assert again.skipped == 5 and again.failed == 1
     print(f"LocalCluster(2 processes): start {started:.2f} s, batch of {len(logs)} logs {ran:.2f} s")
     pool = (tmp_path / "pool" / SUMMARY_NAME).read_text(encoding="utf-8")

@@ -8,9 +8,10 @@
 - DaskExecutor: a ``dask.distributed.Client`` on a scheduler address (``--scheduler``) or on a
   cluster object such as ``LocalCluster``; its workers must see the same filesystem.
 
-Workers ignore SIGINT (Ctrl-C reaches the whole process group; the parent decides) and turn
-SIGTERM into SystemExit, so that a result folder being written is removed on the way out; a
-worker whose batch process was killed outright exits within 0.5 s.
+Workers ignore SIGINT (Ctrl-C reaches the whole process group; the parent decides). On SIGTERM
+a worker stops its job with JobStoppedError (so the result folder being written is removed on the way
+out), refuses the jobs already queued to it, and exits when the pool ends; a worker whose batch
+process was killed outright exits within 0.5 s.
 """
 
 from __future__ import annotations
@@ -25,9 +26,17 @@ from collections.abc import Callable, Iterator
 from types import FrameType
 from typing import Any, Protocol, TypeVar
 
-from impercept.errors import ParameterError
+from impercept.errors import ImperceptError, ParameterError
 
-__all__ = ["DaskExecutor", "Executor", "FutureLike", "InlineExecutor", "ProcessExecutor", "pid_alive"]
+__all__ = [
+    "DaskExecutor",
+    "Executor",
+    "FutureLike",
+    "InlineExecutor",
+    "JobStoppedError",
+    "ProcessExecutor",
+    "pid_alive",
+]
 
 R_co = TypeVar("R_co", covariant=True)
 
@@ -83,8 +92,29 @@ class InlineExecutor:
         self._queue.clear()
 
 
-def _terminate(signum: int, frame: FrameType | None) -> None:  # noqa: ARG001
-    raise SystemExit(128 + signum)
+class JobStoppedError(ImperceptError):
+    """SIGTERM reached a worker: its job stops (the result folder being written is removed)."""
+
+
+_worker_state = {"busy": False, "stopping": False}
+
+
+def _on_sigterm(signum: int, frame: FrameType | None) -> None:  # noqa: ARG001
+    """In a worker: stop the job under way and refuse those already queued; an idle worker
+    goes on to the pool's end-of-work sentinel and exits cleanly, so the pool never breaks."""
+    _worker_state["stopping"] = True
+    if _worker_state["busy"]:
+        raise JobStoppedError("stopped by SIGTERM before its results were written")
+
+
+def _run_job(fn: Callable[..., Any], *args: Any) -> Any:
+    if _worker_state["stopping"]:
+        raise JobStoppedError("not started: the batch is stopping")
+    _worker_state["busy"] = True
+    try:
+        return fn(*args)
+    finally:
+        _worker_state["busy"] = False
 
 
 def pid_alive(pid: int) -> bool:
@@ -106,7 +136,7 @@ def _watch_parent(pid: int) -> None:
 
 def _worker_init(batch_pid: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, _terminate)
+    signal.signal(signal.SIGTERM, _on_sigterm)
     threading.Thread(target=_watch_parent, args=(batch_pid,), daemon=True, name="impercept-watch").start()
 
 
@@ -131,7 +161,7 @@ class ProcessExecutor:
         self._futures: list[concurrent.futures.Future[Any]] = []
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> concurrent.futures.Future[Any]:
-        fut = self._pool.submit(fn, *args)
+        fut = self._pool.submit(_run_job, fn, *args)
         self._futures.append(fut)
         return fut
 
@@ -142,17 +172,22 @@ class ProcessExecutor:
         if not cancel:
             self._pool.shutdown(wait=True)
             return
-        # the pool's own handles (Python 3.14 has terminate_workers() for this)
+        # The pool's own handles (Python 3.14 has terminate_workers()). Cancel what waits, stop
+        # the jobs under way (SIGTERM: see _on_sigterm), let the pool end as usual; killing a
+        # worker instead would break the pool and race its queue threads.
         procs = list((getattr(self._pool, "_processes", None) or {}).values())
         self._pool.shutdown(wait=False, cancel_futures=True)
         for proc in procs:
             if proc.is_alive():
                 proc.terminate()
+        deadline = time.monotonic() + 10.0
         for proc in procs:
-            proc.join(5.0)
-            if proc.is_alive():
+            proc.join(max(0.0, deadline - time.monotonic()))
+        for proc in procs:
+            if proc.is_alive():  # stuck in compiled code that long: no choice left
                 proc.kill()
                 proc.join(5.0)
+        self._pool.shutdown(wait=True)
 
 
 class DaskExecutor:

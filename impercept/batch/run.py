@@ -41,7 +41,7 @@ from impercept.batch.task import (
     provenance,
     read_segment_rows,
 )
-from impercept.errors import OutputError
+from impercept.errors import ImperceptError, OutputError
 from impercept.params import Params
 from impercept.pipeline import Progress
 
@@ -304,6 +304,8 @@ class _Batch:
             job = self.jobs[index[fut]]
             try:
                 res: LogResult = fut.result()
+            except ImperceptError as exc:  # a worker stopped by SIGTERM before the job began
+                res = LogResult(job.name, job.source, FAILED, error=f"{job.source}: {exc}")
             except Exception as exc:  # a worker that died, a lost connection to the cluster
                 res = LogResult(job.name, job.source, FAILED, error=internal_error(job.source, exc))
             self.results[index[fut]] = res

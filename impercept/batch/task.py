@@ -16,6 +16,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from impercept.batch.executor import JobStoppedError
 from impercept.errors import ImperceptError
 from impercept.params import Params
 from impercept.pipeline import Progress, analyze_log, write_results
@@ -168,6 +169,8 @@ def analyze_one(job: LogJob, progress: Progress | None = None) -> LogResult:
             period_s=res.period_s,
             n_detections=len(res.detections),
         )
+    except JobStoppedError as exc:
+        return LogResult(name, source, status=FAILED, error=f"{source}: {exc}")
     except ImperceptError as exc:
         return LogResult(name, source, status=FAILED, error=_one_line(str(exc)))
     except Exception as exc:  # one bad log must not stop the others
