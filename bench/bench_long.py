@@ -289,6 +289,25 @@ def main() -> None:
                 f"  {result}",
                 flush=True,
             )
+    in_process(paths, args.formats.split(","))
+
+
+def in_process(paths: dict[str, Path], formats: list[str]) -> None:
+    """``read_log`` alone, timed inside this process (imports and numba's cache loaded first, on
+    the shipped sample logs), per format."""
+    t0 = time.perf_counter()
+    from impercept.read import read_log  # noqa: PLC0415
+
+    samples = ROOT / "sample_logs"
+    for warm in ("weighing-machine.csv", "weighing-machine-ros2.mcap", "weighing-machine-ros2"):
+        read_log(samples / warm)
+    print(f"\nin process (imports and kernels loaded in {time.perf_counter() - t0:.1f} s):")
+    for fmt in formats:
+        t0, c0 = time.perf_counter(), time.process_time()
+        rec = read_log(paths[fmt])
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        messages = rec.n_samples * (1 if fmt == "csv" else 2)
+        print(f"  read_log {fmt:<5} {wall:6.2f} s wall {cpu:6.2f} s cpu  {messages / wall:>12,.0f} msgs/s")
 
 
 if __name__ == "__main__":

@@ -104,7 +104,12 @@ def _lemire(w: np.uint64, q: int, pow5: NDArray[np.uint64]) -> np.int64:
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def _number(  # noqa: C901, PLR0911, PLR0912, PLR0915 - one scan of one field
-    buf: NDArray[np.uint8], i: int, n: int, pow5: NDArray[np.uint64], bits: NDArray[np.uint64]
+    buf: NDArray[np.uint8],
+    i: int,
+    n: int,
+    pow5: NDArray[np.uint64],
+    bits: NDArray[np.uint64],
+    as_float: NDArray[np.float64],
 ) -> tuple[float, int]:
     """(value, index after the number) of the field starting at buf[i] (spaces skipped), or
     (nan, -1) where it is not a number this parser takes."""
@@ -166,14 +171,15 @@ def _number(  # noqa: C901, PLR0911, PLR0912, PLR0915 - one scan of one field
     if b < 0:
         return np.nan, -1
     bits[0] = np.uint64(b)
-    value = bits.view(np.float64)[0]
+    value = as_float[0]  # the same 8 bytes
     return (-value if neg else value), i
 
 
 def parse_float(text: str) -> float | None:
     """One number as the column parser reads it (None where it would defer to the careful path)."""
     raw = np.frombuffer(text.encode(), dtype=np.uint8)
-    value, end = _number(raw, 0, raw.shape[0], _POW5, np.zeros(1, dtype=np.uint64))
+    scratch = np.zeros(1, dtype=np.uint64)
+    value, end = _number(raw, 0, raw.shape[0], _POW5, scratch, scratch.view(np.float64))
     if end < 0 or end != raw.shape[0]:
         return None
     return float(value)
@@ -192,6 +198,7 @@ def _columns(  # noqa: C901, PLR0911, PLR0912 - one scan of the text
     Returns (rows parsed, -1) or (rows parsed before the line that stopped it, its index)."""
     n = buf.shape[0]
     bits = np.zeros(1, dtype=np.uint64)
+    as_float = bits.view(np.float64)
     need = 0
     for f in range(slot.shape[0]):
         if slot[f] >= 0:
@@ -205,7 +212,7 @@ def _columns(  # noqa: C901, PLR0911, PLR0912 - one scan of the text
         filled = 0
         while True:
             if f < slot.shape[0] and slot[f] >= 0:
-                value, j = _number(buf, i, n, pow5, bits)
+                value, j = _number(buf, i, n, pow5, bits, as_float)
                 if j < 0:
                     return row, row
                 out[row, slot[f]] = value
