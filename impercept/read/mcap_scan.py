@@ -85,7 +85,8 @@ def _walk(
 ) -> tuple[int, int, int]:
     """Records in ``buf`` (a chunk's records): message records into msg_out rows (channel,
     log time, data start, data end), others into other_out rows (opcode, body start, body end).
-    Returns (messages, others, -1), or the offset of a record that runs past the end instead of -1."""
+    Returns (messages, others, -1), or the offset of a record that runs past the end instead of
+    -1, or -2 where other_out is full."""
     n = buf.shape[0]
     pos = 0
     nm = 0
@@ -107,6 +108,8 @@ def _walk(
             msg_out[nm, 3] = body + length
             nm += 1
         else:
+            if no == other_out.shape[0]:
+                return nm, no, -2
             other_out[no, 0] = op
             other_out[no, 1] = body
             other_out[no, 2] = body + length
@@ -173,6 +176,7 @@ class _Records:
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, Channel] = {}
         self.pending: list[tuple[int, int, bytes]] = []
+        self._msgs = np.empty((0, 4), dtype=np.int64)  # reused from chunk to chunk
 
     def flush(self) -> MessageBatch:
         """The waiting top-level messages as one batch (possibly empty)."""
@@ -205,10 +209,15 @@ class _Records:
             records = np.frombuffer(_chunk_records(body), dtype=np.uint8)
         except Exception as exc:
             raise DamagedMcapError(offset, f"{type(exc).__name__}: {exc}") from None
-        most = records.shape[0] // 9 + 1
-        msgs = np.empty((min(most, records.shape[0] // 31 + 1), 4), dtype=np.int64)
-        others = np.empty((most, 3), dtype=np.int64)
+        most = records.shape[0] // 31 + 1  # the most message records that fit
+        if self._msgs.shape[0] < most:
+            self._msgs = np.empty((most, 4), dtype=np.int64)
+        msgs = self._msgs
+        others = np.empty((64, 3), dtype=np.int64)  # Schema and Channel records: few in a chunk
         nm, no, bad = _walk(records, msgs, others)
+        if bad == -2:
+            others = np.empty((records.shape[0] // 9 + 1, 3), dtype=np.int64)
+            nm, no, bad = _walk(records, msgs, others)
         for op_in, b0, b1 in others[:no].tolist():
             if op_in in (_SCHEMA, _CHANNEL):
                 self.parse(op_in, records[b0:b1].tobytes(), offset)
