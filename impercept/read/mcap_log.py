@@ -7,6 +7,11 @@ Conventions, recorded in report.json:
 - force: a WrenchStamped from a sensor is the force ON the sensor; impercept uses its opposite,
   the force applied by the tip (``[mcap] force_sign = 1`` if the file already stores that).
 - two streams at different rates: the slower is interpolated linearly onto the faster's times.
+
+The file is read once, in file order, chunk by chunk (mcap_scan): the JSON messages of every
+force or position channel are decoded batch by batch into arrays, none is kept as bytes; a file
+damaged or cut off is read up to the damage, with a warning. ROS 2 (CDR) channels go to the ROS
+bag reader's bulk decoder, ROS 1 channels through rosbags.
 """
 
 from __future__ import annotations

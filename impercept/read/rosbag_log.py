@@ -8,6 +8,13 @@ geometry_msgs/PoseStamped or PointStamped (tip, base frame).
 ``[ros] force_topic`` / ``position_topic`` choose among several. Times and the force's sign as in
 the MCAP reader: header.stamp where set (``[ros] time = "log"`` for log time), and a
 WrenchStamped is the force on the sensor, negated unless ``[ros] force_sign = 1``.
+
+Two paths, the same numbers bit for bit: ``read_fast`` takes ROS 2 CDR in sqlite3 (uncompressed;
+SQLite hands the blobs of a block of rows over as one buffer) or MCAP storage (mcap_scan), where
+the two chosen topics are of types cdr_fast knows, at their usual fields, with the standard
+definitions, and decodes them in bulk, no Python object per message; ``read_generic`` decodes
+every message through rosbags (ROS 1 bags, compressed bags, other types or fields, named
+joints, and whatever the fast path declines, damaged files included).
 """
 
 from __future__ import annotations
