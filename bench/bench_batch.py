@@ -9,7 +9,9 @@ Each summary.csv is checked to hold every segment of every log, verbatim. Withou
 the figures are not drawn (--no-figure), which leaves reading, estimation and the CSV files.
 With --repeat R the two runs alternate R times and the best of each counts. The machine may be
 shared: the load average printed after each run says how many other processes wanted the cores
-(on 2 cores, a load above 2 besides this benchmark leaves --jobs 2 little to gain).
+(on 2 cores, a load above 2 besides this benchmark leaves --jobs 2 little to gain), and a
+control first times a pure-Python CPU burn in 1 and in 2 processes: the best ratio any parallel
+run can reach on the machine as it is at the moment.
 """
 
 from __future__ import annotations
@@ -32,6 +34,26 @@ from impercept.simulate.weighing_machine import simulate_weighing_machine
 def _simulate(args: tuple[int, Path]) -> None:
     seed, folder = args
     simulate_weighing_machine(seed).write(folder / f"wm-{seed:03d}.csv")
+
+
+def _burn(n: int) -> int:
+    total = 0
+    for i in range(n):
+        total += i * i
+    return total
+
+
+def _cpu_ceiling(n: int = 2_000_000, tasks: int = 8) -> float:
+    """Wall time of ``tasks`` CPU burns in 2 processes over that in this one process."""
+    t0 = time.perf_counter()
+    for _ in range(tasks):
+        _burn(n)
+    serial = time.perf_counter() - t0
+    with concurrent.futures.ProcessPoolExecutor(2) as pool:
+        list(pool.map(_burn, [1000, 1000]))  # workers started outside the timing
+        t0 = time.perf_counter()
+        list(pool.map(_burn, [n] * tasks))
+        return (time.perf_counter() - t0) / serial
 
 
 def _check_summary(out: Path, n_logs: int) -> int:
@@ -71,6 +93,7 @@ def main() -> None:
         print(f"simulated {args.logs} demonstrations in {time.perf_counter() - t0:.1f} s (not timed below)")
         analyze_log(logs / "wm-000.csv")  # numba's cache loaded outside the timing, for --jobs 1
 
+        print(f"control: a pure CPU burn in 2 processes takes {_cpu_ceiling():.2f} of 1 process's time")
         options = {"figure": args.figure, "mcap": False}
         walls: dict[int, float] = {}
         for rep in range(args.repeat):
