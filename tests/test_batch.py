@@ -177,6 +177,7 @@ def test_discover_folders_globs_and_bags(tmp_path: Path, sim: SimulatedLog) -> N
     assert many.logs[1].error is not None and "no file or folder matches" in many.logs[1].error
     empty = discover_logs([tmp_path / "empty"])
     assert empty.logs[0].error is not None and "no logs in this folder" in empty.logs[0].error
+    assert empty.single  # fails alone, without a summary.csv
     assert discover_logs([tmp_path / "in" / "sub" / "bag2"]).single
     assert discover_logs([tmp_path / "missing.csv"]).single  # reading it says what is wrong
 

@@ -28,7 +28,8 @@ class LogInput:
 class Discovery:
     logs: tuple[LogInput, ...]
     single: bool
-    """The arguments named exactly one log (a file or a ROS 2 bag folder), not a folder or glob."""
+    """The arguments named exactly one log (a file or a ROS 2 bag folder), not a folder or glob,
+    or one argument named nothing to analyse."""
 
 
 def is_ros2_bag(path: Path) -> bool:
@@ -79,8 +80,8 @@ class _Collector:
             self.logs.append(
                 LogInput(
                     folder,
-                    f"{folder}: no logs in this folder (searched recursively for .csv, .mcap, .bag, "
-                    ".db3 files and ROS 2 bag folders)",
+                    f"{folder}: no logs in this folder (it has no metadata.yaml, so it is not a ROS 2 "
+                    "bag; searched recursively for .csv, .mcap, .bag, .db3 files and ROS 2 bag folders)",
                 )
             )
         for p in found:
@@ -124,4 +125,6 @@ def discover_logs(args: Sequence[str | Path], exclude: Sequence[Path] = ()) -> D
             found.add_folder(path)
         else:
             found.add(path)
-    return Discovery(tuple(found.logs), single and len(found.logs) == 1)
+    # one argument that names nothing to analyse fails alone, as a single log would
+    nothing = len(args) == 1 and len(found.logs) == 1 and found.logs[0].error is not None
+    return Discovery(tuple(found.logs), (single or nothing) and len(found.logs) == 1)
