@@ -29,6 +29,8 @@ from numpy.typing import NDArray
 ROOT = Path(__file__).resolve().parents[1]
 CACHE = ROOT / "bench" / ".cache"
 RUN_S = 7.2
+EPOCH_NS = 1_700_000_000_000_000_000
+"""The ROS files' stamps start here, as a recording's would (the CSV's time column starts at 0)."""
 POINT, WRENCH = "geometry_msgs/msg/PointStamped", "geometry_msgs/msg/WrenchStamped"
 
 
@@ -102,7 +104,7 @@ def _check_layout(
 
 def build(minutes: float) -> dict[str, Path]:
     """The cached recording as CSV, ROS 2 MCAP and ROS 2 sqlite3 bag (built where missing)."""
-    folder = CACHE / f"long-{minutes:g}min"
+    folder = CACHE / f"long-{minutes:g}min-epoch"
     paths = {"csv": folder / "long.csv", "mcap": folder / "long.mcap", "ros2": folder / "long-ros2"}
     if all(p.exists() for p in paths.values()):
         return paths
@@ -110,7 +112,7 @@ def build(minutes: float) -> dict[str, Path]:
     t0 = time.perf_counter()
     t, p, f = _recording(minutes)
     print(f"simulated {len(t):,} samples in {time.perf_counter() - t0:.1f} s", flush=True)
-    ns = np.round(t * 1e9).astype(np.int64)
+    ns = EPOCH_NS + np.round(t * 1e9).astype(np.int64)
     point, point_size = _cdr_blobs(ns, p, wrench=False)
     wrench, wrench_size = _cdr_blobs(ns, -f, wrench=True)  # the force ON the sensor
     _check_layout(point, ns, p, wrench=False)

@@ -231,6 +231,26 @@ def test_sqlite_rows_out_of_time_order_are_sorted_as_rosbags_does(tmp_path: Path
     _same(read_log_streams(bag), read_log_streams(SAMPLES / "weighing-machine-ros2"))
 
 
+def test_sqlite_log_times_out_of_order_under_rising_header_stamps(tmp_path: Path) -> None:
+    """Header stamps set and rising in row order: their order, whatever the log times say."""
+    bag, db = _copy_bag(tmp_path)
+    store = typestore()
+    with sqlite3.connect(db) as con:
+        for rid, tid, raw in con.execute(
+            "SELECT id, topic_id, data FROM messages ORDER BY id LIMIT 2"
+        ).fetchall():
+            msgtype = "geometry_msgs/msg/PointStamped" if tid == 1 else "geometry_msgs/msg/WrenchStamped"
+            msg = store.deserialize_cdr(raw, msgtype)
+            msg.header.stamp.nanosec = 1  # type: ignore[attr-defined]  # the first stamps were 0: unset
+            con.execute(
+                "UPDATE messages SET data = ? WHERE id = ?", (bytes(store.serialize_cdr(msg, msgtype)), rid)
+            )
+        con.execute("UPDATE messages SET timestamp = (id * 7919) % 10007 + 5")
+    _fast_equals_generic(bag)
+    with pytest.raises(AssertionError):  # with the log times, the disorder shows
+        _fast_equals_generic(bag, {"time": "log"})
+
+
 def read_log_streams(path: Path) -> Streams:
     from impercept.read import find_reader  # noqa: PLC0415
 

@@ -380,17 +380,36 @@ _BLOCK = 1 << 18
 def _sqlite_messages(
     con: sqlite3.Connection, topic_id: int, kind: int, time_source: str, expected: int
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """Stamps (N,) [ns] and values (N, 3) of one topic, in the order ``ORDER BY timestamp`` gives
-    (ties in row order), decoded block by block: SQLite concatenates each block's blobs
-    (group_concat, in row order) so that no Python object is made per message."""
+    """Stamps (N,) [ns] and values (N, 3) of one topic, as the generic path has them, decoded
+    block by block: SQLite concatenates each block's blobs (group_concat, in row order) so that
+    no Python object is made per message.
+
+    Where every header stamp is set and they rise strictly in row order, that order is the one
+    the stamps sort into whatever the log times, and the log times are not fetched at all;
+    otherwise the topic is read again with them, and taken in ``ORDER BY timestamp`` order (ties
+    in row order) as rosbags does."""
+    if time_source == "header":
+        fast = _sqlite_blocks(con, topic_id, kind, None, expected)
+        if fast is not None:
+            return fast
+    got = _sqlite_blocks(con, topic_id, kind, time_source, expected)
+    assert got is not None
+    return got
+
+
+def _sqlite_blocks(
+    con: sqlite3.Connection, topic_id: int, kind: int, time_source: str | None, expected: int
+) -> tuple[NDArray[np.int64], NDArray[np.float64]] | None:
+    """One topic block by block; ``time_source`` None: header stamps only (None where they are
+    not all set and strictly rising), else with the log times (stamps as ``_stamps`` chooses)."""
     lo, hi = con.execute("SELECT min(id), max(id) FROM messages").fetchone()
     out = StampedValues(expected)
     if lo is None:
         return out.arrays()
+    stamps_sql = "CAST(group_concat(timestamp, ',') AS BLOB)" if time_source is not None else "NULL"
     query = (
-        "SELECT CAST(group_concat(data, '') AS BLOB), CAST(group_concat(timestamp, ',') AS BLOB), "
-        "min(length(data)), max(length(data)), count(*) FROM messages "
-        "WHERE id >= ? AND id < ? AND topic_id = ?"
+        f"SELECT CAST(group_concat(data, '') AS BLOB), {stamps_sql}, min(length(data)), max(length(data)), "
+        "count(*) FROM messages WHERE id >= ? AND id < ? AND topic_id = ?"
     )
     lengths_query = (
         "SELECT CAST(group_concat(length(data), ',') AS BLOB) FROM messages "
@@ -403,7 +422,6 @@ def _sqlite_messages(
         if not n:
             continue
         buf = np.frombuffer(blob, dtype=np.uint8)
-        log_ns = _parse_ints(np.frombuffer(stamp_text, dtype=np.uint8), int(n))
         if shortest == longest:
             start = np.arange(n, dtype=np.int64) * int(shortest)
             end = start + int(shortest)
@@ -414,6 +432,13 @@ def _sqlite_messages(
         if end[-1] != buf.shape[0]:
             raise _NeedsGenericError
         head, vals = _cdr(buf, start, end, kind)
+        if time_source is None:
+            if not (head[0] > last and np.all(head[1:] > head[:-1])):
+                return None  # a stamp unset (0) or not rising: the log times are needed
+            last = int(head[-1])
+            out.append(head, vals)
+            continue
+        log_ns = _parse_ints(np.frombuffer(stamp_text, dtype=np.uint8), int(n))
         if np.any(log_ns[1:] < log_ns[:-1]) or (out.n and log_ns[0] < last):
             raise _NeedsGenericError  # not in time order: rosbags sorts them by log time
         last = int(log_ns[-1])
