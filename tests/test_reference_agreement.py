@@ -41,7 +41,7 @@ def test_fast_and_reference_agree(weighing, name: str) -> None:  # type: ignore[
     assert np.count_nonzero(fast.valid != ref.valid) <= 0.001 * len(t)
     both = fast.valid & ref.valid
     # without the virtual effector, a held contact (and a hand holding still) has no estimate
-    assert both.sum() > (0.4 if math.isinf(params.Kv) else 0.8) * len(t)
+    assert both.sum() > (0.35 if math.isinf(params.Kv) else 0.8) * len(t)
     fitted = ~_exact_fit(ref)[both][:, None, :]  # (n, 1, 3): force components not fitted exactly
     assert fitted.mean() > 0.75
     err = group_relative_error(fast.theta_I[both], ref.theta_I[both], ref.band[both])

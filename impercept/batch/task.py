@@ -19,7 +19,7 @@ from typing import Any
 from impercept.batch.executor import JobStoppedError
 from impercept.errors import ImperceptError
 from impercept.params import Params
-from impercept.pipeline import Progress, analyze_log, write_results
+from impercept.pipeline import Progress, analyze_to_folder
 
 __all__ = ["LogJob", "LogResult", "analyze_one", "is_up_to_date", "provenance", "read_segment_rows"]
 
@@ -155,8 +155,11 @@ def analyze_one(job: LogJob, progress: Progress | None = None) -> LogResult:
         if prov is not None and not job.force and is_up_to_date(folder, prov, job.write):
             rows = read_segment_rows(folder)
             return LogResult(name, source, status=SKIPPED, folder=str(folder), segments=rows)
-        analysis = analyze_log(job.path, Params.from_mapping(job.params), job.config, progress=progress)
-        folder = write_results(analysis, Path(job.outdir), name=job.name, provenance=prov, **job.write)
+        params = Params.from_mapping(job.params)
+        analysis, folder = analyze_to_folder(
+            job.path, Path(job.outdir), params, job.config, name=job.name, provenance=prov, progress=progress,
+            **job.write,
+        )  # fmt: skip
         res = analysis.result
         return LogResult(
             name,

@@ -41,6 +41,17 @@ class ChunkOutput:
         self.det_k = np.empty(n, dtype=np.int64)
         self.det_kappa = np.empty(n, dtype=np.int64)
 
+    @property
+    def capacity(self) -> int:
+        return int(self.du.shape[0])
+
+    def first(self, n: int) -> ChunkOutput:
+        """A ChunkOutput whose arrays are views of this one's first n rows (a reused buffer)."""
+        view = ChunkOutput.__new__(ChunkOutput)
+        for name in self.__slots__:
+            setattr(view, name, getattr(self, name)[:n])
+        return view
+
 
 class ImpedanceEstimator:
     """On-line estimator of one log: feed samples in chunks of any size with ``update``.
@@ -104,14 +115,18 @@ class ImpedanceEstimator:
     def ring_capacity(self) -> int:
         return int(self._ring_du.shape[0])
 
-    def update(self, p_r_m: ArrayLike, f_N: ArrayLike) -> ChunkOutput:
-        """Feed the next samples: real positions [m] (n, 3) and forces [N] (n, 3)."""
+    def update(self, p_r_m: ArrayLike, f_N: ArrayLike, *, buffer: ChunkOutput | None = None) -> ChunkOutput:
+        """Feed the next samples: real positions [m] (n, 3) and forces [N] (n, 3).
+
+        buffer: a ChunkOutput of at least n rows to write into (its first n rows are returned,
+        overwritten by the next call): saves allocating the outputs of every chunk.
+        """
         p_r = np.ascontiguousarray(p_r_m, dtype=np.float64)
         f = np.ascontiguousarray(f_N, dtype=np.float64)
         if p_r.ndim != 2 or p_r.shape[1] != 3 or f.shape != p_r.shape:
             raise EstimationError(f"positions {p_r.shape} and forces {f.shape} must both be (n, 3)")
         n = p_r.shape[0]
-        out = ChunkOutput(n)
+        out = buffer.first(n) if buffer is not None and buffer.capacity >= n else ChunkOutput(n)
         if n == 0:
             return out
         if self._p0 is None:
@@ -196,8 +211,10 @@ def estimate(
         out = est.update(p_r, f)
     else:
         reduced = _Reduced(n, every)
+        buffer = ChunkOutput(min(n, PROGRESS_CHUNK))
         for lo in range(0, n, PROGRESS_CHUNK):
-            reduced.store(lo, est.update(p_r[lo : lo + PROGRESS_CHUNK], f[lo : lo + PROGRESS_CHUNK]))
+            part = est.update(p_r[lo : lo + PROGRESS_CHUNK], f[lo : lo + PROGRESS_CHUNK], buffer=buffer)
+            reduced.store(lo, part)
             if progress is not None:
                 progress(min(lo + PROGRESS_CHUNK, n), n)
         rows = None if every == 1 else reduced.rows

@@ -20,6 +20,8 @@ if TYPE_CHECKING:
 __all__ = ["DEFAULT_ELEMENTS", "FigureData", "draw_figure", "save_figure"]
 
 DEFAULT_ELEMENTS = ("K_xx", "K_yy", "K_zz")
+MAX_LETTERS = 60
+"""Segments are lettered along the top when no more than this many are in view (use --from/--to)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -33,9 +35,9 @@ class FigureData:
     elements: Mapping[str, tuple[NDArray[np.float64], NDArray[np.float64]]]
     """Element name -> (value, band) per sample."""
     t_detected_s: NDArray[np.float64]
-    t_change_s: NDArray[np.float64]
+    """The paper's on-line detections k_c [s], drawn dotted."""
     segments: Sequence[tuple[str, float, float]]
-    """(label, t_start_s, t_end_s) of each segment."""
+    """(label, t_start_s, t_end_s) of each final segment; boundaries drawn solid."""
     kv: float
     title: str = ""
 
@@ -95,8 +97,8 @@ def draw_figure(  # noqa: C901 - one panel after another
         axes[1].plot(ts, data.f_N[sel, a], color=colors[a], lw=1.0, label=f"$f_{axis}$")
     axes[0].set_ylabel("position\n(from start) [mm]")
     axes[1].set_ylabel("force [N]")
-    for ax in axes[:2]:
-        ax.legend(loc="best", ncols=3, fontsize="small", framealpha=0.8)
+    for ax in axes[:2]:  # a fixed corner: "best" searches every artist, slow on long logs
+        ax.legend(loc="upper right", ncols=3, fontsize="small", framealpha=0.8)
     for ax, name in zip(axes[2:-1], elements, strict=True):
         value, band = data.elements[name]
         v, b = value[sel], band[sel]
@@ -120,13 +122,16 @@ def draw_figure(  # noqa: C901 - one panel after another
             max(1e-4, float(np.percentile(finite, 1)) / 3), max(10.0, float(np.percentile(finite, 99.5)) * 3)
         )
     ax_e.set_xlabel("time [s]")
-    for ax in axes:
-        for td in data.t_detected_s:
-            ax.axvline(td, color="black", lw=0.7, ls=":")
-        for tc in data.t_change_s:
-            ax.axvline(tc, color="black", lw=0.9)
+    detected = data.t_detected_s[(data.t_detected_s >= ts[0]) & (data.t_detected_s <= ts[-1])]
+    starts = np.array([t0 for _, t0, _ in data.segments[1:]], dtype=np.float64)
+    starts = starts[(starts >= ts[0]) & (starts <= ts[-1])]
+    for ax in axes:  # one collection per kind and panel, however many events
+        trans = ax.get_xaxis_transform()
+        ax.vlines(detected, 0.0, 1.0, transform=trans, colors="black", lw=0.7, linestyles=":")
+        ax.vlines(starts, 0.0, 1.0, transform=trans, colors="black", lw=0.9)
         ax.set_xlim(ts[0], ts[-1])
-    for label, t0, t1 in data.segments:
+    shown = [(lb, t0, t1) for lb, t0, t1 in data.segments if t1 >= ts[0] and t0 <= ts[-1]]
+    for label, t0, t1 in shown if len(shown) <= MAX_LETTERS else ():
         mid = 0.5 * (max(t0, ts[0]) + min(t1, ts[-1]))
         if ts[0] <= mid <= ts[-1]:
             axes[0].annotate(

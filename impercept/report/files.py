@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from impercept.estimate.model import ELEMENT_NAMES
+from impercept.estimate.model import ELEMENT_NAMES, element_index
 from impercept.estimate.result import EstimationResult
 from impercept.read.levels import data_levels
 from impercept.segment.refine import Refinement
@@ -21,6 +21,7 @@ __all__ = [
     "ESTIMATE_COLUMNS",
     "chunk_columns",
     "estimate_columns",
+    "json_safe",
     "report_json",
     "segments_csv",
     "write_estimates_csv",
@@ -50,20 +51,20 @@ ESTIMATE_COLUMNS = [
 ]
 
 
+def _element_order() -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """(row, column) of Theta_I for each name of ELEMENT_NAMES, in order."""
+    rows, cols = zip(*(element_index(n) for n in ELEMENT_NAMES), strict=True)
+    return np.asarray(rows, dtype=np.intp), np.asarray(cols, dtype=np.intp)
+
+
+_ROWS, _COLS = _element_order()
+
+
 def _elements_interleaved(theta: NDArray[np.float64], band: NDArray[np.float64]) -> NDArray[np.float64]:
     """(..., 10, 3) values and bands -> (..., 60) in ELEMENT_NAMES order, each value then its band."""
-    lead = theta.shape[:-2]
-    # ELEMENT_NAMES: c_x..c_z (row 0, a), then per group g and (a, b): Theta_I[1+3g+b, a].
-    vals = [theta[..., 0, a] for a in range(3)]
-    bands = [band[..., 0, a] for a in range(3)]
-    for g in range(3):
-        for a in range(3):
-            for b in range(3):
-                vals.append(theta[..., 1 + 3 * g + b, a])
-                bands.append(band[..., 1 + 3 * g + b, a])
-    out = np.empty((*lead, 60))
-    out[..., 0::2] = np.stack(vals, axis=-1)
-    out[..., 1::2] = np.stack(bands, axis=-1)
+    out = np.empty((*theta.shape[:-2], 2 * _ROWS.shape[0]))
+    out[..., 0::2] = theta[..., _ROWS, _COLS]
+    out[..., 1::2] = band[..., _ROWS, _COLS]
     return out
 
 
@@ -100,6 +101,8 @@ def chunk_columns(
 
 
 CSV_BATCH_ROWS = 1 << 16
+COMPACT_JSON_SEGMENTS = 500
+"""report.json is indented unless it lists more segments than this."""
 
 
 def write_estimates_csv(result: EstimationResult, path: Path) -> None:
@@ -245,7 +248,23 @@ def report_json(
     }
     if provenance is not None:
         doc["provenance"] = dict(provenance)
-    return json.dumps(doc, indent=2, allow_nan=False) + "\n"
+    # indented for reading; a long log's thousands of segments compactly (the C encoder: 10x faster)
+    indent = 2 if len(segments) <= COMPACT_JSON_SEGMENTS else None
+    # segments and detections hold finite numbers or None already: only the rest is walked
+    safe = {k: (v if k in {"segments", "detections"} else json_safe(v)) for k, v in doc.items()}
+    return json.dumps(safe, indent=indent, allow_nan=False) + "\n"
+
+
+def json_safe(obj: Any) -> Any:
+    """``obj`` with every non-finite float made valid JSON: inf as the string "inf" (as the
+    config takes it back, e.g. Kv = inf), NaN as null."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
+    if isinstance(obj, dict):
+        return {k: json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    return obj
 
 
 def _segmentation_doc(result: EstimationResult, ref: Refinement | None) -> dict[str, Any]:

@@ -83,7 +83,6 @@ def load_figure_data(folder: Path) -> FigureData:
         e=table[:, col["e"]],
         elements=elements,
         t_detected_s=np.array([d["t_detected_s"] for d in det], dtype=np.float64),
-        t_change_s=np.array([d["t_change_s"] for d in det], dtype=np.float64),
         segments=segs,
         kv=kv,
         title=Path(str(report.get("source", folder.name))).name,

@@ -11,15 +11,16 @@ the disk alone.
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
-from impercept.estimate.estimator import ImpedanceEstimator, check_uniform_time
+from impercept.estimate.estimator import ChunkOutput, ImpedanceEstimator, check_uniform_time
 from impercept.params import Params
-from impercept.report.files import ESTIMATE_COLUMNS, chunk_columns
+from impercept.report.files import ESTIMATE_COLUMNS, chunk_columns, json_safe
 
 __all__ = ["CHUNK_SAMPLES", "write_estimates_parquet"]
 
@@ -44,10 +45,11 @@ def write_estimates_parquet(
 
     period = check_uniform_time(time_s)
     est = ImpedanceEstimator(params, period)
+    buffer = ChunkOutput(min(CHUNK_SAMPLES, time_s.shape[0]))
     schema = pa.schema([(name, pa.float64()) for name in ESTIMATE_COLUMNS])
     n = time_s.shape[0]
     meta = {
-        b"impercept.parameters": repr(params.as_dict()).encode(),
+        b"impercept.parameters": json.dumps(json_safe(params.as_dict())).encode(),
         b"impercept.period_s": repr(period).encode(),
     }
     with pq.ParquetWriter(
@@ -55,7 +57,7 @@ def write_estimates_parquet(
     ) as writer:
         for lo in range(0, n, CHUNK_SAMPLES):
             hi = min(lo + CHUNK_SAMPLES, n)
-            out = est.update(p_r_m[lo:hi], f_N[lo:hi])
+            out = est.update(p_r_m[lo:hi], f_N[lo:hi], buffer=buffer)
             cols = chunk_columns(
                 time_s[lo:hi], p_r_m[lo:hi], out.p_m, f_N[lo:hi], out.e, out.theta_I, out.band
             )

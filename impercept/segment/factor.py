@@ -28,7 +28,7 @@ NA = 13
 """Columns of a row: 10 regressors psi_s, then the 3 force components phi."""
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _row(p: NDArray[np.float64], f: NDArray[np.float64], p0: NDArray[np.float64], k: int,
          out: NDArray[np.float64]) -> None:  # fmt: skip
     out[0] = 1.0
@@ -42,7 +42,7 @@ def _row(p: NDArray[np.float64], f: NDArray[np.float64], p0: NDArray[np.float64]
         out[10 + a] = f[k, a] + 2.0 * f[k - 1, a] + f[k - 2, a]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _rotate_in(u: NDArray[np.float64], x: NDArray[np.float64]) -> None:
     """Givens-rotate the row x (13,) into the upper-triangular u (13, 13); x is destroyed."""
     for i in range(NA):
@@ -62,7 +62,7 @@ def _rotate_in(u: NDArray[np.float64], x: NDArray[np.float64]) -> None:
         x[i] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def add_rows(u: NDArray[np.float64], p: NDArray[np.float64], f: NDArray[np.float64],
              du: NDArray[np.float64], p0: NDArray[np.float64], k0: int, k1: int) -> int:  # fmt: skip
     """Rotate the rows of samples k0 .. k1-1 (k >= 2, du > 0) into u; returns how many."""
@@ -93,7 +93,7 @@ def segment_factor(
     return u, n
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def merge(u1: NDArray[np.float64], u2: NDArray[np.float64]) -> NDArray[np.float64]:
     """The factor of the union of two segments' rows (13, 13)."""
     u = u1.copy()
@@ -105,7 +105,7 @@ def merge(u1: NDArray[np.float64], u2: NDArray[np.float64]) -> NDArray[np.float6
     return u
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _block_factors(
     p: NDArray[np.float64],
     f: NDArray[np.float64],
@@ -122,7 +122,7 @@ def _block_factors(
     return us, counts
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _range_factor(us: NDArray[np.float64], counts: NDArray[np.int64], size: int, p: NDArray[np.float64],
                   f: NDArray[np.float64], du: NDArray[np.float64], p0: NDArray[np.float64],
                   a: int, b: int) -> tuple[NDArray[np.float64], int]:  # fmt: skip
@@ -163,7 +163,7 @@ class RowBlocks:
         return u, int(n)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def logdet_s(u: NDArray[np.float64], floor: float) -> float:
     """log det(n S + floor I) from the residual block of u (floor = n S0^2 keeps it finite)."""
     s = np.zeros((3, 3))
@@ -181,7 +181,7 @@ def logdet_s(u: NDArray[np.float64], floor: float) -> float:
     return math.log(det) if det > 0.0 else -math.inf
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def placement_costs(
     u_left: NDArray[np.float64], n_left: int, u_right: NDArray[np.float64], n_right: int,
     p: NDArray[np.float64], f: NDArray[np.float64], du: NDArray[np.float64],

@@ -52,16 +52,19 @@ MERGE_FACTOR = 1.0
 RELATIVE_CHANGE = 0.5
 """A different constraint changes the environment's stiffness along some direction by more
 than this fraction of the stiffer value (free -> soft and soft -> rigid: 1)."""
-SECOND_MINIMUM = 0.2
+SECOND_MINIMUM = 0.5
 """A second local minimum of a placement cost within this fraction of the cost's range (median
 minus minimum) of the best one becomes a candidate too: two changes close together (a contact
 let go, then the tip sticking) leave two dips, and merging decides which stay."""
-PLACE_WINDOW_U = 4.0
-"""A boundary is placed within this many U of forgetting distance of where it was (and between
-its neighbours)."""
+PLACE_WINDOW_U = 2.0
+"""A candidate is placed within this many U of forgetting distance of where it was (and
+between its neighbours); after merging, boundaries move within FINAL_WINDOW_U. Chosen on the
+suite (small: F1 0.984 / 0.951; full, 100 per family: 0.968 / 0.954; 4 and 4: 0.990 / 0.941
+and 0.974 / 0.938)."""
 MOTION_POWER = 1.0
 """The significance of a stiffness difference counts each segment's motion (forgetting-scale
 distance, in half-lives) as that many independent windows: SE = band / sqrt(motion)."""
+FINAL_WINDOW_U = 1.0
 ROUNDS = 1
 """Merge-and-place rounds at most. A placement can leave a boundary at contrast <= 1 (reported
 as it is); merging again lost more real changes than it removed false ones on the suite (3
@@ -217,13 +220,14 @@ def _place(
     bounds: list[int],
     cu: NDArray[np.float64],
     extra: list[int] | None = None,
+    window_u: float = 0.0,
 ) -> list[int]:
     """Move each boundary to the best two-model split near it, between its neighbours (one pass)."""
     prm = result.params
     n = result.n_samples
     p0 = result.p_r_m[0]
     out = list(bounds)
-    reach = PLACE_WINDOW_U * prm.U
+    reach = (window_u or PLACE_WINDOW_U) * prm.U
     for i in range(len(out)):
         left_edge = out[i - 1] if i > 0 else 0
         right_edge = out[i + 1] if i + 1 < len(out) else n
@@ -248,14 +252,15 @@ def _second_minima(cost: NDArray[np.float64], best: int, half_width: int) -> lis
     depth = float(np.median(cost) - cost[best])
     if not depth > 0:
         return []
-    out = []
-    for j in np.flatnonzero(cost <= cost[best] + SECOND_MINIMUM * depth).tolist():
-        if abs(j - best) <= half_width:
-            continue
-        lo, hi = max(0, j - half_width), min(cost.shape[0], j + half_width + 1)
-        if cost[j] == cost[lo:hi].min():
-            out.append(int(j))
-    return out
+    near = np.flatnonzero(cost <= cost[best] + SECOND_MINIMUM * depth)
+    near = near[np.abs(near - best) > half_width]
+    if near.size == 0:
+        return []
+    # running minimum over +-half_width: a point is a local minimum if it equals it
+    width = 2 * half_width + 1
+    padded = np.pad(cost, half_width, constant_values=np.inf)
+    window_min = np.lib.stride_tricks.sliding_window_view(padded, width).min(axis=1)
+    return [int(j) for j in near if cost[j] == window_min[j]]
 
 
 def _thin(bounds: NDArray[np.int64], cu: NDArray[np.float64], min_u: float, n: int) -> list[int]:
@@ -293,10 +298,14 @@ def _merge_weak(segs: _Segments) -> None:
 
 
 def refine_boundaries(
-    result: EstimationResult, extra_candidates: NDArray[np.int64] | None = None
+    result: EstimationResult,
+    extra_candidates: NDArray[np.int64] | None = None,
+    *,
+    blocks: RowBlocks | None = None,
 ) -> Refinement:
     """Final boundaries from the on-line run's detections and e series (see the module doc);
-    ``extra_candidates`` (sample indices, e.g. another detector's) are considered too."""
+    ``extra_candidates`` (sample indices, e.g. another detector's) are considered too;
+    ``blocks``: the log's RowBlocks if already built."""
     prm = result.params
     n = result.n_samples
     cu = np.cumsum(result.du)
@@ -304,7 +313,7 @@ def refine_boundaries(
     loose = loose_candidates(result, LOOSE_E) if LOOSE_E < 1.0 else np.zeros(0, np.int64)
     extra_c = np.zeros(0, np.int64) if extra_candidates is None else np.asarray(extra_candidates, np.int64)
     cand = np.unique(np.concatenate([online, loose, extra_c]))
-    blocks = RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0])
+    blocks = blocks or RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0])
     bounds = _thin(cand, cu, MIN_SEGMENT_U * prm.U, n)
     extra: list[int] = []
     bounds = _place(result, blocks, bounds, cu, extra)
@@ -312,7 +321,7 @@ def refine_boundaries(
     segs = _Segments(result, blocks, bounds)
     for _ in range(int(ROUNDS)):  # merge, place again, until every boundary left is a change
         _merge_weak(segs)
-        final = _place(result, blocks, segs.bounds, cu)
+        final = _place(result, blocks, segs.bounds, cu, window_u=FINAL_WINDOW_U)
         final = _thin(np.asarray(final, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
         segs = _Segments(result, blocks, final)
         contrast = np.array([segs.distance(i) for i in range(len(final))])

@@ -11,7 +11,7 @@ from impercept.estimate.kernel import MIN_MOVING
 from impercept.estimate.result import EstimationResult
 from impercept.segment.batch import BatchEstimate, batch_estimate
 from impercept.segment.directions import Direction, principal_directions
-from impercept.segment.factor import segment_factor
+from impercept.segment.factor import RowBlocks
 
 __all__ = [
     "OnlineEstimate",
@@ -114,12 +114,15 @@ def segments_from_boundaries(
     result: EstimationResult,
     boundaries: NDArray[np.int64],
     t_detected_s: NDArray[np.float64] | None = None,
+    *,
+    blocks: RowBlocks | None = None,
 ) -> tuple[Segment, ...]:
     """Cut the log at sample indices ``boundaries`` (B,), sorted; segment i runs from
     boundaries[i-1] (0 for the first) to boundaries[i] (the last sample for the last), both
     included as on the paper's figures. t_detected_s (B,): when the change ending each segment
     was detected (NaN: it was not, on-line)."""
     n = result.n_samples
+    blocks = blocks or RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0])
     bounds = [int(b) for b in boundaries]
     starts = [0, *bounds]
     ends = [*bounds, n - 1]
@@ -130,7 +133,7 @@ def segments_from_boundaries(
         end, best = _online(result, k0, k1)
         a, b = _inner(result.du, k0, k1 + 1, prm.U * BATCH_MARGIN_U)
         a = max(a, k0 + 2)  # rows k0, k0+1 would reach back across the boundary
-        u, n_rows = segment_factor(result.p_m, result.f_N, result.du, p0, a, b)
+        u, n_rows = blocks.factor(a, b)
         batch = batch_estimate(u, n_rows, period_s=result.period_s, p0_m=p0, a_param=prm.A, s0_N=prm.S0)
         dirs = (
             ()
