@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import numpy as np
@@ -71,7 +72,12 @@ def test_real_demonstration_analyses_with_no_config(shared_data: Path, name: str
     # in contact the tool pushes down: the largest |f_z| falls in a valid, finite estimate
     k = int(np.argmax(np.abs(res.f_N[:, 2])))
     assert np.abs(res.f_N[k, 2]) > 5.0
-    assert len(analysis.segments) == len(res.detections) + 1
+    # the final segments tile the log, one per boundary the refinement kept of its candidates
+    segs = analysis.segments
+    assert segs[0].k_start == 0 and segs[-1].k_end == res.n_samples - 1
+    assert all(a.k_end == b.k_start for a, b in itertools.pairwise(segs))
+    assert analysis.refinement is not None
+    assert 1 <= len(segs) <= analysis.refinement.candidates.size + 1
 
 
 def test_other_csv_layouts_through_the_config(tmp_path: Path) -> None:
