@@ -282,6 +282,9 @@ def main() -> None:
             with tempfile.TemporaryDirectory() as tmp:
                 argv = [_impercept(), "analyze", str(path), "-o", tmp, *analyze_extra]
                 rows.append(("impercept analyze", *measure(argv)))
+            with tempfile.TemporaryDirectory() as tmp:  # and every sample as estimates.parquet
+                argv = [_impercept(), "analyze", str(path), "-o", tmp, *analyze_extra, "--parquet"]
+                rows.append(("analyze --parquet", *measure(argv)))
         for what, wall, cpu, rss, rc, out in rows:
             rate = f"{messages / wall:,.0f}" if messages else ""
             ratio = f"{wall / wall_p:.2f}x" if what != plain_name else ""
