@@ -118,6 +118,8 @@ def _expected_files(write: Mapping[str, Any]) -> list[str]:
         files.append("impedance.png")
     if write.get("mcap", False):
         files.append("results.mcap")
+    if write.get("parquet", False):
+        files.append("estimates.parquet")
     return files
 
 
