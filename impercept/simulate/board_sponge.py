@@ -10,11 +10,12 @@ k0 d (1 + (d / d0)^2) for an indentation d = y_s - y, and a damper; its face is 
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
+
+from impercept.simulate.tip import arm_step, bristle
 
 __all__ = ["BoardSponge", "BoardSpongeRun", "simulate_board_sponge", "sponge_force"]
 
@@ -71,27 +72,6 @@ class BoardSpongeRun:
 
 
 @njit(cache=True)
-def _bristle(
-    x: NDArray[np.float64], anchor: NDArray[np.float64], k_br: float, limit: float, slide: float
-) -> tuple[float, float, float]:
-    """Bristle force (x, y) [N] applied by the tip; drags ``anchor`` (2,) [m] along where it
-    exceeds ``limit`` [N], adding the distance dragged to ``slide`` [m] (returned)."""
-    tx = k_br * (x[0] - anchor[0])
-    ty = k_br * (x[1] - anchor[1])
-    mag = math.sqrt(tx * tx + ty * ty)
-    if mag > limit:
-        if mag > 0.0:
-            ax = x[0] - tx / mag * limit / k_br
-            ay = x[1] - ty / mag * limit / k_br
-            slide += math.sqrt((ax - anchor[0]) ** 2 + (ay - anchor[1]) ** 2)
-            anchor[0] = ax
-            anchor[1] = ay
-        tx = k_br * (x[0] - anchor[0])
-        ty = k_br * (x[1] - anchor[1])
-    return tx, ty, slide
-
-
-@njit(cache=True)
 def _integrate(
     x_d: NDArray[np.float64], v_d: NDArray[np.float64], f_ext: NDArray[np.float64], dt: float,
     surf: NDArray[np.float64], hand: NDArray[np.float64], substeps: int,
@@ -99,7 +79,7 @@ def _integrate(
 ) -> None:  # fmt: skip
     k_b, b_b, k_br, mu = surf[0], surf[1], surf[2], surf[3]
     y_s, k0, d0, b_s, h_s = surf[4], surf[5], surf[6], surf[7], surf[8]
-    m_tip, k_hand, b_hand, b_arm, m_ball = hand[0], hand[1], hand[2], hand[3], hand[4]
+    m_ball = hand[4]
     x = x_d[0].copy()
     v = np.zeros(3)
     acc = np.zeros(3)
@@ -114,7 +94,7 @@ def _integrate(
         if depth > 0.0:
             normal = max(k_b * depth + b_b * (-v[2]), 0.0)
             f_env[2] = -normal
-            tx, ty, slide = _bristle(x, anchor, k_br, mu * normal, slide)
+            tx, ty, slide = bristle(x, anchor, k_br, mu * normal, slide)
             f_env[0] = tx
             f_env[1] = ty
         else:
@@ -124,11 +104,7 @@ def _integrate(
         if d_s > 0.0 and x[2] < h_s:
             f_sponge = max(k0 * d_s * (1.0 + (d_s / d0) ** 2) + b_s * (-v[1]), 0.0)
             f_env[1] -= f_sponge
-        for a in range(3):
-            f_hand = k_hand * (x_d[i, a] - x[a]) + b_hand * (v_d[i, a] - v[a]) + f_ext[i, a]
-            acc[a] = (f_hand - f_env[a] - b_arm * v[a]) / m_tip
-            v[a] += acc[a] * dt
-            x[a] += v[a] * dt
+        arm_step(x, v, acc, x_d, v_d, f_ext, i, f_env, hand, dt)
         if i % substeps == 0:
             k = i // substeps
             for a in range(3):

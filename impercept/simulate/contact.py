@@ -14,6 +14,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+from impercept.simulate.tip import arm_step, bristle
+
 __all__ = ["Surface", "simulate_contact"]
 
 SUBSTEPS = 10
@@ -41,7 +43,7 @@ def _integrate(
 ) -> None:  # fmt: skip
     k_s, travel, m_p, b_p = surf[0], surf[1], surf[2], surf[3]
     k_stop, b_stop, k_br, mu = surf[4], surf[5], surf[6], surf[7]
-    m_tip, k_hand, b_hand, b_arm, m_ball = hand[0], hand[1], hand[2], hand[3], hand[4]
+    m_ball = hand[4]
     x = x_d[0].copy()
     v = np.zeros(3)
     acc = np.zeros(3)
@@ -56,26 +58,13 @@ def _integrate(
                 normal += k_stop * (depth - travel) + b_stop * (-v[2])
             normal = max(normal, 0.0)
             f_env[2] = -normal
-            tx = k_br * (x[0] - anchor[0])
-            ty = k_br * (x[1] - anchor[1])
-            limit = mu * normal
-            mag = math.sqrt(tx * tx + ty * ty)
-            if mag > limit:
-                if mag > 0.0:
-                    anchor[0] = x[0] - tx / mag * limit / k_br
-                    anchor[1] = x[1] - ty / mag * limit / k_br
-                tx = k_br * (x[0] - anchor[0])
-                ty = k_br * (x[1] - anchor[1])
+            tx, ty, _ = bristle(x, anchor, k_br, mu * normal, 0.0)
             f_env[0] = tx
             f_env[1] = ty
         else:
             anchor[0] = x[0]
             anchor[1] = x[1]
-        for a in range(3):
-            f_hand = k_hand * (x_d[i, a] - x[a]) + b_hand * (v_d[i, a] - v[a]) + f_ext[i, a]
-            acc[a] = (f_hand - f_env[a] - b_arm * v[a]) / m_tip
-            v[a] += acc[a] * dt
-            x[a] += v[a] * dt
+        arm_step(x, v, acc, x_d, v_d, f_ext, i, f_env, hand, dt)
         if i % substeps == 0:
             k = i // substeps
             for a in range(3):
