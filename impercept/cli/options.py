@@ -23,7 +23,7 @@ def config_options(func: F) -> F:
         "param_items",
         multiple=True,
         metavar="NAME=VALUE",
-        help="Set an estimator parameter (Kv, Bv, TH, XH, A, U, S0, reseed); repeatable.",
+        help="Set an estimator parameter (Kv, Bv, TH, XH, A, U, S0, reseed, refine, TH_samples); repeatable.",
     )(func)
     return click.option(
         "--config",
