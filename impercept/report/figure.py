@@ -20,6 +20,8 @@ if TYPE_CHECKING:
 __all__ = ["DEFAULT_ELEMENTS", "FigureData", "draw_figure", "save_figure"]
 
 DEFAULT_ELEMENTS = ("K_xx", "K_yy", "K_zz")
+MAX_POINTS = 20_000
+"""Samples drawn per curve at most (every n-th of those in the window)."""
 MAX_LETTERS = 60
 """Segments are lettered along the top when no more than this many are in view (use --from/--to)."""
 
@@ -64,6 +66,17 @@ def _limits(
     return float(lo - pad), float(hi + pad)
 
 
+def _thinned(sel: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """Every n-th selected sample, so that at most MAX_POINTS are drawn (a screen shows no
+    more, and matplotlib slows down)."""
+    keep = np.flatnonzero(sel)
+    if keep.size <= MAX_POINTS:
+        return sel
+    out = np.zeros_like(sel)
+    out[keep[:: -(-keep.size // MAX_POINTS)]] = True
+    return out
+
+
 def draw_figure(  # noqa: C901 - one panel after another
     data: FigureData,
     *,
@@ -75,7 +88,9 @@ def draw_figure(  # noqa: C901 - one panel after another
     from matplotlib.figure import Figure  # noqa: PLC0415 - only the report layer needs matplotlib
 
     t = data.time_s
-    sel = np.ones(t.shape, dtype=bool) if window_s is None else (t >= window_s[0]) & (t <= window_s[1])
+    sel = _thinned(
+        np.ones(t.shape, dtype=bool) if window_s is None else (t >= window_s[0]) & (t <= window_s[1])
+    )
     if not sel.any():
         raise OutputError(
             f"time window {window_s} holds no samples (the log spans {t[0]:.3f} to {t[-1]:.3f} s)"
