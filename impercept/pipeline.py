@@ -18,21 +18,17 @@ from typing import Any
 
 from impercept.errors import ParameterError
 from impercept.estimate import EstimationResult, estimate
-from impercept.estimate.estimator import check_uniform_time
 from impercept.estimate.model import ELEMENT_NAMES
 from impercept.params import Params
 from impercept.read import Recording, read_log
 from impercept.report.atomic import atomic_directory
-from impercept.report.figure import FigureData, draw_figure, save_figure
+from impercept.report.figure import MAX_POINTS, FigureData, draw_figure, save_figure
 from impercept.report.files import report_json, segments_csv, write_estimates_csv
 from impercept.report.mcap_out import write_results_mcap
 from impercept.report.parquet_out import write_estimates_parquet
 from impercept.segment import Refinement, Segment, segment_log
 
 __all__ = ["Analysis", "Progress", "analyze_log", "analyze_recording", "analyze_to_folder", "write_results"]
-
-FIGURE_MAX_POINTS = 20_000
-"""Longer logs are drawn from every n-th kept row: a screen shows no more, and matplotlib slows."""
 
 Progress = Callable[[int, int], None]
 """progress(done, total): called as the estimation advances, in samples."""
@@ -49,7 +45,7 @@ class Analysis:
     refinement: Refinement | None = None
     """Candidates, boundaries and contrasts of the offline refinement."""
 
-    def figure_data(self, max_points: int = FIGURE_MAX_POINTS) -> FigureData:
+    def figure_data(self, max_points: int = MAX_POINTS) -> FigureData:
         """What the figure draws: the kept rows, thinned to at most ``max_points`` per line."""
         res = self.result
         step = max(1, -(-res.sample_rows.shape[0] // max_points))
@@ -95,8 +91,7 @@ def _estimate(
     recording: Recording, params: Params | None, every: int, progress: Progress | None
 ) -> tuple[Recording, EstimationResult]:
     """The on-line pass, with the parameters derived for this log's sample period recorded."""
-    period = check_uniform_time(recording.time_s)
-    used, derived = (params or Params()).for_period(period)
+    used, derived = (params or Params()).for_period(recording.period_s)
     if derived:
         recording = dataclasses.replace(recording, details={**recording.details, "derived": derived})
     return recording, estimate(
@@ -149,12 +144,8 @@ def write_results(
     ``name`` (a relative path) defaults to the log's name; ``provenance`` goes into
     report.json as given; progress(done, total) follows the Parquet pass. Returns the folder."""
     final = Path(outdir) / (name or analysis.recording.name)
-    with atomic_directory(final) as tmp, ThreadPoolExecutor(max_workers=1) as background:
-        # Arrow's CSV writer runs without the GIL: it overlaps the figure and the JSON
-        csv_done = background.submit(write_estimates_csv, analysis.result, tmp / "estimates.csv")
-        _write_rest(analysis, tmp, figure=figure, mcap=mcap, parquet=parquet, provenance=provenance,
-                    progress=progress)  # fmt: skip
-        csv_done.result()  # raises here, inside the atomic folder, if the writer failed
+    _write_folder(final, analysis.result, lambda: analysis, figure=figure, mcap=mcap, parquet=parquet,
+                  provenance=provenance, progress=progress)  # fmt: skip
     return final
 
 
@@ -175,17 +166,29 @@ def analyze_to_folder(
     estimates.csv is written in the background while the segments are refined, which on a
     two-core machine hides most of its cost on long logs. Same files, same numbers."""
     config = config or {}
-    recording = read_log(path, config)
+    recording, result = _estimate(read_log(path, config), params, output_every(config), progress)
+
+    def segmented() -> Analysis:
+        return Analysis(recording, result, *segment_log(result))
+
     final = Path(outdir) / (name or recording.name)
-    with atomic_directory(final) as tmp, ThreadPoolExecutor(max_workers=1) as background:
-        recording, result = _estimate(recording, params, output_every(config), progress)
-        csv_done = background.submit(write_estimates_csv, result, tmp / "estimates.csv")
-        segments, refinement = segment_log(result)
-        analysis = Analysis(recording, result, segments, refinement)
-        _write_rest(analysis, tmp, figure=figure, mcap=mcap, parquet=parquet, provenance=provenance,
-                    progress=progress)  # fmt: skip
-        csv_done.result()
+    analysis = _write_folder(final, result, segmented, figure=figure, mcap=mcap, parquet=parquet,
+                             provenance=provenance, progress=progress)  # fmt: skip
     return analysis, final
+
+
+def _write_folder(
+    final: Path, result: EstimationResult, analysis_of: Callable[[], Analysis], **options: Any
+) -> Analysis:
+    """Write the folder whole: estimates.csv in the background (Arrow's CSV writer runs without
+    the GIL) while ``analysis_of()`` (segmenting, when called from analyze_to_folder) and then
+    every other file run in this thread. Returns the analysis."""
+    with atomic_directory(final) as tmp, ThreadPoolExecutor(max_workers=1) as background:
+        csv_done = background.submit(write_estimates_csv, result, tmp / "estimates.csv")
+        analysis = analysis_of()
+        _write_rest(analysis, tmp, **options)
+        csv_done.result()  # raises here, inside the atomic folder, if the writer failed
+    return analysis
 
 
 def _write_rest(

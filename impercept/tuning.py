@@ -23,10 +23,9 @@ from pathlib import Path
 import numpy as np
 
 from impercept.errors import InputError, ParameterError
-from impercept.estimate import estimate
 from impercept.params import Params
+from impercept.pipeline import analyze_recording
 from impercept.read import Recording
-from impercept.segment import segment_log
 from impercept.segment.score import Score, score_boundaries, total
 
 __all__ = ["TUNED", "Truth", "TuneResult", "evaluate", "load_truth", "tune"]
@@ -84,10 +83,7 @@ def evaluate(recordings: Sequence[Recording], truths: Sequence[Truth], params: P
     """The pooled score of the refined segments of every log with these parameters."""
     scores = []
     for rec, truth in zip(recordings, truths, strict=True):
-        used, _ = params.for_period(rec.period_s)
-        res = estimate(rec.time_s, rec.p_r_m, rec.f_N, used)
-        segments, _ = segment_log(res)
-        starts = [s.t_start_s for s in segments[1:]]
+        starts = [s.t_start_s for s in analyze_recording(rec, params).segments[1:]]
         scores.append(score_boundaries(starts, truth.changes_s, truth.neutral_s))
     return total(scores)
 

@@ -11,14 +11,10 @@ from impercept.cli.options import Reporter, config_options, params_from_options,
 from impercept.errors import ImperceptError
 from impercept.read import read_log
 from impercept.report.atomic import atomic_write_text
+from impercept.simulate.log import truth_path
 from impercept.tuning import TUNED, load_truth, tune
 
 __all__ = ["tune_command"]
-
-
-def _truth_beside(log: Path) -> Path:
-    stem = log.name[:-1] if log.name.endswith("/") else log.name
-    return log.with_name(stem.rsplit(".", 1)[0] + ".truth.csv")
 
 
 @click.command("tune")
@@ -71,7 +67,7 @@ def tune_command(
         rep.error(str(exc))
         sys.exit(2)
     try:
-        truths = [load_truth(p) for p in (truth_paths or tuple(_truth_beside(log) for log in logs))]
+        truths = [load_truth(p) for p in (truth_paths or tuple(truth_path(log) for log in logs))]
         recordings = [read_log(log, config) for log in logs]
         changes = sum(len(t.changes_s) for t in truths)
         rep.info(f"tuning {', '.join(TUNED)} on {len(logs)} logs with {changes} labelled changes")

@@ -120,7 +120,9 @@ def write_estimates_csv(result: EstimationResult, path: Path) -> None:
     with path.open("wb") as fh:
         fh.write((",".join(ESTIMATE_COLUMNS) + "\n").encode())
         for lo in range(0, n, CSV_BATCH_ROWS):
-            part = {k: pa.array(v[lo : lo + CSV_BATCH_ROWS], from_pandas=True) for k, v in cols.items()}
+            part = {
+                k: pa.array(cols[k][lo : lo + CSV_BATCH_ROWS], from_pandas=True) for k in ESTIMATE_COLUMNS
+            }
             pacsv.write_csv(pa.table(part), fh, opts)
 
 

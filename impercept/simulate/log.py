@@ -14,7 +14,12 @@ from numpy.typing import NDArray
 from impercept.read.ros_json import json_schema
 from impercept.report.atomic import atomic_write_text
 
-__all__ = ["Change", "SimulatedLog"]
+__all__ = ["Change", "SimulatedLog", "truth_path"]
+
+
+def truth_path(log: Path) -> Path:
+    """``<stem>.truth.csv`` beside a log: where simulate writes its truth, and tune looks first."""
+    return log.with_name(log.name.rsplit(".", 1)[0] + ".truth.csv")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -184,7 +189,7 @@ class SimulatedLog:
     def write_truth(self, path: Path) -> Path:
         """``<stem>.truth.csv`` beside ``path``: t_s,event,from,to,kind of every true change
         (kind: constraint or stick-slip, ``Change``)."""
-        truth = path.with_name(path.name.rsplit(".", 1)[0] + ".truth.csv")
+        truth = truth_path(path)
         tb = io.StringIO()
         w = csv.writer(tb, lineterminator="\n")
         w.writerow(["t_s", "event", "from", "to", "kind"])
