@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 from impercept.errors import OutputError
 
 if TYPE_CHECKING:
+    from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
 __all__ = ["DEFAULT_ELEMENTS", "FigureData", "draw_figure", "save_figure"]
@@ -22,6 +23,8 @@ __all__ = ["DEFAULT_ELEMENTS", "FigureData", "draw_figure", "save_figure"]
 DEFAULT_ELEMENTS = ("K_xx", "K_yy", "K_zz")
 MAX_POINTS = 20_000
 """Samples drawn per curve at most (every n-th of those in the window)."""
+MAX_LINES = 300
+"""Boundaries and detections drawn across the panels when no more are in view; else as ticks."""
 MAX_LETTERS = 60
 """Segments are lettered along the top when no more than this many are in view (use --from/--to)."""
 
@@ -77,7 +80,22 @@ def _thinned(sel: NDArray[np.bool_]) -> NDArray[np.bool_]:
     return out
 
 
-def draw_figure(  # noqa: C901 - one panel after another
+def _draw_events(axes: Sequence[Axes], data: FigureData, ts: NDArray[np.float64]) -> None:
+    """Dotted lines at the on-line detections, solid at the segment boundaries, in view; as ticks
+    along the panels' tops once they are too many to tell apart (thousands of lines in an
+    hour's view would paint every panel black)."""
+    detected = data.t_detected_s[(data.t_detected_s >= ts[0]) & (data.t_detected_s <= ts[-1])]
+    starts = np.array([t0 for _, t0, _ in data.segments[1:]], dtype=np.float64)
+    starts = starts[(starts >= ts[0]) & (starts <= ts[-1])]
+    low = 0.0 if starts.size + detected.size <= MAX_LINES else 0.95
+    for ax in axes:  # one collection per kind and panel, however many events
+        trans = ax.get_xaxis_transform()
+        ax.vlines(detected, low, 1.0, transform=trans, colors="black", lw=0.7, linestyles=":")
+        ax.vlines(starts, low, 1.0, transform=trans, colors="black", lw=0.9)
+        ax.set_xlim(ts[0], ts[-1])
+
+
+def draw_figure(
     data: FigureData,
     *,
     elements: Sequence[str] = DEFAULT_ELEMENTS,
@@ -137,14 +155,7 @@ def draw_figure(  # noqa: C901 - one panel after another
             max(1e-4, float(np.percentile(finite, 1)) / 3), max(10.0, float(np.percentile(finite, 99.5)) * 3)
         )
     ax_e.set_xlabel("time [s]")
-    detected = data.t_detected_s[(data.t_detected_s >= ts[0]) & (data.t_detected_s <= ts[-1])]
-    starts = np.array([t0 for _, t0, _ in data.segments[1:]], dtype=np.float64)
-    starts = starts[(starts >= ts[0]) & (starts <= ts[-1])]
-    for ax in axes:  # one collection per kind and panel, however many events
-        trans = ax.get_xaxis_transform()
-        ax.vlines(detected, 0.0, 1.0, transform=trans, colors="black", lw=0.7, linestyles=":")
-        ax.vlines(starts, 0.0, 1.0, transform=trans, colors="black", lw=0.9)
-        ax.set_xlim(ts[0], ts[-1])
+    _draw_events(axes, data, ts)
     shown = [(lb, t0, t1) for lb, t0, t1 in data.segments if t1 >= ts[0] and t0 <= ts[-1]]
     for label, t0, t1 in shown if len(shown) <= MAX_LETTERS else ():
         mid = 0.5 * (max(t0, ts[0]) + min(t1, ts[-1]))
