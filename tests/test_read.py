@@ -58,6 +58,22 @@ def test_long_repeated_force_is_warned_about(shared_data: Path) -> None:
     rec = read_log(shared_data / "real-demos" / "wiping-fender-1.csv")
     (warning,) = rec.details["warnings"]
     assert "repeats exactly for 5.06 s from t = 8.244 s" in warning
+    # and it is stuck most of the time: live only in short bursts between long stretches
+    same = np.all(rec.f_N[1:] == rec.f_N[:-1], axis=1)
+    assert same.mean() > 0.9
+    assert "in 14 stretches of 0.25 s or more, 96% of the log in all" in warning
+
+
+def test_a_sensor_that_only_updates_now_and_then_is_warned_about(shared_data: Path) -> None:
+    """wiping-rim-5: no stretch reaches 2 s, but the force is held over 90% of the log."""
+    rec = read_log(shared_data / "real-demos" / "wiping-rim-5.csv")
+    (warning,) = rec.details["warnings"]
+    assert "only updating now and then" in warning and "91% of the log" in warning
+
+
+def test_a_live_sensor_is_not_warned_about(shared_data: Path) -> None:
+    rec = read_log(shared_data / "real-demos" / "wiping-rim-2.csv")
+    assert not rec.details.get("warnings")
 
 
 @pytest.mark.parametrize("name", REAL_DEMOS)

@@ -16,8 +16,8 @@ from impercept.estimate.result import EstimationResult
 from impercept.read import read_log
 from impercept.segment import refine_boundaries, segment_log
 from impercept.segment.batch import batch_estimate
+from impercept.segment.contrast import stiffness_contrast
 from impercept.segment.factor import RowBlocks, merge, placement_costs, segment_factor
-from impercept.segment.refine import stiffness_contrast
 from impercept.segment.score import score_boundaries
 from impercept.simulate.spring import simulate_constant_spring
 from impercept.simulate.weighing_machine import simulate_weighing_machine

@@ -281,7 +281,7 @@ def _segmentation_doc(result: EstimationResult, ref: Refinement | None) -> dict[
         "method": "refined",
         "candidates_s": [float(t[k]) for k in ref.candidates],
         "boundaries_s": [float(t[k]) for k in ref.boundaries],
-        "stiffness_contrast": [float(c) if math.isfinite(c) else None for c in ref.contrast],
+        "contrast": [float(c) if math.isfinite(c) else None for c in ref.contrast],
     }
 
 

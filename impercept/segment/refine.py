@@ -11,11 +11,14 @@ offers more, so the final segments are built in three steps, each linear in the 
    cost n_L log det(S_L + S0^2 I) + n_R log det(S_R + S0^2 I) (``factor.placement_costs``, one
    forward and one backward sweep of Givens updates of the segments' square-root factors).
 3. **Merging**: neighbours that are the same constraint are merged, weakest first, until every
-   boundary left separates two different ones (``stiffness_contrast`` > ``MERGE_FACTOR``): along
-   some principal direction, the stiffness differs by more than its uncertainty AND the
+   boundary left separates two different ones (``boundary_contrast`` > ``MERGE_FACTOR``,
+   segment/contrast.py): along some principal direction, the stiffness differs by more than
+   its uncertainty (which grows with the fit's distance from a passive environment) AND the
    environment's own stiffness (the virtual effector removed) changes by more than
-   ``RELATIVE_CHANGE``. The offset c (a preload, or friction changing sign with the stroke),
-   B and M do not keep a boundary. Then the boundaries left are placed once more.
+   ``RELATIVE_CHANGE``; or the two models disagree about the force at the boundary by more
+   than ``FORCE_JUMP`` of the log's force scale. A change of the offset c alone (friction
+   changing sign with the stroke, a preload), of B or of M does not keep a boundary. Then the
+   boundaries left are placed once more, and merged and placed again (``ROUNDS``).
 
 No penalty is left to the user: the thresholds are the on-line method's (A, U, Kv) and the
 constants below, chosen on the scenario suite (bench/bench_segmentation.py).
@@ -25,7 +28,6 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,25 +35,21 @@ from numpy.typing import NDArray
 from impercept.estimate.kernel import MIN_MOVING
 from impercept.estimate.result import EstimationResult
 from impercept.segment.batch import BatchEstimate, batch_estimate
+from impercept.segment.contrast import boundary_contrast, boundary_state, force_scale
 from impercept.segment.factor import RowBlocks, merge, placement_costs
 
 __all__ = [
     "LOOSE_E",
     "MERGE_FACTOR",
-    "RELATIVE_CHANGE",
     "Refinement",
     "loose_candidates",
     "refine_boundaries",
-    "stiffness_contrast",
 ]
 
 LOOSE_E = 0.5
 """Candidates also where e > LOOSE_E (instead of 1) held for one U-window."""
 MERGE_FACTOR = 1.0
-"""Neighbours merge when their stiffness contrast is at most this (``stiffness_contrast``)."""
-RELATIVE_CHANGE = 0.5
-"""A different constraint changes the environment's stiffness along some direction by more
-than this fraction of the stiffer value (free -> soft and soft -> rigid: 1)."""
+"""Neighbours merge when their contrast is at most this (``contrast.boundary_contrast``)."""
 SECOND_MINIMUM = 0.5
 """A second local minimum of a placement cost within this fraction of the cost's range (median
 minus minimum) of the best one becomes a candidate too: two changes close together (a contact
@@ -61,14 +59,13 @@ PLACE_WINDOW_U = 2.0
 between its neighbours); after merging, boundaries move within FINAL_WINDOW_U. Chosen on the
 suite (small: F1 0.984 / 0.951; full, 100 per family: 0.968 / 0.954; 4 and 4: 0.990 / 0.941
 and 0.974 / 0.938)."""
-MOTION_POWER = 1.0
-"""The significance of a stiffness difference counts each segment's motion (forgetting-scale
-distance, in half-lives) as that many independent windows: SE = band / sqrt(motion)."""
 FINAL_WINDOW_U = 1.0
-ROUNDS = 1
-"""Merge-and-place rounds at most. A placement can leave a boundary at contrast <= 1 (reported
-as it is); merging again lost more real changes than it removed false ones on the suite (3
-rounds: mousepad-sponge F1 0.913 vs 0.941), so one round it is."""
+ROUNDS = 2
+"""Merge-and-place rounds at most; a placement can leave a boundary at contrast <= 1, and one
+left after the last round is reported as it is. With the force jump keeping the sponge
+contacts, a second round removes false boundaries without losing changes (small suite, F1
+weighing machine / mousepad-sponge: 1 round 0.979 / 0.962, 2 rounds 0.990 / 0.962; before the
+force jump 3 rounds had cost the mousepad-sponge 0.941 -> 0.913)."""
 MIN_SEGMENT_U = 0.25
 """A segment spans at least this fraction of U of forgetting distance (and MIN_MOVING samples)."""
 
@@ -82,7 +79,8 @@ class Refinement:
     candidates: NDArray[np.int64]
     """(C,) every candidate considered, on-line and loose."""
     contrast: NDArray[np.float64]
-    """(B,) stiffness contrast between the neighbours of each final boundary (> 1: kept)."""
+    """(B,) ``contrast.boundary_contrast`` between the neighbours of each final boundary (> 1:
+    different constraints)."""
     t_detected_s: NDArray[np.float64]
     """(B,) when the on-line test detected the change each boundary stands for; NaN where the
     boundary comes from a loose candidate the on-line test never confirmed."""
@@ -106,67 +104,14 @@ def loose_candidates(result: EstimationResult, threshold: float) -> NDArray[np.i
     return np.unique(kap[starts]).astype(np.int64)
 
 
-def _k_env(k: float, kv: float) -> float:
-    """The environment's own stiffness behind an apparent one seen through Kv (inf: rigid)."""
-    if not math.isfinite(kv):
-        return k
-    if k >= kv:
-        return math.inf
-    return k * kv / (kv - k) if k > 0 else k
-
-
-def _relative(k1: float, k2: float) -> float:
-    """|k1 - k2| / max(|k1|, |k2|) of two environment stiffnesses (inf: rigid)."""
-    if math.isinf(k1) and math.isinf(k2):
-        return 0.0
-    if math.isinf(k1) or math.isinf(k2):
-        return 1.0
-    top = max(abs(k1), abs(k2))
-    return abs(k1 - k2) / top if top > 0 else 0.0
-
-
-def stiffness_contrast(
-    a: BatchEstimate,
-    b: BatchEstimate,
-    a_param: float,
-    kv: float,
-    motion_a: float = 1.0,
-    motion_b: float = 1.0,
-) -> float:
-    """How clearly two estimates differ in stiffness: > 1 means a different constraint.
-
-    Along each principal direction v of either estimate's sym(K), the apparent stiffnesses
-    k_i = v^T K_i v with bands b_i = sqrt(A (v^T S_i v)(v^T G_i,KK v)) (segment/directions.py)
-    must differ by more than both bands together, AND the environment's own stiffnesses
-    k_env = k Kv / (Kv - k) by more than ``RELATIVE_CHANGE`` of the stiffer: a contact gained or
-    lost, a spring bottoming out, change the environment's stiffness several-fold (a rigid stop
-    is infinitely stiff), while a hand changing its grip, or friction changing sign with the
-    stroke, moves K by less than its own spread. Returns the max over v of
-    min(|dk| / (b_1 + b_2), relative change of k_env / RELATIVE_CHANGE).
-    """
-    out = 0.0
-    ka, kb = a.theta_I[1:4, :].T, b.theta_I[1:4, :].T
-    if not (np.all(np.isfinite(ka)) and np.all(np.isfinite(kb))):
-        return math.inf
-    axes = [np.linalg.eigh(0.5 * (k + k.T))[1] for k in (ka, kb)]
-    for v in np.concatenate(axes, axis=1).T:
-        k1, k2 = float(v @ ka @ v), float(v @ kb @ v)
-        b1 = math.sqrt(max(0.0, a_param * float(v @ a.s_eff @ v) * float(v @ a.g[1:4, 1:4] @ v)))
-        b2 = math.sqrt(max(0.0, a_param * float(v @ b.s_eff @ v) * float(v @ b.g[1:4, 1:4] @ v)))
-        se = b1 / max(motion_a, 1.0) ** (MOTION_POWER / 2) + b2 / max(motion_b, 1.0) ** (MOTION_POWER / 2)
-        significance = abs(k1 - k2) / max(se, 1e-300)
-        # a value within its band of Kv is rigid; within its band of 0, free
-        e1 = _k_env(k1 + b1 if k1 >= kv - b1 else k1, kv)
-        e2 = _k_env(k2 + b2 if k2 >= kv - b2 else k2, kv)
-        out = max(out, min(significance, _relative(e1, e2) / RELATIVE_CHANGE))
-    return out
-
-
 class _Segments:
     """Factors of the current segments, kept as boundaries move and merge."""
 
-    def __init__(self, result: EstimationResult, blocks: RowBlocks, bounds: list[int]) -> None:
+    def __init__(
+        self, result: EstimationResult, blocks: RowBlocks, bounds: list[int], scale_N: float
+    ) -> None:
         self.res = result
+        self.scale_N = scale_N
         self.p0 = result.p_r_m[0]
         self.bounds = bounds
         edges = [0, *bounds, result.n_samples]
@@ -187,7 +132,7 @@ class _Segments:
         return self._estimates[i]
 
     def distance(self, i: int) -> float:
-        """Stiffness contrast across boundary i (between segments i and i+1)."""
+        """``boundary_contrast`` across boundary i (between segments i and i+1)."""
         cached = self._distances[i]
         if cached is not None:
             return cached
@@ -195,8 +140,10 @@ class _Segments:
         if a is None or b is None:
             out = 0.0  # one side cannot be estimated: nothing tells them apart
         else:
-            ma, mb = self.motion[i], self.motion[i + 1]
-            out = stiffness_contrast(a, b, self.res.params.A, self.res.params.Kv, ma, mb)
+            x = boundary_state(self.res.p_m, self.res.period_s, self.bounds[i])
+            prm = self.res.params
+            motion = (self.motion[i], self.motion[i + 1])
+            out = boundary_contrast(a, b, prm.A, prm.Kv, motion, x, self.scale_N)
         self._distances[i] = out
         return out
 
@@ -314,16 +261,17 @@ def refine_boundaries(
     extra_c = np.zeros(0, np.int64) if extra_candidates is None else np.asarray(extra_candidates, np.int64)
     cand = np.unique(np.concatenate([online, loose, extra_c]))
     blocks = blocks or RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0])
+    scale = force_scale(result.f_N)
     bounds = _thin(cand, cu, MIN_SEGMENT_U * prm.U, n)
     extra: list[int] = []
     bounds = _place(result, blocks, bounds, cu, extra)
     bounds = _thin(np.asarray(bounds + extra, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
-    segs = _Segments(result, blocks, bounds)
+    segs = _Segments(result, blocks, bounds, scale)
     for _ in range(int(ROUNDS)):  # merge, place again, until every boundary left is a change
         _merge_weak(segs)
         final = _place(result, blocks, segs.bounds, cu, window_u=FINAL_WINDOW_U)
         final = _thin(np.asarray(final, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
-        segs = _Segments(result, blocks, final)
+        segs = _Segments(result, blocks, final, scale)
         contrast = np.array([segs.distance(i) for i in range(len(final))])
         if not np.any(contrast <= MERGE_FACTOR):
             break

@@ -1,0 +1,104 @@
+"""What tells two segments apart (segment/contrast.py), on synthetic segments whose stiffness,
+offset and passivity are known by construction."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+from impercept.segment.batch import BatchEstimate, batch_estimate
+from impercept.segment.contrast import (
+    FORCE_JUMP,
+    PASSIVITY,
+    boundary_contrast,
+    boundary_state,
+    force_jump,
+    force_scale,
+    passivity_defect,
+    stiffness_contrast,
+)
+from impercept.segment.factor import segment_factor
+
+T = 1e-3
+A = 0.5
+KV = math.inf  # virtual positions are given directly: the stiffness seen is the one written
+
+
+def _segment(
+    k_diag: tuple[float, float, float], c_N: tuple[float, float, float] = (0.0, 0.0, 0.0), *, seed: int = 0
+) -> tuple[BatchEstimate, NDArray[np.float64]]:
+    """A 2 s segment of smooth 3-D motion (a few mm, three tones per axis so that position,
+    velocity and acceleration are not collinear) with f = K p + c + 0.01 N noise."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(2000) * T
+    freq = rng.uniform(0.5, 6.0, (3, 3))
+    phase = rng.uniform(0, 2 * np.pi, (3, 3))
+    p = 0.004 * np.sin(2 * np.pi * freq[None] * t[:, None, None] + phase[None]).sum(axis=2)
+    f = p * np.asarray(k_diag) + np.asarray(c_N) + 0.01 * rng.standard_normal(p.shape)
+    du = np.full(t.size, 0.01)
+    u, n = segment_factor(p, f, du, np.zeros(3), 0, t.size)
+    est = batch_estimate(u, n, period_s=T, p0_m=np.zeros(3), a_param=A, s0_N=0.01)
+    assert est is not None
+    return est, p
+
+
+def test_a_passive_spring_has_no_passivity_defect() -> None:
+    est, _ = _segment((300.0, 120.0, 0.0))
+    assert passivity_defect(est, A) == 0.0
+
+
+def test_a_negative_stiffness_is_a_defect_of_its_size() -> None:
+    est, _ = _segment((300.0, -200.0, 0.0))
+    # lambda_min = -200 N/m, its band a few N/m at this noise: the defect is 200 less the band
+    assert 190.0 < passivity_defect(est, A) <= 200.0 + 1e-6
+
+
+def test_non_passive_fits_do_not_separate_on_stiffness() -> None:
+    # the same 200 N/m step along x, between passive fits and between fits with -250 N/m along y
+    passive_a, _ = _segment((300.0, 0.0, 0.0), seed=1)
+    passive_b, _ = _segment((100.0, 0.0, 0.0), seed=2)
+    active_a, _ = _segment((300.0, -250.0, 0.0), seed=1)
+    active_b, _ = _segment((100.0, -250.0, 0.0), seed=2)
+    assert stiffness_contrast(passive_a, passive_b, A, KV) > 1.0
+    # each side's standard error is at least PASSIVITY x ~250 N/m: 200 / (2 x 500) < 1
+    contrast = stiffness_contrast(active_a, active_b, A, KV)
+    assert contrast < 1.0
+    assert contrast == pytest.approx(200.0 / (2 * PASSIVITY * 250.0), rel=0.1)
+
+
+def test_a_constant_push_is_told_from_free_space_by_the_force_jump() -> None:
+    free, p = _segment((0.0, 0.0, 0.0), seed=3)
+    pushed, _ = _segment((0.0, 0.0, 0.0), (0.0, 0.0, -10.0), seed=4)
+    assert stiffness_contrast(free, pushed, A, KV) < 1.0  # no stiffness anywhere
+    x = boundary_state(p, T, 1000)
+    assert force_jump(free, pushed, x) == pytest.approx(10.0, abs=0.05)
+    scale = 10.0  # the log's force scale: 10 N between free space and the push
+    contrast = boundary_contrast(free, pushed, A, KV, (5.0, 5.0), x, scale)
+    assert contrast == pytest.approx(1 / FORCE_JUMP, rel=0.01)
+
+
+def test_one_spring_cut_anywhere_has_no_force_jump() -> None:
+    a, p = _segment((250.0, 250.0, 250.0), seed=5)
+    b, _ = _segment((250.0, 250.0, 250.0), seed=6)
+    for k in (2, 700, 1999):
+        assert force_jump(a, b, boundary_state(p, T, k)) < 0.02  # noise only, of a several-N range
+
+
+def test_boundary_state_is_the_regressors_physical_row() -> None:
+    rng = np.random.default_rng(0)
+    p = rng.standard_normal((5, 3))
+    x = boundary_state(p, 0.01, 4)
+    np.testing.assert_allclose(x[1:4], (p[4] + 2 * p[3] + p[2]) / 4)
+    np.testing.assert_allclose(x[4:7], (p[4] - p[2]) / 0.02)
+    np.testing.assert_allclose(x[7:10], (p[4] - 2 * p[3] + p[2]) / 1e-4)
+
+
+def test_force_scale_is_the_spread_of_the_force_not_its_bias() -> None:
+    rng = np.random.default_rng(1)
+    f = rng.uniform(-1.0, 1.0, (10_000, 3)) * [0.0, 0.0, 5.0]
+    base = force_scale(f)
+    assert base == pytest.approx(0.98 * 5.0, rel=0.02)  # |U(-5, 5)|: its 98th percentile is 4.9
+    assert force_scale(f + np.array([3.0, -40.0, 12.0])) == pytest.approx(base, rel=1e-9)

@@ -1,0 +1,72 @@
+"""The real wiping demonstrations (../shared/data/real-demos): approach, contact, retreat.
+
+The contact is found here from the force alone, independently of the estimator: fz more than
+8 N below its value over the last 0.5 s (the tool lifted off), first to last such sample.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from impercept import Params, estimate
+from impercept.read import read_log
+from impercept.read.records import Recording
+from impercept.segment import segment_log
+
+SINGLE_CONTACT = ("rim-1", "rim-2", "rim-3", "rim-4")
+PUSH_N = 8.0
+
+
+def _contact_s(rec: Recording) -> tuple[float, float]:
+    fz = rec.f_N[:, 2]
+    free = float(np.median(fz[-int(0.5 / rec.period_s) :]))
+    idx = np.flatnonzero(fz < free - PUSH_N)
+    return float(rec.time_s[idx[0]]), float(rec.time_s[idx[-1]])
+
+
+def _live_from_s(rec: Recording) -> float:
+    """When the force first changes (rim-4's sensor repeats one value for its first 3.9 s)."""
+    moved = np.flatnonzero(np.any(rec.f_N[1:] != rec.f_N[:-1], axis=1))
+    return float(rec.time_s[moved[0] + 1])
+
+
+Demos = dict[str, tuple[Recording, np.ndarray, np.ndarray]]
+
+
+@pytest.fixture(scope="module")
+def demos(shared_data: Path) -> Demos:
+    out = {}
+    for name in SINGLE_CONTACT:
+        rec = read_log(shared_data / "real-demos" / f"wiping-{name}.csv")
+        params, _ = Params().for_period(rec.period_s)
+        res = estimate(rec.time_s, rec.p_r_m, rec.f_N, params)
+        segments, _ = segment_log(res)
+        boundaries = np.array([s.t_start_s for s in segments[1:]])
+        out[name] = (rec, boundaries, rec.time_s[res.detections.kappa])
+    return out
+
+
+def test_few_boundaries_inside_the_contact(demos: Demos) -> None:
+    for name, (rec, boundaries, online) in demos.items():
+        t0, t1 = _contact_s(rec)
+        live = _live_from_s(rec)
+        inside = [b for b in boundaries if t0 + 1 < b < t1 - 1 and abs(b - live) > 0.05]
+        online_inside = [d for d in online if t0 + 1 < d < t1 - 1]
+        assert len(inside) <= 3, (name, (t0, t1), inside)
+        assert len(inside) < len(online_inside), (name, inside, online_inside)
+
+
+def test_the_contact_begins_and_ends_at_boundaries(demos: Demos) -> None:
+    edges_found, edges = 0, 0
+    for rec, boundaries, _ in demos.values():
+        t0, t1 = _contact_s(rec)
+        for edge in (t0, t1):
+            if edge <= _live_from_s(rec):
+                continue  # rim-4's contact begins while its sensor is stuck
+            edges += 1
+            edges_found += int(np.min(np.abs(boundaries - edge)) <= 0.7)
+    assert edges == 7
+    assert edges_found >= 6, edges_found
