@@ -7,7 +7,9 @@ experiments, 24 takes each, environment 50-5000 N/m, hand speed and stiffness, n
 U 0.35-0.7, A 0.35-0.7, Kv 700-3000 N/m, S0 0.05-0.2 N: TH = 0.3 s, U = 0.5, A = 0.5 gave the best
 F1 on both families together (weighing machine 0.990, mousepad-sponge 0.941 with the refinement
 of the time; TH = 0.5: 0.974 / 0.923; TH = 1: 0.923 / 0.829, too slow to follow a 1 s phase;
-with the final refinement constants 0.979 / 0.951). Kv = 700 N/m is what the paper's
+with the final refinement constants 0.990 / 0.962; there TH 0.25 / 0.35 gave 0.969 / 0.957 and
+0.984 / 0.941, A 0.4 / 0.6 0.985 / 0.946 and 0.979 / 0.934, U 0.4 / 0.6 0.974 / 0.957 and
+0.974 / 0.946). Kv = 700 N/m is what the paper's
 312 -> 216 N/m implies, and beat 1500 and 3000 (a stiffer virtual effector makes the hand's own
 compliance look like the environment's; 3000: 0.918 / 0.908). S0 = 0.1 N, about sqrt(6) x 2 x
 the sensor noise in phi, keeps e defined on rigid contact; deriving it from each log's noise

@@ -48,15 +48,16 @@ MOTION_POWER = 1.0
 distance, in half-lives) as that many independent windows: SE = band / sqrt(motion)."""
 PASSIVITY = 2.0
 """A side's standard error is at least this many times its passivity defect. Chosen on the
-suite and the real demonstrations (bench/bench_segmentation.py, README): 0 leaves the suite as
-it is and keeps 78 false boundaries in six real demonstrations; 2 keeps 46, the suite's F1
-unchanged on the weighing machine and 0.962 -> 0.957 on the mousepad-sponge; 3 and 4 lose
-contact edges on the demonstrations (recall 0.54 -> 0.42 and 0.38)."""
+suite and on six real demonstrations (contact edges labelled from the force, 0.5 s; README):
+false boundaries / edges found / suite F1 (weighing machine, mousepad-sponge): 0: 78 / 14 of 24 /
+0.990, 0.968; 1: 67 / 15 / 0.990, 0.968; 2: 46 / 13 / 0.990, 0.962; 3 and 4 lose edges (10 and 9
+of 24) for few fewer false boundaries (44, 38)."""
 FORCE_JUMP = 0.3
 """Two models that disagree about the force at their boundary by more than this fraction of the
 log's force scale (``force_scale``) are different constraints. Chosen on the suite: it keeps
-sponge contacts whose stiffness is barely seen (mousepad-sponge F1 0.951 -> 0.962 with two
-merge rounds), and a spring cut anywhere gives two models that agree at the cut."""
+sponge contacts whose stiffness is barely seen (with two merge rounds, mousepad-sponge F1 0.945
+without it, 0.962 with it; 0.2 and 0.5 did no better), while a spring cut anywhere gives two
+models that agree at the cut."""
 FORCE_SCALE_PERCENTILE = 98.0
 """The log's force scale: this percentile of |f - median f| over its samples [N]."""
 

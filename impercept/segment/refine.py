@@ -57,8 +57,9 @@ let go, then the tip sticking) leave two dips, and merging decides which stay.""
 PLACE_WINDOW_U = 2.0
 """A candidate is placed within this many U of forgetting distance of where it was (and
 between its neighbours); after merging, boundaries move within FINAL_WINDOW_U. Chosen on the
-suite (small: F1 0.984 / 0.951; full, 100 per family: 0.968 / 0.954; 4 and 4: 0.990 / 0.941
-and 0.974 / 0.938)."""
+suite with the merging of its time (small: F1 0.984 / 0.951; full, 100 per family: 0.968 /
+0.954; 4 and 4: 0.990 / 0.941 and 0.974 / 0.938); with today's merging a final window of 1.5
+or 2 U loses mousepad-sponge changes (0.940, 0.939 against 0.962 on the small suite)."""
 FINAL_WINDOW_U = 1.0
 ROUNDS = 2
 """Merge-and-place rounds at most; a placement can leave a boundary at contrast <= 1, and one
