@@ -81,9 +81,19 @@ def _relative(k1: float, k2: float) -> float:
     return abs(k1 - k2) / top if top > 0 else 0.0
 
 
-def _band(est: BatchEstimate, rows: slice, v: NDArray[np.float64], a_param: float) -> float:
-    """Half-width sqrt(A (v^T S v)(v^T G_rows v)) of v^T X v for X = K (rows 1:4) or B (4:7)."""
-    return math.sqrt(max(0.0, a_param * float(v @ est.s_eff @ v) * float(v @ est.g[rows, rows] @ v)))
+def _bands(est: BatchEstimate, vecs: NDArray[np.float64], a_param: float) -> NDArray[np.float64]:
+    """Half-widths sqrt(A (v^T S v)(v^T G_KK v)) of v^T K v for each column v of vecs (3, m)."""
+    s = np.einsum("im,ij,jm->m", vecs, est.s_eff, vecs)
+    g = np.einsum("im,ij,jm->m", vecs, est.g[1:4, 1:4], vecs)
+    out: NDArray[np.float64] = np.sqrt(np.maximum(0.0, a_param * s * g))
+    return out
+
+
+def _principal(est: BatchEstimate) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """K (3, 3) = theta_I[1:4].T, and the eigenvalues (3,) ascending and vectors (3, 3) of sym(K)."""
+    k = est.theta_I[1:4, :].T
+    lam, vec = np.linalg.eigh(0.5 * (k + k.T))
+    return k, lam, vec
 
 
 def passivity_defect(est: BatchEstimate, a_param: float) -> float:
@@ -92,9 +102,8 @@ def passivity_defect(est: BatchEstimate, a_param: float) -> float:
     0 for any fit consistent with a passive spring (K positive semi-definite within its
     uncertainty); max(0, -lambda_min - band(v_min)) otherwise.
     """
-    k = est.theta_I[1:4, :].T
-    lam, vec = np.linalg.eigh(0.5 * (k + k.T))
-    return max(0.0, -float(lam[0]) - _band(est, slice(1, 4), vec[:, 0], a_param))
+    _, lam, vec = _principal(est)
+    return max(0.0, -float(lam[0]) - float(_bands(est, vec[:, :1], a_param)[0]))
 
 
 def stiffness_contrast(
@@ -116,23 +125,25 @@ def stiffness_contrast(
     or friction changing sign with the stroke, moves K by less than its own spread. Returns
     the max over v of min(|dk| / (se_1 + se_2), relative change of k_env / RELATIVE_CHANGE).
     """
-    out = 0.0
-    ka, kb = a.theta_I[1:4, :].T, b.theta_I[1:4, :].T
+    ka, lam_a, vec_a = _principal(a)
+    kb, lam_b, vec_b = _principal(b)
     if not (np.all(np.isfinite(ka)) and np.all(np.isfinite(kb))):
         return math.inf
-    floor_a = PASSIVITY * passivity_defect(a, a_param)
-    floor_b = PASSIVITY * passivity_defect(b, a_param)
-    axes = [np.linalg.eigh(0.5 * (k + k.T))[1] for k in (ka, kb)]
-    for v in np.concatenate(axes, axis=1).T:
-        k1, k2 = float(v @ ka @ v), float(v @ kb @ v)
-        b1, b2 = _band(a, slice(1, 4), v, a_param), _band(b, slice(1, 4), v, a_param)
-        se1 = max(b1 / max(motion_a, 1.0) ** (MOTION_POWER / 2), floor_a)
-        se2 = max(b2 / max(motion_b, 1.0) ** (MOTION_POWER / 2), floor_b)
-        significance = abs(k1 - k2) / max(se1 + se2, 1e-300)
+    vecs = np.concatenate((vec_a, vec_b), axis=1)  # (3, 6): a's directions, then b's
+    k1 = np.einsum("im,ij,jm->m", vecs, ka, vecs)
+    k2 = np.einsum("im,ij,jm->m", vecs, kb, vecs)
+    b1, b2 = _bands(a, vecs, a_param), _bands(b, vecs, a_param)
+    defect_a = max(0.0, -float(lam_a[0]) - float(b1[0]))  # column 0: a's softest direction
+    defect_b = max(0.0, -float(lam_b[0]) - float(b2[3]))  # column 3: b's
+    se1 = np.maximum(b1 / max(motion_a, 1.0) ** (MOTION_POWER / 2), PASSIVITY * defect_a)
+    se2 = np.maximum(b2 / max(motion_b, 1.0) ** (MOTION_POWER / 2), PASSIVITY * defect_b)
+    significance = np.abs(k1 - k2) / np.maximum(se1 + se2, 1e-300)
+    out = 0.0
+    for j in range(vecs.shape[1]):
         # a value within its band of Kv is rigid; within its band of 0, free
-        e1 = _k_env(k1 + b1 if k1 >= kv - b1 else k1, kv)
-        e2 = _k_env(k2 + b2 if k2 >= kv - b2 else k2, kv)
-        out = max(out, min(significance, _relative(e1, e2) / RELATIVE_CHANGE))
+        e1 = _k_env(k1[j] + b1[j] if k1[j] >= kv - b1[j] else k1[j], kv)
+        e2 = _k_env(k2[j] + b2[j] if k2[j] >= kv - b2[j] else k2[j], kv)
+        out = max(out, min(float(significance[j]), _relative(e1, e2) / RELATIVE_CHANGE))
     return out
 
 

@@ -115,8 +115,10 @@ class _Segments:
         self.scale_N = scale_N
         self.p0 = result.p_r_m[0]
         self.bounds = bounds
+        self.blocks = blocks
         edges = [0, *bounds, result.n_samples]
         cu = np.concatenate(([0.0], np.cumsum(result.du)))
+        self.cu0 = cu
         self.motion = [float(cu[b] - cu[a]) for a, b in itertools.pairwise(edges)]
         self.factors = [blocks.factor(a, b) for a, b in itertools.pairwise(edges)]
         self._estimates: list[BatchEstimate | None] = [None] * len(self.factors)
@@ -148,6 +150,20 @@ class _Segments:
         self._distances[i] = out
         return out
 
+    def move(self, i: int, b: int) -> None:
+        """Move boundary i to sample b (between its neighbours)."""
+        left = self.bounds[i - 1] if i > 0 else 0
+        right = self.bounds[i + 1] if i + 1 < len(self.bounds) else self.res.n_samples
+        self.bounds[i] = b
+        for j, (k0, k1) in ((i, (left, b)), (i + 1, (b, right))):
+            self.factors[j] = self.blocks.factor(k0, k1)
+            self.motion[j] = float(self.cu0[k1] - self.cu0[k0])
+            self._estimates[j] = None
+            self._known[j] = False
+        for j in (i - 1, i, i + 1):
+            if 0 <= j < len(self._distances):
+                self._distances[j] = None
+
     def remove(self, i: int) -> None:
         """Merge segments i and i+1 (drop boundary i)."""
         (u1, n1), (u2, n2) = self.factors[i], self.factors[i + 1]
@@ -169,14 +185,16 @@ def _place(
     cu: NDArray[np.float64],
     extra: list[int] | None = None,
     window_u: float = 0.0,
+    which: set[int] | None = None,
 ) -> list[int]:
-    """Move each boundary to the best two-model split near it, between its neighbours (one pass)."""
+    """Move each boundary (each of ``which`` if given) to the best two-model split near it,
+    between its neighbours (one pass, in order)."""
     prm = result.params
     n = result.n_samples
     p0 = result.p_r_m[0]
     out = list(bounds)
     reach = (window_u or PLACE_WINDOW_U) * prm.U
-    for i in range(len(out)):
+    for i in range(len(out)) if which is None else sorted(which):
         left_edge = out[i - 1] if i > 0 else 0
         right_edge = out[i + 1] if i + 1 < len(out) else n
         b = out[i]
@@ -193,6 +211,13 @@ def _place(
             if extra is not None and SECOND_MINIMUM > 0:
                 extra.extend(lo + j for j in _second_minima(cost, best, 2 * MIN_MOVING))
     return out
+
+
+def _next_to_removed(before: list[int], after: list[int]) -> set[int]:
+    """Indices into ``after`` of the boundaries next to one that ``before`` had and it lost."""
+    removed = np.setdiff1d(np.asarray(before, np.int64), np.asarray(after, np.int64))
+    at = np.searchsorted(np.asarray(after, np.int64), removed)
+    return {int(j) for j in np.concatenate((at - 1, at)) if 0 <= j < len(after)}
 
 
 def _second_minima(cost: NDArray[np.float64], best: int, half_width: int) -> list[int]:
@@ -268,15 +293,23 @@ def refine_boundaries(
     bounds = _place(result, blocks, bounds, cu, extra)
     bounds = _thin(np.asarray(bounds + extra, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
     segs = _Segments(result, blocks, bounds, scale)
-    for _ in range(int(ROUNDS)):  # merge, place again, until every boundary left is a change
+    for round_ in range(int(ROUNDS)):  # merge, place again, until every boundary left is a change
+        before = list(segs.bounds)
         _merge_weak(segs)
-        final = _place(result, blocks, segs.bounds, cu, window_u=FINAL_WINDOW_U)
-        final = _thin(np.asarray(final, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
-        segs = _Segments(result, blocks, final, scale)
+        # after the first round only the neighbours of a merge have anything new to be placed by
+        which = None if round_ == 0 else _next_to_removed(before, segs.bounds)
+        placed = _place(result, blocks, segs.bounds, cu, window_u=FINAL_WINDOW_U, which=which)
+        final = _thin(np.asarray(placed, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
+        if which is not None and len(final) == len(segs.bounds):
+            for i in which:
+                if final[i] != segs.bounds[i]:
+                    segs.move(i, final[i])
+        else:
+            segs = _Segments(result, blocks, final, scale)
         contrast = np.array([segs.distance(i) for i in range(len(final))])
         if not np.any(contrast <= MERGE_FACTOR):
             break
-    bounds_arr = np.asarray(final, dtype=np.int64)
+    bounds_arr = np.asarray(segs.bounds, dtype=np.int64)
     return Refinement(bounds_arr, cand.astype(np.int64), contrast, _detected(result, bounds_arr, cu))
 
 
