@@ -56,8 +56,8 @@ FORCE_JUMP = 0.3
 """Two models that disagree about the force at their boundary by more than this fraction of the
 log's force scale (``force_scale``) are different constraints. Chosen on the suite: it keeps
 sponge contacts whose stiffness is barely seen (with two merge rounds, mousepad-sponge F1 0.945
-without it, 0.962 with it; 0.2 and 0.5 did no better), while a spring cut anywhere gives two
-models that agree at the cut."""
+without it, 0.962 with it; with one round 0.5 gave 0.951 against 0.957 for 0.3), while a spring
+cut anywhere gives two models that agree at the cut."""
 FORCE_SCALE_PERCENTILE = 98.0
 """The log's force scale: this percentile of |f - median f| over its samples [N]."""
 
