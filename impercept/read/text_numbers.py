@@ -124,25 +124,23 @@ def _number(  # noqa: C901, PLR0911, PLR0912, PLR0915 - one scan of one field
     seen = 0  # digits of any kind
     q = 0
     ten = np.uint64(10)
-    while i < n and 48 <= buf[i] <= 57:
-        seen += 1
-        if digits > 0 or buf[i] != 48:
-            if digits == 19:
-                return np.nan, -1
-            w = w * ten + np.uint64(buf[i] - 48)
-            digits += 1
-        i += 1
-    if i < n and buf[i] == 46:
-        i += 1
-        while i < n and 48 <= buf[i] <= 57:
+    point = False  # past the decimal point: each digit there divides by ten
+    while i < n:
+        c = buf[i]
+        if 48 <= c <= 57:
             seen += 1
-            if digits > 0 or buf[i] != 48:
+            if digits > 0 or c != 48:
                 if digits == 19:
                     return np.nan, -1
-                w = w * ten + np.uint64(buf[i] - 48)
+                w = w * ten + np.uint64(c - 48)
                 digits += 1
-            q -= 1
-            i += 1
+            if point:
+                q -= 1
+        elif c == 46 and not point:
+            point = True
+        else:
+            break
+        i += 1
     if seen == 0:
         return np.nan, -1
     if i < n and (buf[i] == 101 or buf[i] == 69):

@@ -85,9 +85,7 @@ def segment_factor(
     k1: int,
 ) -> tuple[NDArray[np.float64], int]:
     """(U (13, 13), n) of the moving samples k0 .. k1-1 (virtual positions p_m (N, 3) [m],
-    forces f_N (N, 3) [N], forgetting distances du (N,), reference p0_m (3,) [m]).
-
-    """
+    forces f_N (N, 3) [N], forgetting distances du (N,), reference p0_m (3,) [m])."""
     u = np.zeros((NA, NA))
     n = add_rows(u, p_m, f_N, du, p0_m, int(k0), int(k1))
     return u, n

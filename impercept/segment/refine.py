@@ -109,7 +109,12 @@ class _Segments:
     """Factors of the current segments, kept as boundaries move and merge."""
 
     def __init__(
-        self, result: EstimationResult, blocks: RowBlocks, bounds: list[int], scale_N: float
+        self,
+        result: EstimationResult,
+        blocks: RowBlocks,
+        bounds: list[int],
+        cu0: NDArray[np.float64],
+        scale_N: float,
     ) -> None:
         self.res = result
         self.scale_N = scale_N
@@ -117,9 +122,8 @@ class _Segments:
         self.bounds = bounds
         self.blocks = blocks
         edges = [0, *bounds, result.n_samples]
-        cu = np.concatenate(([0.0], np.cumsum(result.du)))
-        self.cu0 = cu
-        self.motion = [float(cu[b] - cu[a]) for a, b in itertools.pairwise(edges)]
+        self.cu0 = cu0  # (N + 1,): cu0[k] = du[0] + ... + du[k-1]
+        self.motion = [float(cu0[b] - cu0[a]) for a, b in itertools.pairwise(edges)]
         self.factors = [blocks.factor(a, b) for a, b in itertools.pairwise(edges)]
         self._estimates: list[BatchEstimate | None] = [None] * len(self.factors)
         self._known = [False] * len(self.factors)
@@ -281,7 +285,8 @@ def refine_boundaries(
     ``blocks``: the log's RowBlocks if already built."""
     prm = result.params
     n = result.n_samples
-    cu = np.cumsum(result.du)
+    cu0 = np.concatenate(([0.0], np.cumsum(result.du)))
+    cu = cu0[1:]  # cu[k] = du[0] + ... + du[k]
     online = result.detections.kappa.astype(np.int64)
     loose = loose_candidates(result, LOOSE_E) if LOOSE_E < 1.0 else np.zeros(0, np.int64)
     extra_c = np.zeros(0, np.int64) if extra_candidates is None else np.asarray(extra_candidates, np.int64)
@@ -292,7 +297,7 @@ def refine_boundaries(
     extra: list[int] = []
     bounds = _place(result, blocks, bounds, cu, extra)
     bounds = _thin(np.asarray(bounds + extra, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
-    segs = _Segments(result, blocks, bounds, scale)
+    segs = _Segments(result, blocks, bounds, cu0, scale)
     for round_ in range(int(ROUNDS)):  # merge, place again, until every boundary left is a change
         before = list(segs.bounds)
         _merge_weak(segs)
@@ -305,7 +310,7 @@ def refine_boundaries(
                 if final[i] != segs.bounds[i]:
                     segs.move(i, final[i])
         else:
-            segs = _Segments(result, blocks, final, scale)
+            segs = _Segments(result, blocks, final, cu0, scale)
         contrast = np.array([segs.distance(i) for i in range(len(final))])
         if not np.any(contrast <= MERGE_FACTOR):
             break
