@@ -300,9 +300,10 @@ def test_single_log_keeps_todays_behaviour(tmp_path: Path, make_log: Callable[[P
     log = make_log(tmp_path / "one.csv", 0)
     out = tmp_path / "out"
     code, err = invoke(log, "-o", out, "--no-figure")
-    assert code == 0 and err == ""  # silent when not on a terminal
+    assert code == 0 and err.count("\n") == 1 and ": written, " in err  # one line (test_console.py)
     assert [p.name for p in out.iterdir()] == ["one"]  # no summary.csv for one log
-    assert invoke(log, "-o", out, "--no-figure") == (0, "")  # up to date
+    code, err = invoke(log, "-o", out, "--no-figure")
+    assert code == 0 and err.count("\n") == 1 and "skipped, up to date" in err
     code, err = invoke(tmp_path / "nope.csv", "-o", tmp_path / "out2")
     assert code == 1 and err.strip().endswith("no such file or folder") and not (tmp_path / "out2").exists()
 

@@ -185,7 +185,7 @@ def test_missing_file(tmp_path: Path) -> None:
 def test_simulate_writes_log_and_truth(tmp_path: Path) -> None:
     out = run("simulate", "weighing-machine", "-o", tmp_path / "wm.csv", "--seed", "3")
     assert out.returncode == 0, out.stderr
-    assert out.stdout == "" and out.stderr == ""  # quiet when piped
+    assert out.stdout == "" and out.stderr.count("\n") == 1  # one line, piped or not (test_console.py)
     truth = (tmp_path / "wm.truth.csv").read_text().splitlines()
     assert truth[0] == "t_s,event,from,to,kind" and len(truth) == 5
     again = run("analyze", tmp_path / "wm.csv", "-o", tmp_path / "r")

@@ -100,8 +100,8 @@ def test_truncated_mcap_is_analysed_up_to_the_damage_with_a_warning(tmp_path: Pa
     log.write_bytes(data[: len(data) // 2])
     out = run("analyze", log, "-o", tmp_path / "out", "--no-figure")
     assert out.returncode == 0, out.stderr
-    lines = out.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("impercept: warning:") and "cut.mcap" in lines[0]
+    lines = [line for line in out.stderr.strip().splitlines() if line.startswith("impercept: warning:")]
+    assert len(lines) == 1 and "cut.mcap" in lines[0]
     assert "damaged at byte" in lines[0] and "analysed up to t =" in lines[0]
     full, part = read_log(SAMPLE_MCAP), read_log(log)
     assert 0.3 * full.n_samples < part.n_samples < 0.7 * full.n_samples

@@ -6,12 +6,18 @@ inputs, joined by ``__``: ``day1__demo``, ``day2__demo``); logs of one folder th
 format get the format (``x-csv``, ``x-bag``); anything still equal (after sanitising, compared
 case-insensitively) gets ``-2``, ``-3``, ... in order of the input paths. Names come from file
 names only, never from the content (topic names) of a log.
+
+A run never replaces another input's results: where OUTDIR already holds a folder of that name
+with another log's results (``weighing-machine/`` from ``weighing-machine.mcap``, and now
+``weighing-machine.bag``), or a folder that is not impercept's, the new log gets the next name the
+same rules give (``weighing-machine-bag``, then ``-2``, ...); a folder of the same input is reused.
 """
 
 from __future__ import annotations
 
 import collections
 import hashlib
+import json
 import os
 import unicodedata
 from collections.abc import Iterable, Sequence
@@ -19,7 +25,7 @@ from pathlib import Path
 
 from impercept.batch.discover import LOG_SUFFIXES
 
-__all__ = ["JOIN", "MAX_NAME_BYTES", "assign_names", "safe_name"]
+__all__ = ["JOIN", "MAX_NAME_BYTES", "apart_from_existing", "assign_names", "folder_input", "safe_name"]
 
 JOIN = "__"
 """Between the folders and the file of a log's relative path, in a flattened name."""
@@ -132,4 +138,52 @@ def assign_names(paths: Sequence[Path]) -> list[str]:
             candidate = safe_name(f"{names[i]}-{n}")
         used.add(candidate.casefold())
         out[i] = candidate
+    return out
+
+
+def folder_input(folder: Path) -> str | None:
+    """The absolute input path a result folder was made from (report.json's provenance, else
+    its source); "" for a folder that is not an impercept result; None where nothing is there,
+    or for a damaged result (its report.json unreadable): that one is ours to redo."""
+    if not folder.exists():
+        return None
+    try:
+        report = json.loads((folder / "report.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        ours = any((folder / f).is_file() for f in ("report.json", "segments.csv", "estimates.csv"))
+        return None if ours else ""
+    if not isinstance(report, dict):
+        return None
+    prov = report.get("provenance")
+    if isinstance(prov, dict) and isinstance(prov.get("input"), str):
+        return str(prov["input"])
+    source = report.get("source")
+    return str(Path(source).resolve()) if isinstance(source, str) else None
+
+
+def apart_from_existing(outdir: Path, paths: Sequence[Path], names: Sequence[str]) -> list[str]:
+    """``names`` (from assign_names), each moved off a folder of OUTDIR that holds another
+    input's results or is not impercept's (module docstring): first the format tag, then
+    ``-2``, ``-3``, ...; a folder made from the same input keeps its name."""
+    out = list(names)
+    used = {n.casefold() for n in names}
+    for i, (path, name) in enumerate(zip(paths, names, strict=True)):
+        mine = str(Path(path).resolve())
+        if (Path(outdir) / name).is_symlink():
+            continue  # refused as it is (run.py: a link is never followed out of OUTDIR)
+        held = folder_input(Path(outdir) / name)
+        if held is None or held == mine:
+            continue
+        used.discard(name.casefold())
+        tag = _split_suffix(Path(path).name, not Path(path).is_dir())[1]
+        tagged = safe_name(f"{name}-{tag}") if tag and not name.endswith(f"-{tag}") else name
+        candidates = [tagged] + [safe_name(f"{tagged}-{n}") for n in range(2, 10_000)]
+        for candidate in candidates:
+            if candidate.casefold() in used:
+                continue
+            held = folder_input(Path(outdir) / candidate)
+            if held is None or held == mine:
+                break
+        out[i] = candidate
+        used.add(candidate.casefold())
     return out

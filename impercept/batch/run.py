@@ -27,7 +27,7 @@ from typing import Any
 
 from impercept.batch.discover import discover_logs
 from impercept.batch.executor import DaskExecutor, Executor, InlineExecutor, ProcessExecutor, pid_alive
-from impercept.batch.names import assign_names
+from impercept.batch.names import apart_from_existing, assign_names
 from impercept.batch.summary import write_summary
 from impercept.batch.task import (
     FAILED,
@@ -217,7 +217,8 @@ def run_batch(
     """
     outdir = Path(outdir)
     found = discover_logs(inputs, exclude=[outdir])
-    names = assign_names([log.path for log in found.logs])
+    paths = [log.path for log in found.logs]
+    names = apart_from_existing(outdir, paths, assign_names(paths))  # never another input's folder
     logs = [
         dataclasses.replace(log, error=log.error or _outside(outdir, name))
         for log, name in zip(found.logs, names, strict=True)

@@ -62,6 +62,8 @@ class LogResult:
     n_samples: int | None = None
     period_s: float | None = None
     n_detections: int | None = None
+    replaced: bool = False
+    """An older result folder of this log was there and was replaced (not up to date)."""
 
 
 def _jsonable(value: Any) -> Any:
@@ -158,6 +160,7 @@ def analyze_one(job: LogJob, progress: Progress | None = None) -> LogResult:
             rows = read_segment_rows(folder)
             return LogResult(name, source, status=SKIPPED, folder=str(folder), segments=rows)
         params = Params.from_mapping(job.params)
+        existed = folder.exists()
         analysis, folder = analyze_to_folder(
             job.path, Path(job.outdir), params, job.config, name=job.name, provenance=prov, progress=progress,
             **job.write,
@@ -173,6 +176,7 @@ def analyze_one(job: LogJob, progress: Progress | None = None) -> LogResult:
             n_samples=res.n_samples,
             period_s=res.period_s,
             n_detections=len(res.detections),
+            replaced=existed,
         )
     except JobStoppedError as exc:
         return LogResult(name, source, status=FAILED, error=f"{source}: {exc}")

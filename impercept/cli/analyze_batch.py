@@ -1,5 +1,7 @@
-"""What ``impercept analyze`` shows while it runs a batch: one progress bar over the logs on a
-terminal (a bar over the samples for a single long log), each error as one line, a last line."""
+"""What ``impercept analyze`` tells on stderr: one line per log as it finishes (written, replaced
+or skipped as up to date, its segments, its folder; or its error) and, for several logs, a tally,
+whether or not stderr is a terminal; on a terminal also a progress bar over the logs (over the
+samples for a single long log). ``-q``: errors only."""
 
 from __future__ import annotations
 
@@ -12,19 +14,47 @@ from typing import Any
 
 import click
 
-from impercept.batch.run import BatchInterruptedError, run_batch
+from impercept.batch.run import BatchInterruptedError, BatchReport, run_batch
 from impercept.batch.task import FAILED, SKIPPED, LogResult
 from impercept.cli.options import Reporter
 from impercept.errors import ImperceptError, ParameterError
 from impercept.params import Params
 
-__all__ = ["LONG_LOG_SAMPLES", "run_analyze"]
+__all__ = ["LONG_LOG_SAMPLES", "log_line", "run_analyze", "tally_line"]
 
 LONG_LOG_SAMPLES = 200_000
 """A single log gets a bar over its samples from this length on (about 0.2 s of estimation)."""
 
 
+def log_line(res: LogResult) -> str:
+    """The line for one log that did not fail: what became of its folder, its segments, where.
+
+    ``weighing-machine.csv: written, 5 segments (7201 samples at 1000 Hz, 4 on-line detections)
+    -> results/weighing-machine``; "replaced" where an older result of the same log was there,
+    "skipped, up to date" where it still holds."""
+    n = len(res.segments)
+    segments = f"{n} segment{'s' if n != 1 else ''}"
+    if res.status == SKIPPED:
+        return f"{res.source}: skipped, up to date, {segments} -> {res.folder} (--force redoes it)"
+    what = "replaced" if res.replaced else "written"
+    extra = ""
+    if res.period_s is not None and res.n_samples is not None:
+        extra = (
+            f" ({res.n_samples} samples at {1 / res.period_s:.6g} Hz, "
+            f"{res.n_detections} on-line detection{'s' if res.n_detections != 1 else ''})"
+        )
+    return f"{res.source}: {what}, {segments}{extra} -> {res.folder}"
+
+
+def tally_line(report: BatchReport) -> str:
+    """The last line of a batch: ``16 logs: 12 ok, 1 failed, 3 skipped -> results/summary.csv``."""
+    where = f" -> {report.summary_path}" if report.summary_path is not None else ""
+    return f"{report.total} logs: {report.ok} ok, {report.failed} failed, {report.skipped} skipped{where}"
+
+
 class _View:
+    """One line per log on stderr as it finishes (any stderr); bars on a terminal only."""
+
     def __init__(self, rep: Reporter) -> None:
         self.rep = rep
         self.single = False
@@ -37,13 +67,13 @@ class _View:
 
     def start(self, total: int) -> None:
         self.single = total == 1
-        if self.rep.enabled and not self.single:
+        if self.rep.progress and not self.single:
             self.bar = self.stack.enter_context(
                 click.progressbar(length=total, label="analyze", file=sys.stderr, show_pos=True)
             )
 
     def samples(self, done: int, total: int) -> None:
-        if not self.rep.enabled or total < LONG_LOG_SAMPLES:
+        if not self.rep.progress or total < LONG_LOG_SAMPLES:
             return
         if self.bar is None:
             self.bar = self.stack.enter_context(
@@ -56,17 +86,12 @@ class _View:
             self.stack.close()
             self.bar = None
         self._clear_line()
-        if res.status == FAILED:
-            Reporter.error(res.error)
         for warning in res.warnings:
             self.rep.warning(warning)
-        if self.single and res.status == SKIPPED:
-            self.rep.info(f"{res.source}: up to date -> {res.folder} (--force redoes it)")
-        elif self.single and res.status != FAILED and res.period_s is not None:
-            self.rep.info(
-                f"{res.source}: {res.n_samples} samples at {1 / res.period_s:.6g} Hz, "
-                f"{res.n_detections} detections, {len(res.segments)} segments -> {res.folder}"
-            )
+        if res.status == FAILED:
+            Reporter.error(res.error)
+        else:
+            self.rep.info(log_line(res))
         if self.bar is not None and not self.single:
             self.bar.update(1)
 
@@ -114,8 +139,5 @@ def run_analyze(
         return 1
     view.close()
     if report.summary_path is not None:
-        rep.info(
-            f"{report.total} logs: {report.ok} analysed, {report.skipped} up to date, "
-            f"{report.failed} failed -> {report.summary_path}"
-        )
+        rep.info(tally_line(report))
     return 1 if report.failed else 0

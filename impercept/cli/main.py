@@ -218,7 +218,8 @@ def plot(
     except ImperceptError as exc:
         rep.error(str(exc))
         sys.exit(1)
-    rep.info(f"{path}")
+    shown = "" if window is None else f", {window[0]:g} to {window[1]:g} s"
+    rep.info(f"{resultdir}: figure of {', '.join(names)}{shown} -> {path}")
 
 
 @cli.command()
@@ -303,7 +304,10 @@ def simulate(scenario: str, out: Path, fmt: str | None, seed: int, rate_hz: floa
     except ImperceptError as exc:
         rep.error(str(exc))
         sys.exit(1)
-    rep.info(f"{out}: {len(log.time_s)} samples, {len(log.changes)} changes (truth: {truth})")
+    rep.info(
+        f"{scenario} (seed {seed}, {rate_hz:g} Hz): written, {len(log.time_s)} samples, "
+        f"{len(log.changes)} true changes -> {out} (truth: {truth})"
+    )
 
 
 cli.add_command(tune_command)

@@ -55,14 +55,23 @@ def params_from_options(
 
 
 class Reporter:
-    """Progress and summaries on a terminal's stderr; silent when piped or with --quiet."""
+    """What a command tells its user on stderr: one line per result and a last tally whether or
+    not stderr is a terminal (a script, a notebook, CI and a job scheduler read them too);
+    progress (bars, running scores) only on a terminal; with --quiet nothing but errors."""
 
     def __init__(self, quiet: bool) -> None:
         self.quiet = quiet
-        self.enabled = not quiet and sys.stderr.isatty()
+        self.progress = not quiet and sys.stderr.isatty()
+        """Progress bars and running lines: only for a person watching a terminal."""
 
     def info(self, message: str) -> None:
-        if self.enabled:
+        """A result line (what was written, skipped, replaced; a tally) unless --quiet."""
+        if not self.quiet:
+            click.echo(message, err=True)
+
+    def step(self, message: str) -> None:
+        """A progress line: on a terminal only (a log file would fill with them)."""
+        if self.progress:
             click.echo(message, err=True)
 
     def warning(self, message: str) -> None:

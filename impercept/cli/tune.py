@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from pathlib import Path
 
@@ -12,7 +13,7 @@ from impercept.errors import ImperceptError
 from impercept.read import read_log
 from impercept.report.atomic import atomic_write_text
 from impercept.simulate.log import truth_path
-from impercept.tuning import TUNED, load_truth, tune
+from impercept.tuning import STEPS, TUNED, load_truth, tune
 
 __all__ = ["tune_command"]
 
@@ -70,16 +71,20 @@ def tune_command(
         truths = [load_truth(p) for p in (truth_paths or tuple(truth_path(log) for log in logs))]
         recordings = [read_log(log, config) for log in logs]
         changes = sum(len(t.changes_s) for t in truths)
-        rep.info(f"tuning {', '.join(TUNED)} on {len(logs)} logs with {changes} labelled changes")
-        result = tune(
-            recordings,
-            truths,
-            start,
-            sweeps=sweeps,
-            progress=lambda trial, f1: (
-                rep.info(f"  trial {trial}: best F1 {f1:.3f}") if trial % 10 == 0 else None
-            ),
-        )
+        rep.step(f"tuning {', '.join(TUNED)} on {len(logs)} logs with {changes} labelled changes")
+        with contextlib.ExitStack() as stack:
+            progress = None
+            if rep.progress:  # a bar over the most trials the sweeps can take
+                most = 1 + sweeps * len(TUNED) * len(STEPS)
+                bar = stack.enter_context(
+                    click.progressbar(length=most, label="tune", file=sys.stderr, show_pos=True)
+                )
+
+                def progress(trial: int, f1: float) -> None:
+                    bar.label = f"tune (best F1 {f1:.3f})"
+                    bar.update(trial - bar.pos)
+
+            result = tune(recordings, truths, start, sweeps=sweeps, progress=progress)
         text = result.config_toml()
         if out is not None:
             atomic_write_text(out, text)
@@ -87,11 +92,10 @@ def tune_command(
         rep.error(str(exc))
         sys.exit(1)
     s0, s1 = result.start_score, result.score
+    where = f" -> {out}" if out is not None else ""
     rep.info(
-        f"F1 {s0.f1:.3f} -> {s1.f1:.3f} (precision {s1.precision:.3f}, recall {s1.recall:.3f}, "
-        f"{result.trials} trials)"
+        f"tuned on {len(logs)} log{'s' if len(logs) != 1 else ''}: F1 {s0.f1:.3f} -> {s1.f1:.3f} "
+        f"(precision {s1.precision:.3f}, recall {s1.recall:.3f}, {result.trials} trials){where}"
     )
     if out is None:
         click.echo(text, nl=False)
-    else:
-        rep.info(f"{out}")
