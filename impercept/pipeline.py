@@ -91,8 +91,10 @@ def _estimate(
     recording: Recording, params: Params | None, every: int, progress: Progress | None
 ) -> tuple[Recording, EstimationResult]:
     """The on-line pass, with the parameters derived for this log's sample period recorded."""
-    used, derived = (params or Params()).for_period(recording.period_s)
-    if derived:
+    given = params or Params()
+    used, derived = given.for_period(recording.period_s)
+    if derived:  # report.json keeps the given values under "parameters", these under "derived"
+        derived = {**derived, "given": {k: getattr(given, k) for k in derived if k != "reason"}}
         recording = dataclasses.replace(recording, details={**recording.details, "derived": derived})
     return recording, estimate(
         recording.time_s, recording.p_r_m, recording.f_N, used, every=every, progress=progress

@@ -10,10 +10,11 @@ from pathlib import Path
 from impercept.batch.task import LogResult
 from impercept.report.atomic import atomic_write_text
 from impercept.report.files import segment_columns
+from impercept.report.units import SUMMARY_LEAD as _LEAD
 
 __all__ = ["SUMMARY_LEAD", "summary_csv", "write_summary"]
 
-SUMMARY_LEAD = ["log", "source", "status", "error"]
+SUMMARY_LEAD = list(_LEAD)
 """Then the columns of segments.csv."""
 
 

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from impercept.errors import OutputError
+from impercept.report.units import element_unit
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -45,10 +46,6 @@ class FigureData:
     """(label, t_start_s, t_end_s) of each final segment; boundaries drawn solid."""
     kv: float
     title: str = ""
-
-
-def _unit(name: str) -> str:
-    return {"c": "N", "K": "N/m", "B": "N s/m", "M": "kg"}[name.split("_", maxsplit=1)[0]]
 
 
 def _limits(
@@ -140,7 +137,7 @@ def draw_figure(
         ax.plot(ts, v, color="black", lw=1.0)
         ax.set_ylim(lo, hi)
         sub = name.split("_")[1]
-        ax.set_ylabel(f"${name[0]}_{{{sub}}}$ [{_unit(name)}]")
+        ax.set_ylabel(f"${name[0]}_{{{sub}}}$ [{element_unit(name)}]")
         if name.startswith("K_") and math.isfinite(data.kv):
             ax.axhline(data.kv, color="0.5", lw=0.6, ls="--")
             ax.axhline(0.0, color="0.5", lw=0.6)

@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 from impercept.estimate.model import ELEMENT_NAMES, element_index
 from impercept.estimate.result import EstimationResult
 from impercept.read.levels import data_levels
+from impercept.report.units import PARAMETER_UNITS, SUMMARY_LEAD, column_units
 from impercept.segment.refine import Refinement
 from impercept.segment.table import Segment
 
@@ -23,6 +24,7 @@ __all__ = [
     "estimate_columns",
     "json_safe",
     "report_json",
+    "report_units",
     "segments_csv",
     "write_estimates_csv",
 ]
@@ -223,13 +225,22 @@ def report_json(
     provenance: Mapping[str, Any] | None = None,
     refinement: Refinement | None = None,
 ) -> str:
-    """Parameters, sample period, counts and the paper's on-line detections; ``provenance``
-    (what produced the folder, for up-to-date checks) is kept as given under "provenance"."""
+    """Parameters as given (``parameters``) and what was derived from the log apart
+    (``derived``, e.g. TH raised for a slow sample rate, with the reason), the units of every
+    column written (``units``) and of the parameters, sample period, counts and the paper's
+    on-line detections; ``provenance`` (what produced the folder, for up-to-date checks) is
+    kept as given under "provenance"."""
     det = result.detections
+    details = dict(details)
+    derived = dict(details.pop("derived", {}))
+    given = {**result.params.as_dict(), **derived.pop("given", {})}
     doc = {
         "source": str(source),
         "impercept_version": _version(),
-        "parameters": result.params.as_dict(),
+        "parameters": given,
+        "derived": derived,
+        "parameter_units": dict(PARAMETER_UNITS),
+        "units": report_units(),
         "sample_period_s": result.period_s,
         "counts": {
             "samples": result.n_samples,
@@ -255,6 +266,12 @@ def report_json(
     # segments and detections hold finite numbers or None already: only the rest is walked
     safe = {k: (v if k in {"segments", "detections"} else json_safe(v)) for k, v in doc.items()}
     return json.dumps(safe, indent=indent, allow_nan=False) + "\n"
+
+
+def report_units() -> dict[str, str | None]:
+    """report.json's ``units``: every column of estimates.csv, segments.csv and summary.csv
+    (report/units.py; "1" dimensionless, null for text)."""
+    return column_units(dict.fromkeys([*ESTIMATE_COLUMNS, *segment_columns(), *SUMMARY_LEAD]))
 
 
 def json_safe(obj: Any) -> Any:

@@ -3,10 +3,11 @@
 Why Parquet: the columns of estimates.csv (same names, float64, null where not valid) in a
 self-describing, typed, columnar file that pandas, polars, DuckDB, Arrow, MATLAB and
 PlotJuggler read directly, one column at a time, without parsing text; an hour at 1 kHz is
-3.6 M rows x 71 columns. It is written while the estimator runs, one row group per chunk, so
-memory stays at one chunk's outputs however long the log is. No compression and no
-dictionary encoding: the estimates' mantissas do not compress, and writing is then limited by
-the disk alone.
+3.6 M rows x 71 columns. Each field carries its unit in its metadata (``unit``,
+report/units.py). It is written while the estimator runs, one row group per chunk, so memory
+stays at one chunk's outputs however long the log is. No compression and no dictionary
+encoding: the estimates' mantissas do not compress, and writing is then limited by the disk
+alone.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from numpy.typing import NDArray
 from impercept.estimate.estimator import ChunkOutput, ImpedanceEstimator, check_uniform_time
 from impercept.params import Params
 from impercept.report.files import ESTIMATE_COLUMNS, chunk_columns, json_safe
+from impercept.report.units import unit_of
 
 __all__ = ["CHUNK_SAMPLES", "write_estimates_parquet"]
 
@@ -46,9 +48,16 @@ def write_estimates_parquet(
     period = check_uniform_time(time_s)
     est = ImpedanceEstimator(params, period)
     buffer = ChunkOutput(min(CHUNK_SAMPLES, time_s.shape[0]))
-    schema = pa.schema([(name, pa.float64()) for name in ESTIMATE_COLUMNS])
+    # each field's unit in its metadata ("unit": "N/m"), as report.json's units table has it
+    schema = pa.schema(
+        [
+            pa.field(name, pa.float64(), metadata={b"unit": str(unit_of(name)).encode()})
+            for name in ESTIMATE_COLUMNS
+        ]
+    )
     n = time_s.shape[0]
     meta = {
+        # the parameters the estimator ran with (a TH raised for a slow log included)
         b"impercept.parameters": json.dumps(json_safe(params.as_dict())).encode(),
         b"impercept.period_s": repr(period).encode(),
     }
