@@ -213,7 +213,7 @@ def plot(
         window = None
         if t_from is not None or t_to is not None:
             window = (t_from if t_from is not None else -math.inf, t_to if t_to is not None else math.inf)
-        fig = draw_figure(data, elements=names, size_in=size, window_s=window)
+        fig = draw_figure(data, elements=names, size_in=size, window_s=window, dpi=dpi)
         path = save_figure(fig, out or resultdir / "impedance.png", dpi=dpi)
     except ImperceptError as exc:
         rep.error(str(exc))
