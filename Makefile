@@ -3,7 +3,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup demo test lint bench bench-read bench-long bench-batch bench-segmentation clean
+.PHONY: setup demo test lint docs bench bench-read bench-long bench-batch bench-segmentation clean
 
 $(BIN)/impercept: pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -22,6 +22,10 @@ test: setup
 lint: setup
 	$(BIN)/ruff check impercept tests bench
 	$(BIN)/mypy
+
+# README.md and docs/*.md from docs/templates/, with every number from a fresh run of the sample logs
+docs: setup
+	$(BIN)/python docs/generate.py
 
 bench: setup
 	$(BIN)/python -m bench.bench_estimator

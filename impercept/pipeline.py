@@ -4,7 +4,7 @@ Usable from a notebook::
 
     from impercept.pipeline import analyze_log, write_results
     analysis = analyze_log("log.csv", Params(A=0.5))
-    analysis.segments[0].theta_I
+    analysis.segments[0].batch.theta_I   # the first segment's batch Theta_I (10, 3)
     write_results(analysis, Path("results"))
 """
 
