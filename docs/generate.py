@@ -28,6 +28,10 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # run as a script from anywhere
     sys.path.insert(0, str(ROOT))
 
+import tomllib  # noqa: E402
+
+from impercept.batch.task import OK, LogResult  # noqa: E402
+from impercept.cli.analyze_batch import log_line  # noqa: E402
 from impercept.params import Params  # noqa: E402
 from impercept.pipeline import Analysis, analyze_to_folder  # noqa: E402
 from impercept.report.files import ESTIMATE_COLUMNS, segment_columns  # noqa: E402
@@ -107,7 +111,8 @@ def _param_docs() -> dict[str, str]:
             out[name] += " " + line
         else:
             name = None
-    return {k: re.sub(r"\s*\[[^\]]*\]", "", v).rstrip(".") for k, v in out.items()}
+    tidy = {k: re.sub(r"\s*\[[^\]]*\]", "", v).rstrip(".") for k, v in out.items()}
+    return {k: re.sub(r"\s*\(``\w+``\)", "", v).replace("``", "`") for k, v in tidy.items()}
 
 
 def _param_table() -> str:
@@ -202,7 +207,16 @@ def facts(figures_into: Path | None = None) -> dict[str, str]:
     res = a.result
     spring = [s for s in a.segments if getattr(_z_direction(s), "label", "") == "soft"]
     k_env = [d.k_env_N_per_m for s in spring if (d := _z_direction(s)) is not None and d.k_env_N_per_m is not None]
+    first = LogResult(
+        "weighing-machine", str(SAMPLE.relative_to(ROOT)), OK, folder="results/weighing-machine",
+        segments=tuple({} for _ in a.segments), n_samples=res.n_samples, period_s=res.period_s,
+        n_detections=len(res.detections),
+    )  # fmt: skip
+    with (ROOT / "pyproject.toml").open("rb") as fh:
+        python = tomllib.load(fh)["project"]["requires-python"].removeprefix(">=")
     return {
+        "python": python,
+        "first_line": log_line(first),
         "wm_samples": f"{res.n_samples}",
         "wm_rate_hz": f"{1 / res.period_s:g}",
         "wm_seconds": f"{res.time_s[-1] - res.time_s[0]:.1f}",

@@ -125,3 +125,17 @@ def test_the_printed_benchmark_command_works() -> None:
         text=True, check=False, env={**os.environ, "PYTHONPATH": str(ROOT)},
     )  # fmt: skip
     assert out.returncode == 0 and "--no-peer" in out.stdout, out.stderr
+
+
+def test_the_first_command_says_what_the_readme_shows(tmp_path: Path) -> None:
+    """The README's setup command's analyze step, run as written (in a fresh folder), prints the
+    line the README shows."""
+    (tmp_path / "sample_logs").symlink_to(ROOT / "sample_logs")
+    shown = re.search(r"says so on stderr:\n\n    (.+)\n", README.read_text())
+    assert shown is not None
+    command = ["analyze", "sample_logs/weighing-machine.csv", "-o", "results"]
+    out = subprocess.run(
+        [sys.executable, "-m", "impercept.cli", *command], cwd=tmp_path, capture_output=True, text=True,
+        check=False, env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )  # fmt: skip
+    assert out.returncode == 0 and out.stderr == shown.group(1) + "\n", out.stderr
