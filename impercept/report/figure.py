@@ -260,7 +260,13 @@ def draw_figure(
             f"time window {window_s} holds no samples (the log spans {t[0]:.3f} to {t[-1]:.3f} s)"
         )
     ts = t[sel]
-    canvas = _Canvas(ts, float(ts[0]), float(ts[-1]), max(1, math.ceil(size_in[0] * dpi)))
+    # the window asked for, within the log (a zoom shows its own round numbers, not its samples')
+    t0, t1 = (
+        (float(ts[0]), float(ts[-1]))
+        if window_s is None
+        else (max(window_s[0], t[0]), min(window_s[1], t[-1]))
+    )
+    canvas = _Canvas(ts, float(t0), float(t1), max(1, math.ceil(size_in[0] * dpi)))
     n_panels = 2 + len(elements) + 1
     fs = _font_size(size_in, n_panels)
     panel_in = size_in[1] / (n_panels + 1.5)
