@@ -71,7 +71,8 @@ def tune_command(
         truths = [load_truth(p) for p in (truth_paths or tuple(truth_path(log) for log in logs))]
         recordings = [read_log(log, config) for log in logs]
         changes = sum(len(t.changes_s) for t in truths)
-        rep.step(f"tuning {', '.join(TUNED)} on {len(logs)} logs with {changes} labelled changes")
+        logs_n = f"{len(logs)} log{'s' if len(logs) != 1 else ''}"
+        rep.step(f"tuning {', '.join(TUNED)} on {logs_n} with {changes} labelled changes")
         with contextlib.ExitStack() as stack:
             progress = None
             if rep.progress:  # a bar over the most trials the sweeps can take
