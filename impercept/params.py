@@ -29,7 +29,78 @@ from typing import Any
 
 from impercept.errors import ParameterError
 
-__all__ = ["Params", "load_config", "parse_param_overrides"]
+__all__ = ["Params", "RefineParams", "load_config", "parse_param_overrides"]
+
+
+@dataclasses.dataclass(frozen=True)
+class RefineParams:
+    """The offline refinement's constants (segment/refine.py, segment/contrast.py), in one place.
+
+    Reachable as ``--param refinement.NAME=VALUE``, as ``[params.refinement]`` in a config file
+    and by ``tune`` (dotted names, e.g. "refinement.MERGE_FACTOR"). The defaults were chosen on
+    simulator A's tuning split only (docs/segmentation.md, bench/bench_segmentation.py).
+
+    LOOSE_E: candidates also where e > LOOSE_E (instead of 1) held for one U-window.
+    MERGE_FACTOR: neighbours may merge when their contrast is at most this.
+    SECOND_MINIMUM: a second placement-cost minimum within this fraction of the cost's range
+        becomes a candidate too.
+    PLACE_WINDOW_U, FINAL_WINDOW_U: a candidate (first placement) / a boundary after merging
+        moves within this many U of forgetting distance.
+    ROUNDS: merge-and-place rounds at most.
+    MIN_SEGMENT_U: a segment spans at least this fraction of U of forgetting distance.
+    RELATIVE_CHANGE: a different constraint changes the environment's stiffness along some
+        direction by more than this fraction of the stiffer value.
+    MOTION_POWER: a stiffness difference's standard error is band / motion^(MOTION_POWER / 2).
+    PASSIVITY: a side's standard error is at least this many times its passivity defect.
+    FORCE_JUMP: two models that disagree about the force at their boundary by more than this
+        fraction of the log's force scale are different constraints.
+    FORCE_SCALE_PERCENTILE: the log's force scale is this percentile of |f - median f| [%].
+    DETERMINED: a fit is determined along a direction when the band of its stiffness there is at
+        most this fraction of Kv (of the stiffer side's |k| without a virtual effector); where the
+        merged fit or either side is not, along the direction that changed most or along any
+        principal direction of the merged fit, a boundary the on-line test found is kept.
+    LR_ALPHA: nominal false-boundary rate of the stiffness likelihood-ratio test
+        (segment/evidence.py); its threshold is the calibrated null quantile at this level;
+        0 (the default): the test keeps no boundary, its statistic is still reported (on A's
+        tuning split it kept false boundaries: F1 0.941 / 0.918 at 0.01 against 0.990 / 0.936).
+    LR_ROWS_PER_U: effective independent rows per unit of forgetting distance, which scales the
+        likelihood ratio of autocorrelated rows to a chi-square one (calibrated on stationary
+        simulated data: tests/test_evidence.py).
+    """
+
+    LOOSE_E: float = 0.5
+    MERGE_FACTOR: float = 1.0
+    SECOND_MINIMUM: float = 0.5
+    PLACE_WINDOW_U: float = 2.0
+    FINAL_WINDOW_U: float = 1.0
+    ROUNDS: float = 2.0
+    MIN_SEGMENT_U: float = 0.25
+    RELATIVE_CHANGE: float = 0.5
+    MOTION_POWER: float = 1.0
+    PASSIVITY: float = 2.0
+    FORCE_JUMP: float = 0.3
+    FORCE_SCALE_PERCENTILE: float = 98.0
+    DETERMINED: float = 0.5
+    LR_ALPHA: float = 0.0
+    LR_ROWS_PER_U: float = 60.0
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ParameterError(
+                    f"parameter refinement.{f.name}={value!r} is out of range: "
+                    "expected a finite number >= 0"
+                )
+        if not 0 <= self.LR_ALPHA < 1:
+            raise ParameterError(
+                f"parameter refinement.LR_ALPHA={self.LR_ALPHA!r} is out of range: expected 0 <= LR_ALPHA < 1"
+            )
+        if not 0 < self.FORCE_SCALE_PERCENTILE <= 100:
+            raise ParameterError(
+                f"parameter refinement.FORCE_SCALE_PERCENTILE={self.FORCE_SCALE_PERCENTILE!r} "
+                "is out of range: expected 0 < p <= 100"
+            )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,6 +118,8 @@ class Params:
     refine: build the final segments offline from the on-line detections (segment/refine.py);
         false: the segments are the paper's, cut at each on-line change instant.
     TH_samples: a half-life spans at least this many samples (``for_period``); 0: TH as given.
+    refinement: the offline refinement's constants (``RefineParams``), by dotted names
+        ("refinement.MERGE_FACTOR").
     """
 
     Kv: float = 700.0
@@ -59,6 +132,7 @@ class Params:
     reseed: bool = False
     refine: bool = True
     TH_samples: float = 50.0
+    refinement: RefineParams = RefineParams()
 
     def for_period(self, period_s: float) -> tuple[Params, dict[str, Any]]:
         """The parameters used for a log of this sample period, and what was derived from it.
@@ -92,23 +166,56 @@ class Params:
             raise ParameterError("parameters TH and XH are both inf: nothing would ever be weighted")
 
     def as_dict(self) -> dict[str, float | bool]:
-        """The parameters by name, as written to report.json."""
-        return dataclasses.asdict(self)
+        """The parameters by name, as written to report.json (the refinement's as
+        "refinement.NAME"); ``from_mapping`` reads it back."""
+        out: dict[str, float | bool] = {
+            f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "refinement"
+        }
+        for f in dataclasses.fields(RefineParams):
+            out[f"refinement.{f.name}"] = getattr(self.refinement, f.name)
+        return out
+
+    def get(self, name: str) -> float | bool:
+        """A parameter by name, the refinement's by "refinement.NAME"."""
+        _, dot, tail = name.partition(".")
+        if dot:
+            return float(getattr(self.refinement, tail))
+        value: float | bool = getattr(self, name)
+        return value
 
     def replace(self, **changes: Any) -> Params:
-        """A copy with some parameters changed (validated again)."""
-        return dataclasses.replace(self, **changes)
+        """A copy with some parameters changed (validated again); "refinement.NAME" keys (pass
+        them as ``**{"refinement.NAME": v}``) change one refinement constant."""
+        dotted = {k.partition(".")[2]: v for k, v in changes.items() if k.startswith("refinement.")}
+        plain = {k: v for k, v in changes.items() if not k.startswith("refinement.")}
+        if dotted:
+            plain["refinement"] = dataclasses.replace(plain.get("refinement", self.refinement), **dotted)
+        return dataclasses.replace(self, **plain)
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> Params:
         """Parameters from a mapping of ALGORITHM.md names; unknown names are refused."""
-        fields = {f.name: f for f in dataclasses.fields(cls)}
-        kwargs: dict[str, Any] = {}
+        fields = {f.name: f for f in dataclasses.fields(cls) if f.name != "refinement"}
+        ref_fields = {f.name for f in dataclasses.fields(RefineParams)}
+        flat: dict[str, Any] = {}
         for name, raw in values.items():
+            if name == "refinement" and isinstance(raw, Mapping):  # [params.refinement] in TOML
+                flat.update({f"refinement.{k}": v for k, v in raw.items()})
+            else:
+                flat[name] = raw
+        kwargs: dict[str, Any] = {}
+        ref: dict[str, Any] = {}
+        for name, raw in flat.items():
+            head, dot, tail = name.partition(".")
+            if dot and head == "refinement" and tail in ref_fields:
+                ref[tail] = _coerce(name, raw, float, source)
+                continue
             if name not in fields:
-                known = ", ".join(fields)
+                known = ", ".join([*fields, *(f"refinement.{r}" for r in ref_fields)])
                 raise ParameterError(f"{source}: unknown parameter {name!r}; known parameters: {known}")
             kwargs[name] = _coerce(name, raw, bool if name in {"reseed", "refine"} else float, source)
+        if ref:
+            kwargs["refinement"] = RefineParams(**ref)
         return cls(**kwargs)
 
 

@@ -9,10 +9,9 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
+from impercept.params import RefineParams
 from impercept.segment.batch import BatchEstimate, batch_estimate
 from impercept.segment.contrast import (
-    FORCE_JUMP,
-    PASSIVITY,
     boundary_contrast,
     boundary_state,
     force_jump,
@@ -24,6 +23,8 @@ from impercept.segment.factor import segment_factor
 
 T = 1e-3
 A = 0.5
+FORCE_JUMP = RefineParams().FORCE_JUMP
+PASSIVITY = RefineParams().PASSIVITY
 KV = math.inf  # virtual positions are given directly: the stiffness seen is the one written
 
 

@@ -16,6 +16,13 @@ semi-definite; a clearly negative principal stiffness is the signature of forces
 the environment's (a hand modulating its push stroke by stroke, Coulomb friction along a
 curved stroke, which is collinear with position on an ellipse), and the fitted K is then
 not known better than that.
+
+The constants (RELATIVE_CHANGE, MOTION_POWER, PASSIVITY, FORCE_JUMP, FORCE_SCALE_PERCENTILE) are
+fields of ``params.RefineParams``; their measurements are in docs/segmentation.md. PASSIVITY = 2
+was chosen on the suite and six real demonstrations (false boundaries / edges found: 0: 78 / 14 of
+24; 2: 46 / 13; 3 and 4 lose edges); FORCE_JUMP = 0.3 keeps sponge contacts whose stiffness is
+barely seen (mousepad-sponge F1 0.945 without it, 0.962 with it), while a spring cut anywhere
+gives two models that agree at the cut.
 """
 
 from __future__ import annotations
@@ -25,42 +32,20 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from impercept.params import RefineParams
 from impercept.segment.batch import BatchEstimate
 
+_DEFAULT = RefineParams()
+
 __all__ = [
-    "FORCE_JUMP",
-    "MOTION_POWER",
-    "PASSIVITY",
-    "RELATIVE_CHANGE",
     "boundary_contrast",
     "boundary_state",
     "force_jump",
     "force_scale",
     "passivity_defect",
+    "relative_env_change",
     "stiffness_contrast",
 ]
-
-RELATIVE_CHANGE = 0.5
-"""A different constraint changes the environment's stiffness along some direction by more
-than this fraction of the stiffer value (free -> soft and soft -> rigid: 1)."""
-MOTION_POWER = 1.0
-"""The significance of a stiffness difference counts each segment's motion (forgetting-scale
-distance, in half-lives) as that many independent windows: SE = band / sqrt(motion)."""
-PASSIVITY = 2.0
-"""A side's standard error is at least this many times its passivity defect. Chosen on the
-suite and on six real demonstrations (contact edges labelled from the force, 0.5 s; README):
-false boundaries / edges found / suite F1 (weighing machine, mousepad-sponge): 0: 78 / 14 of 24 /
-0.990, 0.968; 1: 67 / 15 / 0.990, 0.968; 2: 46 / 13 / 0.990, 0.962; 3 and 4 lose edges (10 and 9
-of 24) for few fewer false boundaries (44, 38)."""
-FORCE_JUMP = 0.3
-"""Two models that disagree about the force at their boundary by more than this fraction of the
-log's force scale (``force_scale``) are different constraints. Chosen on the suite: it keeps
-sponge contacts whose stiffness is barely seen (with two merge rounds, mousepad-sponge F1 0.945
-without it, 0.962 with it; with one round 0.5 gave 0.951 against 0.957 for 0.3), while a spring
-cut anywhere gives two models that agree at the cut."""
-FORCE_SCALE_PERCENTILE = 98.0
-"""The log's force scale: this percentile of |f - median f| over its samples [N]."""
-
 
 def _k_env(k: float, kv: float) -> float:
     """The environment's own stiffness behind an apparent one seen through Kv (inf: rigid)."""
@@ -79,6 +64,13 @@ def _relative(k1: float, k2: float) -> float:
         return 1.0
     top = max(abs(k1), abs(k2))
     return abs(k1 - k2) / top if top > 0 else 0.0
+
+
+def relative_env_change(a: BatchEstimate, b: BatchEstimate, v: NDArray[np.float64], kv: float) -> float:
+    """|k_env,a - k_env,b| / max(|k_env,a|, |k_env,b|) along the unit vector v (3,) (inf: rigid)."""
+    ka = float(v @ a.theta_I[1:4, :].T @ v)
+    kb = float(v @ b.theta_I[1:4, :].T @ v)
+    return _relative(_k_env(ka, kv), _k_env(kb, kv))
 
 
 def _bands(est: BatchEstimate, vecs: NDArray[np.float64], a_param: float) -> NDArray[np.float64]:
@@ -113,6 +105,7 @@ def stiffness_contrast(
     kv: float,
     motion_a: float = 1.0,
     motion_b: float = 1.0,
+    rp: RefineParams = _DEFAULT,
 ) -> float:
     """How clearly two estimates differ in stiffness: > 1 means a different constraint.
 
@@ -135,15 +128,15 @@ def stiffness_contrast(
     b1, b2 = _bands(a, vecs, a_param), _bands(b, vecs, a_param)
     defect_a = max(0.0, -float(lam_a[0]) - float(b1[0]))  # column 0: a's softest direction
     defect_b = max(0.0, -float(lam_b[0]) - float(b2[3]))  # column 3: b's
-    se1 = np.maximum(b1 / max(motion_a, 1.0) ** (MOTION_POWER / 2), PASSIVITY * defect_a)
-    se2 = np.maximum(b2 / max(motion_b, 1.0) ** (MOTION_POWER / 2), PASSIVITY * defect_b)
+    se1 = np.maximum(b1 / max(motion_a, 1.0) ** (rp.MOTION_POWER / 2), rp.PASSIVITY * defect_a)
+    se2 = np.maximum(b2 / max(motion_b, 1.0) ** (rp.MOTION_POWER / 2), rp.PASSIVITY * defect_b)
     significance = np.abs(k1 - k2) / np.maximum(se1 + se2, 1e-300)
     out = 0.0
     for j in range(vecs.shape[1]):
         # a value within its band of Kv is rigid; within its band of 0, free
         e1 = _k_env(k1[j] + b1[j] if k1[j] >= kv - b1[j] else k1[j], kv)
         e2 = _k_env(k2[j] + b2[j] if k2[j] >= kv - b2[j] else k2[j], kv)
-        out = max(out, min(float(significance[j]), _relative(e1, e2) / RELATIVE_CHANGE))
+        out = max(out, min(float(significance[j]), _relative(e1, e2) / rp.RELATIVE_CHANGE))
     return out
 
 
@@ -155,13 +148,14 @@ def boundary_contrast(
     motion: tuple[float, float],
     x: NDArray[np.float64],
     scale_N: float,
+    rp: RefineParams = _DEFAULT,
 ) -> float:
     """> 1: a and b are different constraints. The larger of ``stiffness_contrast`` (motion:
     each side's forgetting distance, in half-lives) and the force jump at the boundary state
     x (10,) (``boundary_state``) over FORCE_JUMP x the log's force scale [N]."""
-    out = stiffness_contrast(a, b, a_param, kv, *motion)
-    if scale_N > 0 and FORCE_JUMP > 0:
-        out = max(out, force_jump(a, b, x) / (FORCE_JUMP * scale_N))
+    out = stiffness_contrast(a, b, a_param, kv, *motion, rp=rp)
+    if scale_N > 0 and rp.FORCE_JUMP > 0:
+        out = max(out, force_jump(a, b, x) / (rp.FORCE_JUMP * scale_N))
     return out
 
 
@@ -179,10 +173,10 @@ def force_jump(a: BatchEstimate, b: BatchEstimate, x: NDArray[np.float64]) -> fl
     return float(np.linalg.norm(x @ a.theta_I - x @ b.theta_I))
 
 
-def force_scale(f_N: NDArray[np.float64]) -> float:
-    """The log's force scale: the FORCE_SCALE_PERCENTILE of |f - median f| over (N, 3) forces [N]
+def force_scale(f_N: NDArray[np.float64], percentile: float = _DEFAULT.FORCE_SCALE_PERCENTILE) -> float:
+    """The log's force scale: the ``percentile`` of |f - median f| over (N, 3) forces [N]
     (at most 10^6 samples of it, evenly spaced)."""
     step = max(1, f_N.shape[0] // 1_000_000)
     f = f_N[::step]
     dev = np.linalg.norm(f - np.median(f, axis=0), axis=1)
-    return float(np.percentile(dev, FORCE_SCALE_PERCENTILE)) if dev.size else 0.0
+    return float(np.percentile(dev, percentile)) if dev.size else 0.0

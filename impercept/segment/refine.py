@@ -11,8 +11,21 @@ offers more, so the final segments are built in three steps, each linear in the 
    cost n_L log det(S_L + S0^2 I) + n_R log det(S_R + S0^2 I) (``factor.placement_costs``, one
    forward and one backward sweep of Givens updates of the segments' square-root factors).
 3. **Merging**: neighbours that are the same constraint are merged, weakest first, until every
-   boundary left separates two different ones (``boundary_contrast`` > ``MERGE_FACTOR``,
-   segment/contrast.py): along some principal direction, the stiffness differs by more than
+   boundary left separates two different ones. A merge needs evidence that the two sides are
+   one constraint, not the absence of evidence that they differ; a boundary stays when any of
+   these holds:
+
+   a. the contrast (``boundary_contrast`` > ``MERGE_FACTOR``, segment/contrast.py, below);
+   b. the stiffness likelihood ratio (segment/evidence.py: K shared against K free on each
+      side, c, B, M free, 9 degrees of freedom, scaled to the effective rows) exceeds its
+      chi2(9) quantile at ``LR_ALPHA`` AND the environment's stiffness along the direction
+      that changed most differs by more than ``RELATIVE_CHANGE``;
+   c. the boundary is one the on-line test found and the merged fit or either side is not
+      determined (``evidence.determined``: a band above DETERMINED x Kv along the direction
+      that changed, or along a principal direction of the merged fit): what the data cannot
+      tell is no reason to drop it.
+
+   The contrast: along some principal direction, the stiffness differs by more than
    its uncertainty (which grows with the fit's distance from a passive environment) AND the
    environment's own stiffness (the virtual effector removed) changes by more than
    ``RELATIVE_CHANGE``; or the two models disagree about the force at the boundary by more
@@ -21,7 +34,13 @@ offers more, so the final segments are built in three steps, each linear in the 
    boundaries left are placed once more, and merged and placed again (``ROUNDS``).
 
 No penalty is left to the user: the thresholds are the on-line method's (A, U, Kv) and the
-constants below, chosen on the scenario suite (bench/bench_segmentation.py).
+refinement's constants, ``params.RefineParams`` (``--param refinement.NAME=VALUE``), chosen on
+simulator A's tuning split (bench/bench_segmentation.py, docs/segmentation.md). Their history:
+PLACE_WINDOW_U = 2, FINAL_WINDOW_U = 1 (a final window of 1.5 or 2 U lost mousepad-sponge
+changes); ROUNDS = 2 (1 round 0.979 / 0.962, 2 rounds 0.990 / 0.962 on the small suite);
+SECOND_MINIMUM = 0.5: a second local minimum of a placement cost within this fraction of the
+cost's range (median minus minimum) of the best one becomes a candidate too (two changes close
+together, a contact let go and then the tip sticking, leave two dips).
 """
 
 from __future__ import annotations
@@ -34,42 +53,23 @@ from numpy.typing import NDArray
 
 from impercept.estimate.kernel import MIN_MOVING
 from impercept.estimate.result import EstimationResult
+from impercept.params import RefineParams
 from impercept.segment.batch import BatchEstimate, batch_estimate
-from impercept.segment.contrast import boundary_contrast, boundary_state, force_scale
+from impercept.segment.contrast import boundary_contrast, boundary_state, force_scale, relative_env_change
+from impercept.segment.evidence import (
+    changed_direction,
+    determined,
+    lr_statistic,
+    lr_threshold,
+    stiffness_lr,
+)
 from impercept.segment.factor import RowBlocks, merge, placement_costs
 
 __all__ = [
-    "LOOSE_E",
-    "MERGE_FACTOR",
     "Refinement",
     "loose_candidates",
     "refine_boundaries",
 ]
-
-LOOSE_E = 0.5
-"""Candidates also where e > LOOSE_E (instead of 1) held for one U-window."""
-MERGE_FACTOR = 1.0
-"""Neighbours merge when their contrast is at most this (``contrast.boundary_contrast``)."""
-SECOND_MINIMUM = 0.5
-"""A second local minimum of a placement cost within this fraction of the cost's range (median
-minus minimum) of the best one becomes a candidate too: two changes close together (a contact
-let go, then the tip sticking) leave two dips, and merging decides which stay."""
-PLACE_WINDOW_U = 2.0
-"""A candidate is placed within this many U of forgetting distance of where it was (and
-between its neighbours); after merging, boundaries move within FINAL_WINDOW_U. Chosen on the
-suite with the merging of its time (small: F1 0.984 / 0.951; full, 100 per family: 0.968 /
-0.954; 4 and 4: 0.990 / 0.941 and 0.974 / 0.938); with today's merging a final window of 1.5
-or 2 U loses mousepad-sponge changes (0.940, 0.939 against 0.962 on the small suite)."""
-FINAL_WINDOW_U = 1.0
-ROUNDS = 2
-"""Merge-and-place rounds at most; a placement can leave a boundary at contrast <= 1, and one
-left after the last round is reported as it is. With the force jump keeping the sponge
-contacts, a second round removes false boundaries without losing changes (small suite, F1
-weighing machine / mousepad-sponge: 1 round 0.979 / 0.962, 2 rounds 0.990 / 0.962; before the
-force jump 3 rounds had cost the mousepad-sponge 0.941 -> 0.913)."""
-MIN_SEGMENT_U = 0.25
-"""A segment spans at least this fraction of U of forgetting distance (and MIN_MOVING samples)."""
-
 
 @dataclasses.dataclass(frozen=True)
 class Refinement:
@@ -82,6 +82,12 @@ class Refinement:
     contrast: NDArray[np.float64]
     """(B,) ``contrast.boundary_contrast`` between the neighbours of each final boundary (> 1:
     different constraints)."""
+    lr: NDArray[np.float64]
+    """(B,) the stiffness likelihood-ratio statistic across each final boundary (evidence.py;
+    compare with ``lr_threshold``)."""
+    reason: tuple[str, ...]
+    """(B,) why each final boundary stays: "contrast", "stiffness-lr", "undetermined" (an on-line
+    boundary the data cannot judge), or "last-round" (left weak after the last round)."""
     t_detected_s: NDArray[np.float64]
     """(B,) when the on-line test detected the change each boundary stands for; NaN where the
     boundary comes from a loose candidate the on-line test never confirmed."""
@@ -116,6 +122,9 @@ class _Segments:
         cu0: NDArray[np.float64],
         scale_N: float,
     ) -> None:
+        self.rp: RefineParams = result.params.refinement
+        self.lr_thr = lr_threshold(self.rp)
+        self.online_cu = cu0[1:][result.detections.kappa.astype(np.int64)]
         self.res = result
         self.scale_N = scale_N
         self.p0 = result.p_r_m[0]
@@ -127,7 +136,14 @@ class _Segments:
         self.factors = [blocks.factor(a, b) for a, b in itertools.pairwise(edges)]
         self._estimates: list[BatchEstimate | None] = [None] * len(self.factors)
         self._known = [False] * len(self.factors)
-        self._distances: list[float | None] = [None] * len(bounds)
+        self._distances: list[tuple[float, float, str] | None] = [None] * len(bounds)
+        self.guard = False
+        """Whether on-line boundaries the data cannot judge are kept (from the second round)."""
+
+    def set_guard(self, on: bool) -> None:
+        if on != self.guard:
+            self.guard = on
+            self._distances = [None] * len(self.bounds)
 
     def estimate(self, i: int) -> BatchEstimate | None:
         if not self._known[i]:
@@ -138,21 +154,61 @@ class _Segments:
             self._known[i] = True
         return self._estimates[i]
 
-    def distance(self, i: int) -> float:
-        """``boundary_contrast`` across boundary i (between segments i and i+1)."""
+    def merged(self, i: int) -> BatchEstimate | None:
+        """The batch estimate of segments i and i+1 together."""
+        (u1, n1), (u2, n2) = self.factors[i], self.factors[i + 1]
+        prm = self.res.params
+        return batch_estimate(
+            merge(u1, u2), n1 + n2, period_s=self.res.period_s, p0_m=self.p0, a_param=prm.A, s0_N=prm.S0
+        )
+
+    def _online(self, i: int) -> bool:
+        """Whether boundary i stands for an on-line detection: it is the boundary nearest to
+        some detection's change instant, within one U-window of forgetting distance (each
+        detection stands behind one boundary only)."""
+        if self.online_cu.size == 0 or not self.bounds:
+            return False
+        here = self.cu0[self.bounds[i] + 1]
+        gap = np.abs(self.online_cu - here)
+        j = int(np.argmin(gap))
+        if gap[j] > self.res.params.U:
+            return False
+        at = self.cu0[np.asarray(self.bounds, dtype=np.int64) + 1]
+        return bool(np.all(np.abs(at - self.online_cu[j]) >= gap[j]))
+
+    def judge(self, i: int) -> tuple[float, float, str]:
+        """(contrast, LR statistic, why boundary i stays, or "" if its sides may merge)."""
         cached = self._distances[i]
         if cached is not None:
             return cached
         a, b = self.estimate(i), self.estimate(i + 1)
+        prm, rp = self.res.params, self.rp
+        online = self.guard and self._online(i)
         if a is None or b is None:
-            out = 0.0  # one side cannot be estimated: nothing tells them apart
+            # one side cannot be estimated: nothing tells them apart, and nothing says they agree
+            out = (0.0, 0.0, "undetermined" if online else "")
         else:
             x = boundary_state(self.res.p_m, self.res.period_s, self.bounds[i])
-            prm = self.res.params
             motion = (self.motion[i], self.motion[i + 1])
-            out = boundary_contrast(a, b, prm.A, prm.Kv, motion, x, self.scale_N)
+            contrast = boundary_contrast(a, b, prm.A, prm.Kv, motion, x, self.scale_N, rp)
+            (u1, n1), (u2, n2) = self.factors[i], self.factors[i + 1]
+            lr = lr_statistic(stiffness_lr(u1, n1, u2, n2, prm.S0), n1 + n2, sum(motion), rp)
+            why = ""
+            if contrast > rp.MERGE_FACTOR:
+                why = "contrast"
+            elif lr > self.lr_thr and relative_env_change(a, b, changed_direction(a, b), prm.Kv) > (
+                rp.RELATIVE_CHANGE
+            ):
+                why = "stiffness-lr"
+            elif online and not determined(self.merged(i), (a, b), prm.A, prm.Kv, rp):
+                why = "undetermined"
+            out = (contrast, lr, why)
         self._distances[i] = out
         return out
+
+    def distance(self, i: int) -> float:
+        """``boundary_contrast`` across boundary i (between segments i and i+1)."""
+        return self.judge(i)[0]
 
     def move(self, i: int, b: int) -> None:
         """Move boundary i to sample b (between its neighbours)."""
@@ -197,7 +253,8 @@ def _place(
     n = result.n_samples
     p0 = result.p_r_m[0]
     out = list(bounds)
-    reach = (window_u or PLACE_WINDOW_U) * prm.U
+    rp = prm.refinement
+    reach = (window_u or rp.PLACE_WINDOW_U) * prm.U
     for i in range(len(out)) if which is None else sorted(which):
         left_edge = out[i - 1] if i > 0 else 0
         right_edge = out[i + 1] if i + 1 < len(out) else n
@@ -212,8 +269,8 @@ def _place(
         if np.all(np.isfinite(cost)):
             best = int(np.argmin(cost))
             out[i] = lo + best
-            if extra is not None and SECOND_MINIMUM > 0:
-                extra.extend(lo + j for j in _second_minima(cost, best, 2 * MIN_MOVING))
+            if extra is not None and rp.SECOND_MINIMUM > 0:
+                extra.extend(lo + j for j in _second_minima(cost, best, 2 * MIN_MOVING, rp.SECOND_MINIMUM))
     return out
 
 
@@ -224,12 +281,12 @@ def _next_to_removed(before: list[int], after: list[int]) -> set[int]:
     return {int(j) for j in np.concatenate((at - 1, at)) if 0 <= j < len(after)}
 
 
-def _second_minima(cost: NDArray[np.float64], best: int, half_width: int) -> list[int]:
-    """Local minima (over +-half_width) other than ``best`` within SECOND_MINIMUM of the range."""
+def _second_minima(cost: NDArray[np.float64], best: int, half_width: int, fraction: float) -> list[int]:
+    """Local minima (over +-half_width) other than ``best`` within ``fraction`` of the range."""
     depth = float(np.median(cost) - cost[best])
     if not depth > 0:
         return []
-    near = np.flatnonzero(cost <= cost[best] + SECOND_MINIMUM * depth)
+    near = np.flatnonzero(cost <= cost[best] + fraction * depth)
     near = near[np.abs(near - best) > half_width]
     if near.size == 0:
         return []
@@ -254,10 +311,12 @@ def _thin(bounds: NDArray[np.int64], cu: NDArray[np.float64], min_u: float, n: i
 
 
 def _merge_weak(segs: _Segments) -> None:
-    """Merge across boundaries with contrast <= MERGE_FACTOR, weakest first, until none is left."""
+    """Merge across boundaries with no reason to stay (``_Segments.judge``), weakest contrast
+    first, until none is left."""
     while segs.bounds:
-        dist = np.array([segs.distance(i) for i in range(len(segs.bounds))])
-        weak = dist <= MERGE_FACTOR
+        judged = [segs.judge(i) for i in range(len(segs.bounds))]
+        dist = np.array([j[0] for j in judged])
+        weak = np.array([not j[2] for j in judged])
         if not np.any(weak):
             return
         # merge the local minima among the weak ones, from the weakest, one per neighbourhood
@@ -265,7 +324,7 @@ def _merge_weak(segs: _Segments) -> None:
         remove = []
         for i in np.argsort(dist):
             if not weak[i]:
-                break
+                continue
             if taken[max(i - 1, 0) : i + 2].any():
                 continue
             taken[i] = True
@@ -284,38 +343,50 @@ def refine_boundaries(
     ``extra_candidates`` (sample indices, e.g. another detector's) are considered too;
     ``blocks``: the log's RowBlocks if already built."""
     prm = result.params
+    rp = prm.refinement
     n = result.n_samples
     cu0 = np.concatenate(([0.0], np.cumsum(result.du)))
     cu = cu0[1:]  # cu[k] = du[0] + ... + du[k]
     online = result.detections.kappa.astype(np.int64)
-    loose = loose_candidates(result, LOOSE_E) if LOOSE_E < 1.0 else np.zeros(0, np.int64)
+    loose = loose_candidates(result, rp.LOOSE_E) if rp.LOOSE_E < 1.0 else np.zeros(0, np.int64)
     extra_c = np.zeros(0, np.int64) if extra_candidates is None else np.asarray(extra_candidates, np.int64)
     cand = np.unique(np.concatenate([online, loose, extra_c]))
     blocks = blocks or RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0])
-    scale = force_scale(result.f_N)
-    bounds = _thin(cand, cu, MIN_SEGMENT_U * prm.U, n)
+    scale = force_scale(result.f_N, rp.FORCE_SCALE_PERCENTILE)
+    bounds = _thin(cand, cu, rp.MIN_SEGMENT_U * prm.U, n)
     extra: list[int] = []
     bounds = _place(result, blocks, bounds, cu, extra)
-    bounds = _thin(np.asarray(bounds + extra, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
+    bounds = _thin(np.asarray(bounds + extra, dtype=np.int64), cu, rp.MIN_SEGMENT_U * prm.U, n)
     segs = _Segments(result, blocks, bounds, cu0, scale)
-    for round_ in range(int(ROUNDS)):  # merge, place again, until every boundary left is a change
+    judged: list[tuple[float, float, str]] = []
+    for round_ in range(int(rp.ROUNDS)):  # merge, place again, until every boundary left is a change
         before = list(segs.bounds)
+        segs.set_guard(round_ > 0 or rp.ROUNDS < 2)
         _merge_weak(segs)
         # after the first round only the neighbours of a merge have anything new to be placed by
         which = None if round_ == 0 else _next_to_removed(before, segs.bounds)
-        placed = _place(result, blocks, segs.bounds, cu, window_u=FINAL_WINDOW_U, which=which)
-        final = _thin(np.asarray(placed, dtype=np.int64), cu, MIN_SEGMENT_U * prm.U, n)
+        placed = _place(result, blocks, segs.bounds, cu, window_u=rp.FINAL_WINDOW_U, which=which)
+        final = _thin(np.asarray(placed, dtype=np.int64), cu, rp.MIN_SEGMENT_U * prm.U, n)
         if which is not None and len(final) == len(segs.bounds):
             for i in which:
                 if final[i] != segs.bounds[i]:
                     segs.move(i, final[i])
         else:
             segs = _Segments(result, blocks, final, cu0, scale)
-        contrast = np.array([segs.distance(i) for i in range(len(final))])
-        if not np.any(contrast <= MERGE_FACTOR):
+        segs.set_guard(True)
+        judged = [segs.judge(i) for i in range(len(segs.bounds))]
+        if all(j[2] for j in judged):
             break
+    judged = [segs.judge(i) for i in range(len(segs.bounds))]
     bounds_arr = np.asarray(segs.bounds, dtype=np.int64)
-    return Refinement(bounds_arr, cand.astype(np.int64), contrast, _detected(result, bounds_arr, cu))
+    return Refinement(
+        bounds_arr,
+        cand.astype(np.int64),
+        np.array([j[0] for j in judged]),
+        np.array([j[1] for j in judged]),
+        tuple(j[2] or "last-round" for j in judged),
+        _detected(result, bounds_arr, cu),
+    )
 
 
 def _detected(

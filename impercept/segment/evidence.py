@@ -1,0 +1,165 @@
+"""Evidence about two neighbouring segments, from their square-root factors (segment/factor.py).
+
+Two questions the merging (segment/refine.py) asks before it drops a boundary:
+
+1. **Do the two sides have one stiffness?** ``stiffness_lr``: the likelihood ratio of the
+   Gaussian regression phi = Theta^T psi on both sides, K shared (the three position columns of
+   psi_s, 9 numbers) against K free on each side; the offset c, B and M are free on each side in
+   both (a friction force changing sign with the stroke, a preload or a hand's changing grip are
+   not a change of constraint)::
+
+       LR = n log det(W_0 + n S0^2 I) - n log det(W_1 + n S0^2 I),  n = n_a + n_b
+
+   with W_1 = U_bb,a^T U_bb,a + U_bb,b^T U_bb,b the pooled residual of the separate fits and W_0
+   that of the fit with K shared (a QR of the 26 rows of both factors, re-arranged into 17
+   regressor columns). Under one stiffness and independent Gaussian rows, LR ~ chi2(9). The rows
+   are not independent (phi filters the force with [1 2 1]; the hand and the sensor are
+   coloured; the model is not exact), so LR is scaled to the effective number of rows,
+   n_eff = LR_ROWS_PER_U x (motion of both sides, in half-lives of forgetting):
+   ``lr_statistic`` = LR n_eff / n, judged against the chi2(9) quantile at LR_ALPHA
+   (``lr_threshold``); LR_ROWS_PER_U is calibrated so that on stationary simulated data (one
+   spring throughout, cut anywhere) the statistic's upper tail matches chi2(9)
+   (tests/test_evidence.py measures the false-boundary rate on held-out seeds).
+
+2. **Could the data have told them apart?** ``determined``: the band of the stiffness along a
+   direction, in the merged fit and in each side's, is at most DETERMINED x Kv. A fit that cannot
+   tell a rigid pad from a sponge along the direction that changed (K_yz = 40270 +- 277180 N/m)
+   is no evidence that its pieces are the same; the on-line test's boundary is then kept.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from impercept.params import RefineParams
+from impercept.segment.batch import BatchEstimate
+
+__all__ = [
+    "LR_DOF",
+    "changed_direction",
+    "chi2_cdf",
+    "determined",
+    "lr_statistic",
+    "lr_threshold",
+    "stiffness_lr",
+]
+
+LR_DOF = 9
+"""Degrees of freedom of the stiffness likelihood ratio: the 3 x 3 elements of K."""
+
+_K_COLS = (1, 2, 3)
+_OTHER = (0, 4, 5, 6, 7, 8, 9)
+_F = (10, 11, 12)
+
+
+def _residual_gram(u: NDArray[np.float64], n_reg: int) -> NDArray[np.float64]:
+    """Residual W (3, 3) of the least squares of the last 3 columns of u on the first n_reg."""
+    r: NDArray[np.float64] = np.linalg.qr(u, mode="r")  # type: ignore[assignment]
+    rf = r[n_reg : n_reg + 3, n_reg:]
+    out: NDArray[np.float64] = rf.T @ rf
+    return out
+
+
+def stiffness_lr(
+    u_a: NDArray[np.float64], n_a: int, u_b: NDArray[np.float64], n_b: int, s0_N: float
+) -> float:
+    """The likelihood ratio LR (module doc) of "one K" against "two K" from the factors (13, 13)
+    of two segments' rows (n_a, n_b of them) [nats, x2]; >= 0."""
+    n = n_a + n_b
+    if n_a < 1 or n_b < 1:
+        return 0.0
+    floor = n * s0_N**2 * np.eye(3)
+    w1 = u_a[10:, 10:].T @ u_a[10:, 10:] + u_b[10:, 10:].T @ u_b[10:, 10:]
+    # shared K: columns [K (3) | a's c, B, M (7) | b's (7) | phi (3)]
+    stacked = np.zeros((26, 20))
+    for row0, u, col0 in ((0, u_a, 3), (13, u_b, 10)):
+        stacked[row0 : row0 + 13, 0:3] = u[:, _K_COLS]
+        stacked[row0 : row0 + 13, col0 : col0 + 7] = u[:, _OTHER]
+        stacked[row0 : row0 + 13, 17:20] = u[:, _F]
+    w0 = _residual_gram(stacked, 17)
+    s1, ld1 = np.linalg.slogdet(w1 + floor)
+    s0, ld0 = np.linalg.slogdet(w0 + floor)
+    if s1 <= 0 or s0 <= 0:
+        return 0.0
+    return max(0.0, float(n * (ld0 - ld1)))
+
+
+def lr_statistic(lr: float, n_rows: int, motion: float, rp: RefineParams) -> float:
+    """LR scaled to the effective number of independent rows, min(n, LR_ROWS_PER_U x motion)."""
+    if n_rows <= 0:
+        return 0.0
+    n_eff = min(float(n_rows), rp.LR_ROWS_PER_U * max(motion, 0.0))
+    return lr * n_eff / n_rows
+
+
+def chi2_cdf(x: float, dof: int) -> float:
+    """P(chi2(dof) <= x): the regularised lower incomplete gamma P(dof/2, x/2), by its series
+    P(s, y) = y^s e^-y / Gamma(s + 1) sum_k y^k / ((s + 1) ... (s + k))."""
+    if x <= 0:
+        return 0.0
+    s, y = 0.5 * dof, 0.5 * x
+    term = 1.0
+    acc = 1.0
+    k = 0
+    while term > 1e-16 * acc and k < 10_000:
+        k += 1
+        term *= y / (s + k)
+        acc += term
+    return min(1.0, math.exp(s * math.log(y) - y - math.lgamma(s + 1.0)) * acc)
+
+
+def lr_threshold(rp: RefineParams) -> float:
+    """The chi2(LR_DOF) quantile at 1 - LR_ALPHA (by bisection): above it, the stiffness differs
+    (inf for LR_ALPHA = 0: the test is off)."""
+    if rp.LR_ALPHA <= 0:
+        return math.inf
+    lo, hi = 0.0, 1000.0
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if chi2_cdf(mid, LR_DOF) < 1.0 - rp.LR_ALPHA else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def _band(est: BatchEstimate, v: NDArray[np.float64], a_param: float) -> float:
+    """Half-width of v^T K v: sqrt(A (v^T S v)(v^T G_KK v)) (segment/directions.py)."""
+    s = float(v @ est.s_eff @ v)
+    g = float(v @ est.g[1:4, 1:4] @ v)
+    return math.sqrt(max(0.0, a_param * s * g))
+
+
+def changed_direction(a: BatchEstimate, b: BatchEstimate) -> NDArray[np.float64]:
+    """The unit eigenvector (3,) of sym(K_a - K_b) of largest |eigenvalue|: where K changed most."""
+    d = a.theta_I[1:4, :].T - b.theta_I[1:4, :].T
+    lam, vec = np.linalg.eigh(0.5 * (d + d.T))
+    out: NDArray[np.float64] = vec[:, int(np.argmax(np.abs(lam)))]
+    return out
+
+
+def determined(
+    merged: BatchEstimate | None,
+    sides: tuple[BatchEstimate | None, BatchEstimate | None],
+    a_param: float,
+    kv: float,
+    rp: RefineParams,
+) -> bool:
+    """Whether the merged fit and both sides pin the stiffness down along the direction that
+    changed most between the sides (the eigenvector of sym(K_a - K_b) of largest |eigenvalue|),
+    and the merged fit along each of its principal directions: every such band at most
+    DETERMINED x Kv (x the largest |k| seen there when Kv is inf). Any fit missing: not."""
+    a, b = sides
+    if merged is None or a is None or b is None:
+        return False
+    ks = [e.theta_I[1:4, :].T for e in (merged, a, b)]
+    if not all(np.all(np.isfinite(k)) for k in ks):
+        return False
+    changed = changed_direction(a, b)
+    _, vec_m = np.linalg.eigh(0.5 * (ks[0] + ks[0].T))
+    checks = [(e, changed) for e in (merged, a, b)] + [(merged, vec_m[:, j]) for j in range(3)]
+    for est, v in checks:
+        k_scale = kv if math.isfinite(kv) else max(1.0, *(abs(float(v @ k @ v)) for k in ks))
+        if not _band(est, v, a_param) <= rp.DETERMINED * k_scale:
+            return False
+    return True

@@ -1,0 +1,1 @@
+"""Simulator family B: the two experiments with physics written apart from family A."""
