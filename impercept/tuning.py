@@ -31,7 +31,8 @@ from impercept.segment.score import Score, score_boundaries, total
 __all__ = ["TUNED", "Truth", "TuneResult", "evaluate", "load_truth", "tune"]
 
 TUNED = ("TH", "A", "U", "S0", "Kv", "XH")
-"""The parameters searched, in the order of each sweep."""
+"""The parameters searched by default, in the order of each sweep; the refinement's constants
+are reachable too by dotted names (``tune(..., names=("refinement.MERGE_FACTOR", ...))``)."""
 STEPS = (0.5, 0.7, 1.4, 2.0)
 """Multiplicative steps tried around the current value of each parameter."""
 
@@ -105,7 +106,7 @@ class TuneResult:
             f"# F1 {self.start_score.f1:.3f} (start) -> {self.score.f1:.3f} in {self.trials} trials",
             "[params]",
         ]
-        lines += [f"{name} = {_toml_float(getattr(self.params, name))}" for name in TUNED]
+        lines += [f"{name} = {_toml_float(float(self.params.get(name)))}" for name in TUNED]
         return "\n".join(lines) + "\n"
 
 
@@ -119,9 +120,9 @@ def _key(score: Score, params: Params, start: Params) -> tuple[float, float, flo
     """Higher is better: F1, then a smaller median |offset|, then nearness to the start."""
     off = score.median_abs_offset_s
     dist = sum(
-        abs(math.log(getattr(params, n) / getattr(start, n)))
+        abs(math.log(float(params.get(n)) / float(start.get(n))))
         for n in TUNED
-        if math.isfinite(getattr(params, n)) and math.isfinite(getattr(start, n))
+        if math.isfinite(params.get(n)) and math.isfinite(start.get(n)) and start.get(n) != 0
     )
     return (round(score.f1, 6), -(off if math.isfinite(off) else 1.0), -dist)
 
@@ -132,6 +133,7 @@ def tune(
     start: Params | None = None,
     *,
     sweeps: int = 3,
+    names: Sequence[str] = TUNED,
     progress: Callable[[int, float], None] | None = None,
 ) -> TuneResult:
     """Coordinate descent from ``start`` (default: the shipped defaults) over ``TUNED``.
@@ -147,8 +149,8 @@ def tune(
     trials = 1
     for _ in range(sweeps):
         improved = False
-        for name in TUNED:
-            base = getattr(best, name)
+        for name in names:
+            base = float(best.get(name))
             if not math.isfinite(base):
                 continue
             for step in STEPS:

@@ -153,6 +153,10 @@ def segment_columns() -> list[str]:
             f"dir{d}_label",
             f"dir{d}_k_env_N_per_m",
         ]
+    for ax in ("xx", "yy", "zz"):  # the environment's stiffness per axis (segment/table.py)
+        cols += [f"k_env_{ax}_N_per_m", f"k_env_{ax}_band_N_per_m"]
+    cols += ["normal_x", "normal_y", "normal_z", "k_normal_N_per_m", "k_normal_band_N_per_m", "normal_label"]
+    cols += ["k_env_normal_N_per_m", "k_env_normal_band_N_per_m"]
     return cols
 
 
@@ -182,6 +186,16 @@ def segments_csv(segments: Sequence[Segment]) -> str:
                 row += [*di.axis.tolist(), di.k_N_per_m, di.band_N_per_m, di.label, di.k_env_N_per_m]
             else:
                 row += [None] * 7
+        env = s.env
+        if env is None:
+            row += [None] * 14
+        else:
+            for k, b in zip(env.k_env_axes, env.k_env_axes_band, strict=True):
+                row += [k, b]
+            nd = env.normal_dir
+            row += [None] * 3 if env.normal is None else env.normal.tolist()
+            row += [None] * 3 if nd is None else [nd.k_N_per_m, nd.band_N_per_m, nd.label]
+            row += [None if nd is None else nd.k_env_N_per_m, env.k_env_normal_band]
         lines.append(",".join(_field(v) for v in row))
     return "\n".join(lines) + "\n"
 
@@ -282,6 +296,8 @@ def _segmentation_doc(result: EstimationResult, ref: Refinement | None) -> dict[
         "candidates_s": [float(t[k]) for k in ref.candidates],
         "boundaries_s": [float(t[k]) for k in ref.boundaries],
         "contrast": [float(c) if math.isfinite(c) else None for c in ref.contrast],
+        "stiffness_lr": [float(c) if math.isfinite(c) else None for c in ref.lr],
+        "kept_by": list(ref.reason),
     }
 
 

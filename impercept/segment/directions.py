@@ -1,4 +1,5 @@
-"""What constrains each principal direction: free, soft, rigid, or unknown, from K and its band."""
+"""What constrains each principal direction: free, soft, rigid, non-passive or unknown, from K and
+its band; and the environment's stiffness along any direction (``along``)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["UNKNOWN_BAND_FRACTION", "Direction", "principal_directions"]
+__all__ = ["UNKNOWN_BAND_FRACTION", "Direction", "along", "k_env_band", "principal_directions"]
 
 UNKNOWN_BAND_FRACTION = 0.5
 """A band wider than this fraction of Kv cannot tell free from rigid: the direction is unknown."""
@@ -25,7 +26,9 @@ class Direction:
     band_N_per_m: float
     """Half-width of its band: sqrt(A (v^T S v) (v^T G_KK v)) [N/m]."""
     label: str
-    """free (indistinguishable from 0), rigid (from Kv), soft (neither) or unknown (band too wide)."""
+    """free (indistinguishable from 0), rigid (from Kv), soft (positive beyond its band and below
+    Kv beyond it), non-passive (negative beyond its band: forces that are not an environment's,
+    no k_env) or unknown (band too wide)."""
     k_env_N_per_m: float | None
     """For soft directions, the environment's own stiffness k Kv / (Kv - k) [N/m]."""
 
@@ -77,8 +80,36 @@ def _label(k: float, band: float, kv: float) -> tuple[str, float | None]:
         return "unknown", None
     if abs(k) <= band:
         return "free", None
+    if k < -band:
+        return "non-passive", None  # an environment stores energy: its stiffness is never negative
     if not math.isfinite(kv):
         return "soft", k  # no virtual effector: the apparent stiffness is the environment's
     if k >= kv - band:  # through the virtual effector nothing looks stiffer than Kv
         return "rigid", None
     return "soft", k * kv / (kv - k)
+
+
+def along(
+    theta_I: NDArray[np.float64],
+    s_eff: NDArray[np.float64],
+    g: NDArray[np.float64],
+    v: NDArray[np.float64],
+    *,
+    kv: float,
+    a_param: float,
+) -> Direction:
+    """The stiffness along the unit vector v (3,): k = v^T K v with its band
+    sqrt(A (v^T S v)(v^T G_KK v)), labelled as ``principal_directions`` does; k_env for a soft
+    one, the virtual effector removed, k Kv / (Kv - k)."""
+    k = theta_I[1:4, :].T
+    stiff = float(v @ k @ v)
+    band = math.sqrt(max(0.0, a_param * float(v @ s_eff @ v) * float(v @ g[1:4, 1:4] @ v)))
+    label, k_env = _label(stiff, band, kv) if math.isfinite(stiff) else ("unknown", None)
+    return Direction(v, stiff, band, label, k_env)
+
+
+def k_env_band(k: float, band: float, kv: float) -> float:
+    """Half-width of k_env = k Kv / (Kv - k) from k's band (first order: dk_env/dk = Kv^2 / (Kv - k)^2)."""
+    if not math.isfinite(kv):
+        return band
+    return band * kv * kv / (kv - k) ** 2

@@ -1,8 +1,28 @@
-"""The segment table: each piece of the log under one constraint, and what that constraint was."""
+"""The segment table: each piece of the log under one constraint, and what that constraint was.
+
+Per segment (``Segment``) the batch estimate over its samples, the on-line estimates at its end
+and where their bands were narrowest, and the environment's stiffness where a user looks for it
+(``EnvStiffness``; segments.csv columns in brackets):
+
+- per axis, from the diagonal of K: k_aa = K_aa [``K_xx`` ...] and the environment's own
+  k_env,aa = k Kv / (Kv - k) with its band [``k_env_xx_N_per_m``, ``k_env_xx_band_N_per_m``, ..];
+- along the contact normal n, the direction of the segment's mean force (unit, sign of the mean
+  force applied by the tip) [``normal_x`` .. ``normal_z``]: k_n = n^T K n with its band
+  sqrt(A (n^T S n)(n^T G_KK n)) [``k_normal_N_per_m``, ``k_normal_band_N_per_m``] and k_env,n
+  [``k_env_normal_N_per_m``, ``k_env_normal_band_N_per_m``];
+- the principal directions of sym(K) [``dir1_..``], each labelled free / soft / rigid /
+  non-passive / unknown (segment/directions.py).
+
+A k_env is given only where its direction is "soft" (positive beyond its band, below Kv beyond
+it); rigid gives inf, free / non-passive / unknown give none (empty). k_env's band is first order:
+band Kv^2 / (Kv - k)^2. Grouping segments into contact phases should use ``k_env_normal`` with
+its band (and ``normal``), not a principal direction (tilted by friction).
+"""
 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -10,10 +30,11 @@ from numpy.typing import NDArray
 from impercept.estimate.kernel import MIN_MOVING
 from impercept.estimate.result import EstimationResult
 from impercept.segment.batch import BatchEstimate, batch_estimate
-from impercept.segment.directions import Direction, principal_directions
+from impercept.segment.directions import Direction, along, k_env_band, principal_directions
 from impercept.segment.factor import RowBlocks
 
 __all__ = [
+    "EnvStiffness",
     "OnlineEstimate",
     "Segment",
     "segment_label",
@@ -30,6 +51,53 @@ class OnlineEstimate:
     t_s: float
     theta_I: NDArray[np.float64]
     band: NDArray[np.float64]
+
+
+@dataclasses.dataclass(frozen=True)
+class EnvStiffness:
+    """The environment's stiffness of one segment per axis and along its contact normal (module doc)."""
+
+    k_env_axes: tuple[float | None, float | None, float | None]
+    """k_env of K_xx, K_yy, K_zz [N/m] (None unless soft; inf: rigid)."""
+    k_env_axes_band: tuple[float | None, float | None, float | None]
+    axis_labels: tuple[str, str, str]
+    normal: NDArray[np.float64] | None
+    """(3,) unit direction of the mean force; None without force."""
+    normal_dir: Direction | None
+    """k_normal, its band, label and k_env along ``normal``."""
+    k_env_normal_band: float | None
+
+
+def _env(k: float, band: float, label: str, kv: float) -> tuple[float | None, float | None]:
+    if label == "soft":
+        return (k * kv / (kv - k) if math.isfinite(kv) else k), k_env_band(k, band, kv)
+    if label == "rigid":
+        return math.inf, None
+    return None, None
+
+
+def env_stiffness(
+    batch: BatchEstimate, mean_force_N: NDArray[np.float64], *, kv: float, a_param: float
+) -> EnvStiffness:
+    """``EnvStiffness`` of a batch estimate and its segment's mean force (3,) [N]."""
+    axes = []
+    for a in range(3):
+        e = np.zeros(3)
+        e[a] = 1.0
+        axes.append(along(batch.theta_I, batch.s_eff, batch.g, e, kv=kv, a_param=a_param))
+    envs = [_env(d.k_N_per_m, d.band_N_per_m, d.label, kv) for d in axes]
+    norm = float(np.linalg.norm(mean_force_N))
+    normal = mean_force_N / norm if norm > 0 and math.isfinite(norm) else None
+    nd = None if normal is None else along(batch.theta_I, batch.s_eff, batch.g, normal, kv=kv, a_param=a_param)
+    ne = (None, None) if nd is None else _env(nd.k_N_per_m, nd.band_N_per_m, nd.label, kv)
+    return EnvStiffness(
+        k_env_axes=(envs[0][0], envs[1][0], envs[2][0]),
+        k_env_axes_band=(envs[0][1], envs[1][1], envs[2][1]),
+        axis_labels=(axes[0].label, axes[1].label, axes[2].label),
+        normal=normal,
+        normal_dir=nd,
+        k_env_normal_band=ne[1],
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,6 +122,8 @@ class Segment:
     """Equal-weight estimate over all the segment's moving samples."""
     directions: tuple[Direction, ...]
     """Principal directions of the batch K, stiffest first."""
+    env: EnvStiffness | None = None
+    """The environment's stiffness per axis and along the contact normal (module doc)."""
 
 
 def segment_label(i: int) -> str:
@@ -140,6 +210,11 @@ def segments_from_boundaries(
             if batch is None
             else principal_directions(batch.theta_I, batch.s_eff, batch.g, kv=prm.Kv, a_param=prm.A)
         )
+        env = (
+            None
+            if batch is None
+            else env_stiffness(batch, np.mean(result.f_N[a:b], axis=0), kv=prm.Kv, a_param=prm.A)
+        )
         t_det = None
         if i < len(bounds) and t_detected_s is not None and np.isfinite(t_detected_s[i]):
             t_det = float(t_detected_s[i])
@@ -157,6 +232,7 @@ def segments_from_boundaries(
                 best=best,
                 batch=batch,
                 directions=dirs,
+                env=env,
             )
         )
     return tuple(out)
