@@ -1,7 +1,12 @@
 """Segmentation over the scenario suite: the paper's on-line detections, the refined segments,
 and ruptures' Pelt on the same regressors (its penalty the best on the suite), side by side.
 
-python -m bench.bench_segmentation [--size small|full] [--peer-subset 12] [--no-peer]
+python -m bench.bench_segmentation [--size small|full] [--peer-subset 12] [--no-peer] [--b-takes 12]
+
+Sets, per experiment: simulator A's tuning split (even positions of the suite: the only data
+any default was chosen on), A's held-out split (odd positions), and simulator B (simulate/
+family_b: independent physics, never tuned on). Tuned-on and held-out are printed side by side
+and written as a markdown table to docs/generated/segmentation.md.
 
 A boundary counts when within 0.15 s of a true change not already matched (gains and losses
 of contact, the spring bottoming out); near a stick/slip switch it counts neither way
@@ -16,6 +21,7 @@ import argparse
 import math
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -24,7 +30,9 @@ from impercept import Params, estimate
 from impercept.estimate.result import EstimationResult
 from impercept.segment import segment_log
 from impercept.segment.score import Score, score_boundaries, total
+from impercept.segment.table import Segment
 from impercept.simulate.board_sponge import sponge_force
+from impercept.simulate.family_b.experiments import ScenarioB, suite_b
 from impercept.simulate.log import SimulatedLog
 from impercept.simulate.mousepad_sponge import run_mousepad_sponge
 from impercept.simulate.scenarios import FAMILIES, Scenario, suite
@@ -35,10 +43,12 @@ PENALTIES = (10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0, 10000.0, 30000.0)
 class Case:
     """One simulated log with its on-line run and its refined segments."""
 
-    def __init__(self, scenario: Scenario, params: Params) -> None:
+    def __init__(self, scenario: Scenario | ScenarioB, params: Params) -> None:
         self.scenario = scenario
         self.sponge: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
-        if scenario.family == "mousepad-sponge":  # keep the true indentation for the sponge's truth
+        if (
+            isinstance(scenario, Scenario) and scenario.family == "mousepad-sponge"
+        ):  # keep the true indentation for the sponge's truth
             run = run_mousepad_sponge(
                 scenario.seed, period_s=1.0 / scenario.rate_hz, sponge_N_per_m=scenario.env_N_per_m,
                 noise_N=scenario.noise_N, bias_N=scenario.bias_N, speed=scenario.speed,
@@ -104,6 +114,39 @@ def stiffness_checks(case: Case) -> list[tuple[float, float, float]]:
     return out
 
 
+def _majority_truth(case: Case, seg: Segment) -> float:
+    phases, counts = np.unique(case.sim.phase[seg.k_start : seg.k_end + 1], return_counts=True)
+    phase = str(phases[np.argmax(counts)])
+    truth = case.sim.phase_stiffness_N_per_m.get(phase, math.nan)
+    if case.sponge is not None and phase == "C":
+        depth, force = (x[seg.k_start : seg.k_end + 1] for x in case.sponge)
+        inside = depth > 0
+        truth = (
+            float(np.polyfit(depth[inside], force[inside], 1)[0])
+            if np.count_nonzero(inside) >= 10
+            else math.nan
+        )
+    return truth
+
+
+def normal_checks(case: Case) -> list[tuple[float, float, float]]:
+    """(true k, k_env along the contact normal, its relative band) of each refined segment on a
+    soft phase (finite positive truth) whose normal direction is labelled soft."""
+    out = []
+    for seg in case.segments:
+        env = seg.env
+        if env is None or env.normal_dir is None or env.normal_dir.k_env_N_per_m is None:
+            continue
+        truth = _majority_truth(case, seg)
+        k = env.normal_dir.k_env_N_per_m
+        if not (
+            math.isfinite(truth) and truth > 0 and math.isfinite(k) and env.k_env_normal_band is not None
+        ):
+            continue
+        out.append((truth, k, env.k_env_normal_band / abs(k)))
+    return out
+
+
 def _peer(cases: Sequence[Case], beta: float) -> tuple[list[Score], float, int]:
     from bench.peer_pelt import pelt_boundaries  # noqa: PLC0415 - ruptures only for the peer
 
@@ -129,42 +172,88 @@ def _row(name: str, s: Score, rate: float | None) -> str:
     )
 
 
+def _normal_line(cases: Sequence[Case]) -> tuple[str, str]:
+    checks = [c for case in cases for c in normal_checks(case)]
+    narrow = [(t, k) for t, k, rb in checks if rb < 0.05]
+    within = sum(1 for t, k in narrow if abs(k / t - 1) <= 0.05)
+    worst = max((abs(k / t - 1) for t, k in narrow), default=math.nan)
+    return f"{within} of {len(narrow)}", f"{worst:.1%}"
+
+
 def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--size", default="small", choices=("small", "full"))
-    ap.add_argument("--peer-subset", type=int, default=24, help="logs per family for the penalty search")
+    ap.add_argument("--peer-subset", type=int, default=4, help="logs of each A split for Pelt")
     ap.add_argument("--no-peer", action="store_true")
+    ap.add_argument("--b-takes", type=int, default=12, help="takes per experiment of simulator B")
+    ap.add_argument("--markdown", default="docs/generated/segmentation.md")
     args = ap.parse_args(argv)
     params = Params()
     estimate(np.arange(100) * 1e-3, np.zeros((100, 3)), np.zeros((100, 3)), params)  # compile outside timing
+    md = [
+        f"Segmentation F1 (tolerance 0.15 s; stick/slip neither way): simulator A {args.size} suite split by "
+        f"position (even: tuned on, odd: held out), simulator B {args.b_takes} takes per experiment "
+        "(never tuned on).",
+        "",
+        "| experiment | set | logs | on-line F1 | refined F1 | refined tp / fp / miss "
+        "| k_env normal within 5 % "
+        "(band < 5 %) | worst |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
     for family in FAMILIES:
-        cases = [Case(sc, params) for sc in suite(family, args.size)]
-        n = sum(c.result.n_samples for c in cases)
-        t_on = sum(c.t_online_s for c in cases)
-        t_ref = sum(c.t_refine_s for c in cases)
-        online = total(c.score(c.result.detections.kappa) for c in cases)
-        refined = total(c.score(c.refinement.boundaries) for c in cases if c.refinement is not None)
-        out(f"{family}: {len(cases)} logs, {n:,} samples")
-        out(_row("paper's on-line", online, n / t_on))
-        out(_row("refined (impercept)", refined, n / (t_on + t_ref)))
-        if not args.no_peer:
-            subset = cases[: args.peer_subset]
+        a_all = suite(family, args.size)
+        sets = {
+            "A tuned-on": [Case(sc, params) for sc in a_all[0::2]],
+            "A held-out": [Case(sc, params) for sc in a_all[1::2]],
+            "B (held-out)": [Case(sc, params) for sc in suite_b(family, args.b_takes)],
+        }
+        for name, cases in sets.items():
+            n = sum(c.result.n_samples for c in cases)
+            t_on = sum(c.t_online_s for c in cases)
+            t_ref = sum(c.t_refine_s for c in cases)
+            online = total(c.score(c.result.detections.kappa) for c in cases)
+            refined = total(c.score(c.refinement.boundaries) for c in cases if c.refinement is not None)
+            out(f"{family}, {name}: {len(cases)} logs, {n:,} samples")
+            out(_row("paper's on-line", online, n / t_on))
+            out(_row("refined (impercept)", refined, n / (t_on + t_ref)))
+            within, worst = _normal_line(cases)
+            out(
+                f"  k_env along the contact normal, soft segments with a band < 5%: {within} within 5% "
+                f"(worst {worst})"
+            )
+            md.append(
+                f"| {family} | {name} | {len(cases)} | {online.f1:.3f} | {refined.f1:.3f} | "
+                f"{refined.true_positives} / {refined.false_positives} / {refined.misses} "
+                f"| {within} | {worst} |"
+            )
+            if name == "A tuned-on":
+                checks = [c for case in cases for c in stiffness_checks(case)]
+                narrow = [(t, k) for t, k, rb in checks if rb < 0.10]
+                inside = sum(1 for t, k in narrow if abs(k / t - 1) <= 0.10)
+                out(
+                    f"  segment stiffness (constrained axis): {inside} of {len(narrow)} "
+                    "with a band < 10% within 10%"
+                )
+        if not args.no_peer:  # Pelt is slow (quadratic on these logs): a few logs of each split
+            subset = sets["A tuned-on"][: args.peer_subset]
             search = {beta: total(_peer(subset, beta)[0]).f1 for beta in PENALTIES}
             beta = max(search, key=lambda b: search[b])
-            scores, elapsed, samples = _peer(cases, beta)
-            peer = total(scores)
+            held = sets["A held-out"][: args.peer_subset]
+            scores, elapsed, samples = _peer(held, beta)
+            rate = sum(c.result.n_samples for c in held) / sum(c.t_online_s + c.t_refine_s for c in held)
+            mine = total(c.score(c.refinement.boundaries) for c in held if c.refinement is not None)
+            out(_row(f"Pelt, beta={beta:g}", total(scores), samples / elapsed))
             grid = ", ".join(f"{b:g}: {f:.3f}" for b, f in search.items())
-            out(_row(f"Pelt, beta={beta:g}", peer, samples / elapsed))
-            out(f"    penalty search on {len(subset)} logs (beta: F1): {grid}")
-            out(f"    speed ratio refined / Pelt: {(n / (t_on + t_ref)) / (samples / elapsed):,.0f}x")
-        checks = [c for case in cases for c in stiffness_checks(case)]
-        narrow = [(t, k) for t, k, rb in checks if rb < 0.10]
-        within = sum(1 for t, k in narrow if abs(k / t - 1) <= 0.10)
-        worst = max((abs(k / t - 1) for t, k in narrow), default=math.nan)
-        out(
-            f"  segment stiffness: {len(checks)} segments with a finite truth, {len(narrow)} with a band "
-            f"< 10%: {within} within 10% of the truth (worst {worst:.1%})"
-        )
+            out(f"    on the first {len(held)} A held-out logs (refined there: F1 {mine.f1:.3f}); "
+                f"penalty searched on {len(subset)} A tuning logs (beta: F1): {grid}")  # fmt: skip
+            out(f"    speed ratio refined / Pelt on the same logs: {rate / (samples / elapsed):,.0f}x")
+            md.append(f"| {family} | Pelt beta={beta:g} (first {len(held)} A held-out) | {len(held)} | | "
+                      f"{total(scores).f1:.3f} (refined {mine.f1:.3f}) | speed refined / Pelt "
+                      f"{rate / (samples / elapsed):,.0f}x | | |")  # fmt: skip
+    path = Path(args.markdown)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(md) + "\n", encoding="utf-8")
+    out(f"markdown table: {path}")
 
 
 if __name__ == "__main__":

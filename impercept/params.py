@@ -63,6 +63,10 @@ class RefineParams:
         (segment/evidence.py); its threshold is the calibrated null quantile at this level;
         0 (the default): the test keeps no boundary, its statistic is still reported (on A's
         tuning split it kept false boundaries: F1 0.941 / 0.918 at 0.01 against 0.990 / 0.936).
+    PLACE_ALPHA: a boundary moves from where it is to the placement cost's minimum only when the
+        cost's drop (a likelihood ratio, scaled to the effective rows) exceeds the chi2(1)
+        quantile at this level; 0: it always moves (on A's tuning split 0.01 gave F1 0.990 / 0.946
+        against 0.990 / 0.935 for 0, and 0.980 / 0.946 for 0.001).
     LR_ROWS_PER_U: effective independent rows per unit of forgetting distance, which scales the
         likelihood ratio of autocorrelated rows to a chi-square one (calibrated on stationary
         simulated data: tests/test_evidence.py).
@@ -82,6 +86,7 @@ class RefineParams:
     FORCE_SCALE_PERCENTILE: float = 98.0
     DETERMINED: float = 0.5
     LR_ALPHA: float = 0.0
+    PLACE_ALPHA: float = 0.01
     LR_ROWS_PER_U: float = 60.0
 
     def __post_init__(self) -> None:

@@ -44,6 +44,7 @@ __all__ = [
     "determined",
     "lr_statistic",
     "lr_threshold",
+    "place_threshold",
     "stiffness_lr",
 ]
 
@@ -120,6 +121,17 @@ def lr_threshold(rp: RefineParams) -> float:
     for _ in range(100):
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if chi2_cdf(mid, LR_DOF) < 1.0 - rp.LR_ALPHA else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def place_threshold(rp: RefineParams) -> float:
+    """The chi2(1) quantile at 1 - PLACE_ALPHA (inf for 0; the placement then does not test)."""
+    if rp.PLACE_ALPHA <= 0:
+        return math.inf
+    lo, hi = 0.0, 1000.0
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if chi2_cdf(mid, 1) < 1.0 - rp.PLACE_ALPHA else (lo, mid)
     return 0.5 * (lo + hi)
 
 

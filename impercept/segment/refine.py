@@ -61,6 +61,7 @@ from impercept.segment.evidence import (
     determined,
     lr_statistic,
     lr_threshold,
+    place_threshold,
     stiffness_lr,
 )
 from impercept.segment.factor import RowBlocks, merge, placement_costs
@@ -268,6 +269,14 @@ def _place(
         cost = placement_costs(ul, nl, ur, nr, result.p_m, result.f_N, result.du, p0, lo, hi, prm.S0**2)
         if np.all(np.isfinite(cost)):
             best = int(np.argmin(cost))
+            if rp.PLACE_ALPHA > 0 and lo <= b <= hi:
+                # move only where the data say the new place is better: the cost is -2 log L, so
+                # its drop is a likelihood ratio; scaled to the effective rows, against chi2(1)
+                rows = nl + nr + (hi - lo)
+                motion = float(cu[right_edge - 1] - cu[left_edge])
+                gain = lr_statistic(float(cost[b - lo] - cost[best]), rows, motion, rp)
+                if not gain > place_threshold(rp):
+                    best = b - lo
             out[i] = lo + best
             if extra is not None and rp.SECOND_MINIMUM > 0:
                 extra.extend(lo + j for j in _second_minima(cost, best, 2 * MIN_MOVING, rp.SECOND_MINIMUM))

@@ -88,7 +88,9 @@ def env_stiffness(
     envs = [_env(d.k_N_per_m, d.band_N_per_m, d.label, kv) for d in axes]
     norm = float(np.linalg.norm(mean_force_N))
     normal = mean_force_N / norm if norm > 0 and math.isfinite(norm) else None
-    nd = None if normal is None else along(batch.theta_I, batch.s_eff, batch.g, normal, kv=kv, a_param=a_param)
+    nd = (
+        None if normal is None else along(batch.theta_I, batch.s_eff, batch.g, normal, kv=kv, a_param=a_param)
+    )
     ne = (None, None) if nd is None else _env(nd.k_N_per_m, nd.band_N_per_m, nd.label, kv)
     return EnvStiffness(
         k_env_axes=(envs[0][0], envs[1][0], envs[2][0]),
