@@ -4,6 +4,8 @@ power on a real step, chi2 against scipy-free reference values, and k_env along 
 
 from __future__ import annotations
 
+import csv
+import io
 import math
 
 import numpy as np
@@ -11,11 +13,14 @@ import pytest
 
 from impercept import estimate
 from impercept.params import Params, RefineParams
+from impercept.report.files import segments_csv
+from impercept.segment import segment_log
 from impercept.segment.batch import batch_estimate
 from impercept.segment.evidence import chi2_cdf, lr_statistic, lr_threshold, stiffness_lr
 from impercept.segment.factor import RowBlocks, segment_factor
 from impercept.segment.table import env_stiffness
 from impercept.simulate.spring import simulate_constant_spring
+from impercept.simulate.weighing_machine import SPRING_N_PER_M, simulate_weighing_machine
 
 
 def test_chi2_cdf_matches_closed_forms() -> None:
@@ -117,3 +122,15 @@ def test_refinement_constants_are_reachable_by_dotted_names() -> None:
     assert p.get("refinement.MERGE_FACTOR") == 1.5
     assert Params.from_mapping(p.as_dict()) == p
     assert p.replace(**{"refinement.LOOSE_E": 0.4}).refinement.LOOSE_E == 0.4
+
+
+def test_segments_csv_gives_the_scales_spring_per_axis_and_along_the_normal() -> None:
+    sim = simulate_weighing_machine(0)
+    segments, _ = segment_log(estimate(sim.time_s, sim.p_r_m, sim.f_N))
+    rows = list(csv.DictReader(io.StringIO(segments_csv(segments))))
+    assert [r["normal_label"] for r in rows] == ["free", "soft", "rigid", "soft", "free"]
+    for r in (rows[1], rows[3]):  # on the spring (truth: 312 N/m along z, the normal)
+        assert float(r["k_env_zz_N_per_m"]) == pytest.approx(SPRING_N_PER_M, rel=0.03)
+        assert float(r["k_env_normal_N_per_m"]) == pytest.approx(SPRING_N_PER_M, rel=0.05)
+        assert abs(float(r["normal_z"])) > 0.99
+    assert rows[2]["k_env_zz_N_per_m"] == "inf" and rows[0]["k_env_zz_N_per_m"] == ""
