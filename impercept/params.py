@@ -68,8 +68,14 @@ class RefineParams:
         quantile at this level; 0: it always moves (on A's tuning split 0.01 gave F1 0.990 / 0.946
         against 0.990 / 0.935 for 0, and 0.980 / 0.946 for 0.001).
     LR_ROWS_PER_U: effective independent rows per unit of forgetting distance, which scales the
-        likelihood ratio of autocorrelated rows to a chi-square one (calibrated on stationary
-        simulated data: tests/test_evidence.py).
+        likelihood ratios of autocorrelated rows to chi-square ones (60: calibrated on stationary
+        simulated data, tests/test_evidence.py); 0: scale by the log's residual correlation time
+        instead (``evidence.residual_tau``: no constant; on A's tuning split it kept placements
+        at the on-line instants, weighing machine 0.939 against 0.990).
+    PASSIVE_DETERMINED: 1: a side that is not passive (a principal stiffness negative beyond its
+        band) counts as not determined, so an on-line boundary next to it is kept (its stiffness
+        is not the environment's, so it is no evidence of one constraint); 0: bands only. On A's
+        tuning split both gave 0.990 / 0.946; 1 was chosen on that principle.
     """
 
     LOOSE_E: float = 0.5
@@ -87,6 +93,7 @@ class RefineParams:
     DETERMINED: float = 0.5
     LR_ALPHA: float = 0.0
     PLACE_ALPHA: float = 0.01
+    PASSIVE_DETERMINED: float = 1.0
     LR_ROWS_PER_U: float = 60.0
 
     def __post_init__(self) -> None:

@@ -16,7 +16,7 @@ from impercept.params import Params, RefineParams
 from impercept.report.files import segments_csv
 from impercept.segment import segment_log
 from impercept.segment.batch import batch_estimate
-from impercept.segment.evidence import chi2_cdf, lr_statistic, lr_threshold, stiffness_lr
+from impercept.segment.evidence import chi2_cdf, lr_statistic, lr_threshold, residual_tau, stiffness_lr
 from impercept.segment.factor import RowBlocks, segment_factor
 from impercept.segment.table import env_stiffness
 from impercept.simulate.spring import simulate_constant_spring
@@ -134,3 +134,25 @@ def test_segments_csv_gives_the_scales_spring_per_axis_and_along_the_normal() ->
         assert float(r["k_env_normal_N_per_m"]) == pytest.approx(SPRING_N_PER_M, rel=0.05)
         assert abs(float(r["normal_z"])) > 0.99
     assert rows[2]["k_env_zz_N_per_m"] == "inf" and rows[0]["k_env_zz_N_per_m"] == ""
+
+
+def test_the_residual_correlation_time_makes_the_ratio_chi_square_without_a_constant() -> None:
+    # tau from each log's own residuals (no calibrated constant): on stationary logs at 1, 2 and
+    # 5 ms, the rate of cuts beyond chi2(9)'s 5% point should be near 5% (measured 2-16% per log)
+    rates = []
+    for seed, period in ((50, 1e-3), (51, 2e-3), (52, 5e-3)):
+        sim = simulate_constant_spring(seed, duration_s=20.0, period_s=period)
+        res = estimate(sim.time_s, sim.p_r_m, sim.f_N)
+        blocks = RowBlocks(res.p_m, res.f_N, res.du, res.p_r_m[0])
+        tau = residual_tau(res, blocks, [])
+        assert 2.0 < tau < 60.0  # at least phi's [1 2 1] filter's 8/3, well below a segment
+        rng = np.random.default_rng(seed)
+        t, n = res.period_s, res.n_samples
+        hits = 0
+        for _ in range(80):
+            la, lb = rng.uniform(0.3, 3.0, 2)
+            b = int(rng.integers(int(4 / t), n - int(4 / t)))
+            (u1, n1), (u2, n2) = blocks.factor(b - int(la / t), b), blocks.factor(b, b + int(lb / t))
+            hits += stiffness_lr(u1, n1, u2, n2, 1e-6) / tau > lr_threshold(RefineParams(LR_ALPHA=0.05))
+        rates.append(hits / 80)
+    assert 0.01 <= float(np.mean(rates)) <= 0.15, rates

@@ -29,13 +29,17 @@ Two questions the merging (segment/refine.py) asks before it drops a boundary:
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
 from numpy.typing import NDArray
 
+from impercept.estimate.regressors import regressors
+from impercept.estimate.result import EstimationResult
 from impercept.params import RefineParams
 from impercept.segment.batch import BatchEstimate
+from impercept.segment.factor import RowBlocks
 
 __all__ = [
     "LR_DOF",
@@ -45,6 +49,7 @@ __all__ = [
     "lr_statistic",
     "lr_threshold",
     "place_threshold",
+    "residual_tau",
     "stiffness_lr",
 ]
 
@@ -88,12 +93,66 @@ def stiffness_lr(
     return max(0.0, float(n * (ld0 - ld1)))
 
 
-def lr_statistic(lr: float, n_rows: int, motion: float, rp: RefineParams) -> float:
-    """LR scaled to the effective number of independent rows, min(n, LR_ROWS_PER_U x motion)."""
+def lr_statistic(lr: float, n_rows: int, motion: float, rp: RefineParams, tau: float | None = None) -> float:
+    """LR scaled to the effective number of independent rows: n / tau when the log's residual
+    correlation time tau (``residual_tau``) is given, else min(n, LR_ROWS_PER_U x motion)."""
     if n_rows <= 0:
         return 0.0
+    if tau is not None:
+        return lr / max(tau, 1.0)
     n_eff = min(float(n_rows), rp.LR_ROWS_PER_U * max(motion, 0.0))
     return lr * n_eff / n_rows
+
+
+def residual_tau(
+    result: EstimationResult, blocks: RowBlocks, bounds: list[int], *, max_rows: int = 200_000,
+    max_lag: int = 2000, stop_rho: float = 0.05,
+) -> float:  # fmt: skip
+    """The integrated correlation time of the rows' residuals [rows], tau = 1 + 2 sum_j rho_j
+    (lags up to the first rho_j < stop_rho), the largest of the three force axes, from each
+    segment's own batch fit (segments cut at ``bounds``; at most max_rows rows in all). LR / tau
+    is then a likelihood ratio of tau-fold fewer, independent rows: the residuals of a model that
+    is not exact (a hand's modulation, a nonlinear sponge) are correlated over many samples, and
+    phi's [1 2 1] filter alone makes white sensor noise correlated over two (tau = 8/3)."""
+    n = result.n_samples
+    edges = [0, *bounds, n]
+    p0 = result.p_r_m[0]
+    acc = np.zeros((max_lag + 1, 3))
+    used = 0
+    for k0, k1 in itertools.pairwise(edges):
+        if used >= max_rows:
+            break
+        a = max(k0, 2)
+        b = min(k1, a + max_rows - used)
+        if b - a < 40:
+            continue
+        u, cnt = blocks.factor(a, b)
+        ua = u[:10, :10]
+        if cnt < 40 or not np.all(np.abs(np.diag(ua)) > 1e-12 * np.sqrt(np.sum(u[:, :10] ** 2, axis=0))):
+            continue
+        theta = np.linalg.solve(ua, u[:10, 10:])
+        lo = a - 2
+        psi, phi = regressors(result.p_r_m[lo:b], result.p_m[lo:b] - result.p_r_m[lo:b], result.f_N[lo:b], p0)
+        moving = result.du[a:b] > 0.0
+        r = (phi[2:] - psi[2:] @ theta)[moving]
+        m = r.shape[0]
+        if m < 40:
+            continue
+        r = r - r.mean(axis=0)
+        size = 1 << int(np.ceil(np.log2(2 * m)))
+        spec = np.fft.rfft(r, size, axis=0)
+        corr = np.fft.irfft(spec * np.conj(spec), size, axis=0)[: min(max_lag, m - 1) + 1]
+        acc[: corr.shape[0]] += corr
+        used += m
+    if used == 0 or not np.all(acc[0] > 0):
+        return 1.0
+    rho = acc / acc[0]
+    taus = []
+    for ax in range(3):
+        below = np.flatnonzero(rho[1:, ax] < stop_rho)
+        last = int(below[0]) if below.size else max_lag
+        taus.append(1.0 + 2.0 * float(np.sum(rho[1 : last + 1, ax])))
+    return max(1.0, *taus)
 
 
 def chi2_cdf(x: float, dof: int) -> float:
@@ -170,6 +229,12 @@ def determined(
     changed = changed_direction(a, b)
     _, vec_m = np.linalg.eigh(0.5 * (ks[0] + ks[0].T))
     checks = [(e, changed) for e in (merged, a, b)] + [(merged, vec_m[:, j]) for j in range(3)]
+    if rp.PASSIVE_DETERMINED > 0:
+        for est in (a, b):
+            _, vec_e = np.linalg.eigh(0.5 * (est.theta_I[1:4, :].T + est.theta_I[1:4, :]))
+            lam_min = float(vec_e[:, 0] @ est.theta_I[1:4, :].T @ vec_e[:, 0])
+            if -lam_min > _band(est, vec_e[:, 0], a_param):
+                return False  # not passive: its stiffness is not the environment's
     for est, v in checks:
         k_scale = kv if math.isfinite(kv) else max(1.0, *(abs(float(v @ k @ v)) for k in ks))
         if not _band(est, v, a_param) <= rp.DETERMINED * k_scale:

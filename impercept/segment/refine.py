@@ -62,6 +62,7 @@ from impercept.segment.evidence import (
     lr_statistic,
     lr_threshold,
     place_threshold,
+    residual_tau,
     stiffness_lr,
 )
 from impercept.segment.factor import RowBlocks, merge, placement_costs
@@ -71,6 +72,11 @@ __all__ = [
     "loose_candidates",
     "refine_boundaries",
 ]
+
+LR_FLOOR_N = 1e-6
+"""The stiffness likelihood ratio's residual floor [N]: numerical only (S0 would shrink the ratio
+by the floor's share of the residual and so bias the test towards "same")."""
+
 
 @dataclasses.dataclass(frozen=True)
 class Refinement:
@@ -122,7 +128,9 @@ class _Segments:
         bounds: list[int],
         cu0: NDArray[np.float64],
         scale_N: float,
+        tau: float | None = None,
     ) -> None:
+        self.tau = tau
         self.rp: RefineParams = result.params.refinement
         self.lr_thr = lr_threshold(self.rp)
         self.online_cu = cu0[1:][result.detections.kappa.astype(np.int64)]
@@ -193,7 +201,7 @@ class _Segments:
             motion = (self.motion[i], self.motion[i + 1])
             contrast = boundary_contrast(a, b, prm.A, prm.Kv, motion, x, self.scale_N, rp)
             (u1, n1), (u2, n2) = self.factors[i], self.factors[i + 1]
-            lr = lr_statistic(stiffness_lr(u1, n1, u2, n2, prm.S0), n1 + n2, sum(motion), rp)
+            lr = lr_statistic(stiffness_lr(u1, n1, u2, n2, LR_FLOOR_N), n1 + n2, sum(motion), rp, self.tau)
             why = ""
             if contrast > rp.MERGE_FACTOR:
                 why = "contrast"
@@ -247,6 +255,7 @@ def _place(
     extra: list[int] | None = None,
     window_u: float = 0.0,
     which: set[int] | None = None,
+    tau: float | None = None,
 ) -> list[int]:
     """Move each boundary (each of ``which`` if given) to the best two-model split near it,
     between its neighbours (one pass, in order)."""
@@ -274,7 +283,7 @@ def _place(
                 # its drop is a likelihood ratio; scaled to the effective rows, against chi2(1)
                 rows = nl + nr + (hi - lo)
                 motion = float(cu[right_edge - 1] - cu[left_edge])
-                gain = lr_statistic(float(cost[b - lo] - cost[best]), rows, motion, rp)
+                gain = lr_statistic(float(cost[b - lo] - cost[best]), rows, motion, rp, tau)
                 if not gain > place_threshold(rp):
                     best = b - lo
             out[i] = lo + best
@@ -364,9 +373,13 @@ def refine_boundaries(
     scale = force_scale(result.f_N, rp.FORCE_SCALE_PERCENTILE)
     bounds = _thin(cand, cu, rp.MIN_SEGMENT_U * prm.U, n)
     extra: list[int] = []
-    bounds = _place(result, blocks, bounds, cu, extra)
+    # the residuals' correlation time, from the on-line segmentation's own fits (evidence.py)
+    tau = None
+    if rp.LR_ROWS_PER_U == 0:
+        tau = residual_tau(result, blocks, _thin(online, cu, rp.MIN_SEGMENT_U * prm.U, n))
+    bounds = _place(result, blocks, bounds, cu, extra, tau=tau)
     bounds = _thin(np.asarray(bounds + extra, dtype=np.int64), cu, rp.MIN_SEGMENT_U * prm.U, n)
-    segs = _Segments(result, blocks, bounds, cu0, scale)
+    segs = _Segments(result, blocks, bounds, cu0, scale, tau)
     judged: list[tuple[float, float, str]] = []
     for round_ in range(int(rp.ROUNDS)):  # merge, place again, until every boundary left is a change
         before = list(segs.bounds)
@@ -374,14 +387,14 @@ def refine_boundaries(
         _merge_weak(segs)
         # after the first round only the neighbours of a merge have anything new to be placed by
         which = None if round_ == 0 else _next_to_removed(before, segs.bounds)
-        placed = _place(result, blocks, segs.bounds, cu, window_u=rp.FINAL_WINDOW_U, which=which)
+        placed = _place(result, blocks, segs.bounds, cu, window_u=rp.FINAL_WINDOW_U, which=which, tau=tau)
         final = _thin(np.asarray(placed, dtype=np.int64), cu, rp.MIN_SEGMENT_U * prm.U, n)
         if which is not None and len(final) == len(segs.bounds):
             for i in which:
                 if final[i] != segs.bounds[i]:
                     segs.move(i, final[i])
         else:
-            segs = _Segments(result, blocks, final, cu0, scale)
+            segs = _Segments(result, blocks, final, cu0, scale, tau)
         segs.set_guard(True)
         judged = [segs.judge(i) for i in range(len(segs.bounds))]
         if all(j[2] for j in judged):
