@@ -74,8 +74,9 @@ __all__ = [
 ]
 
 LR_FLOOR_N = 1e-6
-"""The stiffness likelihood ratio's residual floor [N]: numerical only (S0 would shrink the ratio
-by the floor's share of the residual and so bias the test towards "same")."""
+"""The stiffness likelihood ratio's residual floor [N] when it is scaled by the residuals'
+correlation time: numerical only (S0 shrinks the ratio by the floor's share of the residual;
+LR_ROWS_PER_U = 60 was calibrated with S0 = 0.1 N in the ratio, as the placement cost has it)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -201,7 +202,8 @@ class _Segments:
             motion = (self.motion[i], self.motion[i + 1])
             contrast = boundary_contrast(a, b, prm.A, prm.Kv, motion, x, self.scale_N, rp)
             (u1, n1), (u2, n2) = self.factors[i], self.factors[i + 1]
-            lr = lr_statistic(stiffness_lr(u1, n1, u2, n2, LR_FLOOR_N), n1 + n2, sum(motion), rp, self.tau)
+            floor = LR_FLOOR_N if self.tau is not None else prm.S0  # as each scaling was calibrated
+            lr = lr_statistic(stiffness_lr(u1, n1, u2, n2, floor), n1 + n2, sum(motion), rp, self.tau)
             why = ""
             if contrast > rp.MERGE_FACTOR:
                 why = "contrast"
