@@ -16,6 +16,7 @@ from impercept.params import Params, RefineParams
 from impercept.report.files import segments_csv
 from impercept.segment import segment_log
 from impercept.segment.batch import batch_estimate
+from impercept.segment.directions import principal_directions
 from impercept.segment.evidence import chi2_cdf, lr_statistic, lr_threshold, residual_tau, stiffness_lr
 from impercept.segment.factor import RowBlocks, segment_factor
 from impercept.segment.table import env_stiffness
@@ -156,3 +157,22 @@ def test_the_residual_correlation_time_makes_the_ratio_chi_square_without_a_cons
             hits += stiffness_lr(u1, n1, u2, n2, 1e-6) / tau > lr_threshold(RefineParams(LR_ALPHA=0.05))
         rates.append(hits / 80)
     assert 0.01 <= float(np.mean(rates)) <= 0.15, rates
+
+
+def test_principal_directions_stay_inside_the_subspace_the_data_determine() -> None:
+    # the tip hardly moves along x (1 um): K's x column is a guess; the determined directions are
+    # the eigenvectors of the y-z block (y: 200 N/m, z: 50 N/m), x comes last and unknown
+    rng = np.random.default_rng(8)
+    t = np.arange(4000) * 1e-3
+    p = 0.003 * np.sin(2 * np.pi * rng.uniform(0.5, 5, (3, 3))[None] * t[:, None, None]).sum(axis=2)
+    p[:, 0] *= 3e-4
+    k = np.array([[300.0, 100.0, 0.0], [100.0, 200.0, 0.0], [0.0, 0.0, 50.0]])
+    f = p @ k.T + 0.01 * rng.standard_normal((4000, 3))
+    u, cnt = segment_factor(p, f, np.full(4000, 0.01), np.zeros(3), 0, 4000)
+    est = batch_estimate(u, cnt, period_s=1e-3, p0_m=np.zeros(3), a_param=0.5, s0_N=0.01)
+    assert est is not None
+    dirs = principal_directions(est.theta_I, est.s_eff, est.g, kv=700.0, a_param=0.5)
+    assert [d.label for d in dirs] == ["soft", "soft", "unknown"]
+    assert abs(dirs[0].axis[1]) > 0.999 and dirs[0].k_N_per_m == pytest.approx(200.0, rel=0.02)
+    assert abs(dirs[1].axis[2]) > 0.999 and dirs[1].k_N_per_m == pytest.approx(50.0, rel=0.05)
+    assert abs(dirs[2].axis[0]) > 0.99

@@ -51,21 +51,36 @@ def principal_directions(
     kv: float,
     a_param: float,
 ) -> tuple[Direction, ...]:
-    """Directions of the symmetric part of K, stiffest first, each labelled from its band.
+    """Directions of the symmetric part of K inside the subspace the data determine, stiffest
+    first, then the directions they do not determine (labelled unknown); each labelled from its band.
 
     theta_I (10, 3) with K[a, b] = theta_I[1 + b, a]; s_eff (3, 3) = S + S0^2 I; g (10, 10) = G.
     v^T K v = sum_ab v_a v_b K[a, b] is linear in Theta_I, and under Pi = S kron G its ellipsoid
-    half-width is sqrt(A (v^T S v)(v^T G_KK v)).
+    half-width is sqrt(A (v^T S v)(v^T G_KK v)). The determined subspace is spanned by the
+    eigenvectors q of G_KK whose band sqrt(A (q^T S q) w_q) is at most UNKNOWN_BAND_FRACTION of
+    Kv (of the largest |K| element without a virtual effector): where the tip never moved, K's
+    column is a guess, and an eigenvector of sym(K) mixing it with a determined direction would
+    carry the guess into that direction too. sym(K) is diagonalised within that subspace
+    (P^T sym(K) P y = lambda y, v = P y).
     """
     k = theta_I[1:4, :].T
     if not np.all(np.isfinite(k)):
         return ()
     sym = 0.5 * (k + k.T)
-    vals, vecs = np.linalg.eigh(sym)
+    g_kk = 0.5 * (g[1:4, 1:4] + g[1:4, 1:4].T)
+    scale = kv if math.isfinite(kv) else max(float(np.max(np.abs(k))), 1.0)
+    w, q = np.linalg.eigh(g_kk)
+    bands = np.sqrt(np.maximum(0.0, a_param * np.einsum("im,ij,jm->m", q, s_eff, q) * w))
+    keep = bands <= UNKNOWN_BAND_FRACTION * scale
+    p = q[:, keep]
+    vecs: list[NDArray[np.float64]] = []
+    if p.shape[1] > 0:
+        vals, y = np.linalg.eigh(p.T @ sym @ p)
+        vecs += [p @ y[:, j] for j in np.argsort(vals)[::-1]]
+    vecs += [q[:, j] for j in np.flatnonzero(~keep)]
     out = []
-    g_kk = g[1:4, 1:4]
-    for idx in np.argsort(vals)[::-1]:
-        v = vecs[:, idx]
+    for v in vecs:
+        v = v / np.linalg.norm(v)
         v = v if v[np.argmax(np.abs(v))] > 0 else -v
         stiff = float(v @ k @ v)
         band = math.sqrt(max(0.0, a_param * float(v @ s_eff @ v) * float(v @ g_kk @ v)))
