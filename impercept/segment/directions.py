@@ -79,8 +79,8 @@ def principal_directions(
         vecs += [p @ y[:, j] for j in np.argsort(vals)[::-1]]
     vecs += [q[:, j] for j in np.flatnonzero(~keep)]
     out = []
-    for v in vecs:
-        v = v / np.linalg.norm(v)
+    for raw in vecs:
+        v = raw / np.linalg.norm(raw)
         v = v if v[np.argmax(np.abs(v))] > 0 else -v
         stiff = float(v @ k @ v)
         band = math.sqrt(max(0.0, a_param * float(v @ s_eff @ v) * float(v @ g_kk @ v)))
