@@ -172,8 +172,9 @@ def _row(name: str, s: Score, rate: float | None) -> str:
     )
 
 
-def _normal_line(cases: Sequence[Case]) -> tuple[str, str]:
-    checks = [c for case in cases for c in normal_checks(case)]
+def _normal_line(cases: Sequence[Case], along_axis: bool = False) -> tuple[str, str]:
+    """(within 5% of n with a band < 5%, worst) of k_env along the normal (or the constrained axis)."""
+    checks = [c for case in cases for c in (stiffness_checks(case) if along_axis else normal_checks(case))]
     narrow = [(t, k) for t, k, rb in checks if rb < 0.05]
     within = sum(1 for t, k in narrow if abs(k / t - 1) <= 0.05)
     worst = max((abs(k / t - 1) for t, k in narrow), default=math.nan)
@@ -196,9 +197,8 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
         "(never tuned on).",
         "",
         "| experiment | set | logs | on-line F1 | refined F1 | refined tp / fp / miss "
-        "| k_env normal within 5 % "
-        "(band < 5 %) | worst |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| k_env normal within 5 % (band < 5 %) | worst | k_env axis within 5 % (band < 5 %) | worst |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for family in FAMILIES:
         a_all = suite(family, args.size)
@@ -217,23 +217,16 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
             out(_row("paper's on-line", online, n / t_on))
             out(_row("refined (impercept)", refined, n / (t_on + t_ref)))
             within, worst = _normal_line(cases)
+            ax_within, ax_worst = _normal_line(cases, along_axis=True)
             out(
                 f"  k_env along the contact normal, soft segments with a band < 5%: {within} within 5% "
-                f"(worst {worst})"
+                f"(worst {worst}); along the phase's constrained axis: {ax_within} (worst {ax_worst})"
             )
             md.append(
                 f"| {family} | {name} | {len(cases)} | {online.f1:.3f} | {refined.f1:.3f} | "
                 f"{refined.true_positives} / {refined.false_positives} / {refined.misses} "
-                f"| {within} | {worst} |"
+                f"| {within} | {worst} | {ax_within} | {ax_worst} |"
             )
-            if name == "A tuned-on":
-                checks = [c for case in cases for c in stiffness_checks(case)]
-                narrow = [(t, k) for t, k, rb in checks if rb < 0.10]
-                inside = sum(1 for t, k in narrow if abs(k / t - 1) <= 0.10)
-                out(
-                    f"  segment stiffness (constrained axis): {inside} of {len(narrow)} "
-                    "with a band < 10% within 10%"
-                )
         if not args.no_peer:  # Pelt is slow (quadratic on these logs): a few logs of each split
             subset = sets["A tuned-on"][: args.peer_subset]
             search = {beta: total(_peer(subset, beta)[0]).f1 for beta in PENALTIES}
@@ -249,7 +242,7 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
             out(f"    speed ratio refined / Pelt on the same logs: {rate / (samples / elapsed):,.0f}x")
             md.append(f"| {family} | Pelt beta={beta:g} (first {len(held)} A held-out) | {len(held)} | | "
                       f"{total(scores).f1:.3f} (refined {mine.f1:.3f}) | speed refined / Pelt "
-                      f"{rate / (samples / elapsed):,.0f}x | | |")  # fmt: skip
+                      f"{rate / (samples / elapsed):,.0f}x | | | | |")  # fmt: skip
     path = Path(args.markdown)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(md) + "\n", encoding="utf-8")

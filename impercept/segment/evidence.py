@@ -29,6 +29,7 @@ Two questions the merging (segment/refine.py) asks before it drops a boundary:
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 
@@ -45,6 +46,7 @@ __all__ = [
     "LR_DOF",
     "changed_direction",
     "chi2_cdf",
+    "chi2_quantile",
     "determined",
     "lr_statistic",
     "lr_threshold",
@@ -171,27 +173,29 @@ def chi2_cdf(x: float, dof: int) -> float:
     return min(1.0, math.exp(s * math.log(y) - y - math.lgamma(s + 1.0)) * acc)
 
 
-def lr_threshold(rp: RefineParams) -> float:
-    """The chi2(LR_DOF) quantile at 1 - LR_ALPHA (by bisection): above it, the stiffness differs
-    (inf for LR_ALPHA = 0: the test is off)."""
-    if rp.LR_ALPHA <= 0:
-        return math.inf
+@functools.lru_cache(maxsize=64)
+def chi2_quantile(p: float, dof: int) -> float:
+    """x with P(chi2(dof) <= x) = p, by bisection (cached: the refinement asks for a few only)."""
     lo, hi = 0.0, 1000.0
     for _ in range(100):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if chi2_cdf(mid, LR_DOF) < 1.0 - rp.LR_ALPHA else (lo, mid)
+        lo, hi = (mid, hi) if chi2_cdf(mid, dof) < p else (lo, mid)
     return 0.5 * (lo + hi)
+
+
+def lr_threshold(rp: RefineParams) -> float:
+    """The chi2(LR_DOF) quantile at 1 - LR_ALPHA: above it, the stiffness differs (inf for
+    LR_ALPHA = 0: the test is off)."""
+    if rp.LR_ALPHA <= 0:
+        return math.inf
+    return chi2_quantile(1.0 - rp.LR_ALPHA, LR_DOF)
 
 
 def place_threshold(rp: RefineParams) -> float:
     """The chi2(1) quantile at 1 - PLACE_ALPHA (inf for 0; the placement then does not test)."""
     if rp.PLACE_ALPHA <= 0:
         return math.inf
-    lo, hi = 0.0, 1000.0
-    for _ in range(100):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if chi2_cdf(mid, 1) < 1.0 - rp.PLACE_ALPHA else (lo, mid)
-    return 0.5 * (lo + hi)
+    return chi2_quantile(1.0 - rp.PLACE_ALPHA, 1)
 
 
 def _band(est: BatchEstimate, v: NDArray[np.float64], a_param: float) -> float:

@@ -47,6 +47,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -172,6 +173,14 @@ class _Segments:
             merge(u1, u2), n1 + n2, period_s=self.res.period_s, p0_m=self.p0, a_param=prm.A, s0_N=prm.S0
         )
 
+    def lr(self, i: int) -> float:
+        """The stiffness likelihood-ratio statistic across boundary i (evidence.py)."""
+        (u1, n1), (u2, n2) = self.factors[i], self.factors[i + 1]
+        prm = self.res.params
+        floor = LR_FLOOR_N if self.tau is not None else prm.S0  # as each scaling was calibrated
+        motion = self.motion[i] + self.motion[i + 1]
+        return lr_statistic(stiffness_lr(u1, n1, u2, n2, floor), n1 + n2, motion, self.rp, self.tau)
+
     def _online(self, i: int) -> bool:
         """Whether boundary i stands for an on-line detection: it is the boundary nearest to
         some detection's change instant, within one U-window of forgetting distance (each
@@ -201,9 +210,7 @@ class _Segments:
             x = boundary_state(self.res.p_m, self.res.period_s, self.bounds[i])
             motion = (self.motion[i], self.motion[i + 1])
             contrast = boundary_contrast(a, b, prm.A, prm.Kv, motion, x, self.scale_N, rp)
-            (u1, n1), (u2, n2) = self.factors[i], self.factors[i + 1]
-            floor = LR_FLOOR_N if self.tau is not None else prm.S0  # as each scaling was calibrated
-            lr = lr_statistic(stiffness_lr(u1, n1, u2, n2, floor), n1 + n2, sum(motion), rp, self.tau)
+            lr = self.lr(i) if math.isfinite(self.lr_thr) else math.nan  # off: reported at the end
             why = ""
             if contrast > rp.MERGE_FACTOR:
                 why = "contrast"
@@ -407,7 +414,7 @@ def refine_boundaries(
         bounds_arr,
         cand.astype(np.int64),
         np.array([j[0] for j in judged]),
-        np.array([j[1] for j in judged]),
+        np.array([segs.lr(i) for i in range(len(judged))]),
         tuple(j[2] or "last-round" for j in judged),
         _detected(result, bounds_arr, cu),
     )
