@@ -208,7 +208,7 @@ class Params:
     def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> Params:
         """Parameters from a mapping of ALGORITHM.md names; unknown names are refused."""
         fields = {f.name: f for f in dataclasses.fields(cls) if f.name != "refinement"}
-        ref_fields = {f.name for f in dataclasses.fields(RefineParams)}
+        ref_fields = [f.name for f in dataclasses.fields(RefineParams)]
         flat: dict[str, Any] = {}
         for name, raw in values.items():
             if name == "refinement" and isinstance(raw, Mapping):  # [params.refinement] in TOML

@@ -23,7 +23,8 @@ def config_options(func: F) -> F:
         "param_items",
         multiple=True,
         metavar="NAME=VALUE",
-        help="Set an estimator parameter (Kv, Bv, TH, XH, A, U, S0, reseed, refine, TH_samples); repeatable.",
+        help="Set an estimator parameter (Kv, Bv, TH, XH, A, U, S0, reseed, refine, TH_samples, or a "
+        "refinement constant as refinement.NAME, e.g. refinement.MERGE_FACTOR); repeatable.",
     )(func)
     return click.option(
         "--config",
