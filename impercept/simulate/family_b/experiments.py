@@ -28,6 +28,13 @@ __all__ = ["B_FAMILIES", "ScenarioB", "simulate_b", "suite_b"]
 B_FAMILIES = ("weighing-machine", "mousepad-sponge")
 BOTTOM_N = 4.9
 """The plate stops on its frame at this spring force [N] (travel = BOTTOM_N / k)."""
+_EVENTS = {
+    "weighing-machine": {(0, 1): "touch the plate", (1, 2): "bottom out", (2, 1): "leave the stop",
+                         (1, 0): "lift off", (0, 2): "touch the plate bottomed", (2, 0): "lift off the stop"},
+    "mousepad-sponge": {(0, 1): "touch the pad", (1, 2): "meet the sponge", (2, 1): "leave the sponge",
+                        (1, 0): "lift off", (0, 2): "touch the sponge", (2, 0): "lift off the sponge"},
+}  # fmt: skip
+"""The truth's event name of each change of contact level."""
 MIN_DWELL_S = 0.02
 SLIP_M_PER_S = 2e-3
 FORCE_LSB_N = 1.0 / 64.0
@@ -227,7 +234,7 @@ def simulate_b(sc: ScenarioB) -> SimulatedLog:
     for k in range(n):
         if k > 0 and lev[k] != lev[k - 1]:
             letter += 1
-            event = f"level {lev[k - 1]} -> {lev[k]}"
+            event = _EVENTS[sc.family].get((int(lev[k - 1]), int(lev[k])), f"level {lev[k - 1]} -> {lev[k]}")
             changes.append(Change(float(time_s[k]), event, chr(64 + letter), chr(65 + letter)))
         letters[k] = chr(65 + letter)
         stiff[letters[k]] = float(by_level[int(lev[k])])
