@@ -9,7 +9,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["UNKNOWN_BAND_FRACTION", "Direction", "along", "k_env_band", "principal_directions"]
+__all__ = ["UNKNOWN_BAND_FRACTION", "Direction", "along", "along_many", "k_env_band", "principal_directions"]
 
 UNKNOWN_BAND_FRACTION = 0.5
 """A band wider than this fraction of Kv cannot tell free from rigid: the direction is unknown."""
@@ -70,23 +70,19 @@ def principal_directions(
     g_kk = 0.5 * (g[1:4, 1:4] + g[1:4, 1:4].T)
     scale = kv if math.isfinite(kv) else max(float(np.max(np.abs(k))), 1.0)
     w, q = np.linalg.eigh(g_kk)
-    bands = np.sqrt(np.maximum(0.0, a_param * np.einsum("im,ij,jm->m", q, s_eff, q) * w))
+    bands = np.sqrt(np.maximum(0.0, a_param * ((q.T @ s_eff) * q.T).sum(axis=1) * w))
     keep = bands <= UNKNOWN_BAND_FRACTION * scale
-    p = q[:, keep]
-    vecs: list[NDArray[np.float64]] = []
-    if p.shape[1] > 0:
+    if np.all(keep):  # the usual case: sym(K)'s own eigenvectors
+        vals, vec = np.linalg.eigh(sym)
+        ordered = vec[:, np.argsort(vals)[::-1]]
+    else:
+        p = q[:, keep]
         vals, y = np.linalg.eigh(p.T @ sym @ p)
-        vecs += [p @ y[:, j] for j in np.argsort(vals)[::-1]]
-    vecs += [q[:, j] for j in np.flatnonzero(~keep)]
-    out = []
-    for raw in vecs:
-        v = raw / np.linalg.norm(raw)
-        v = v if v[np.argmax(np.abs(v))] > 0 else -v
-        stiff = float(v @ k @ v)
-        band = math.sqrt(max(0.0, a_param * float(v @ s_eff @ v) * float(v @ g_kk @ v)))
-        label, k_env = _label(stiff, band, kv)
-        out.append(Direction(v, stiff, band, label, k_env))
-    return tuple(out)
+        ordered = np.column_stack((p @ y[:, np.argsort(vals)[::-1]], q[:, ~keep]))
+    ordered = ordered / np.linalg.norm(ordered, axis=0)
+    flip = ordered[np.argmax(np.abs(ordered), axis=0), np.arange(ordered.shape[1])] < 0
+    ordered[:, flip] *= -1.0
+    return along_many(theta_I, s_eff, g, ordered, kv=kv, a_param=a_param)
 
 
 def _label(k: float, band: float, kv: float) -> tuple[str, float | None]:
@@ -116,11 +112,30 @@ def along(
     """The stiffness along the unit vector v (3,): k = v^T K v with its band
     sqrt(A (v^T S v)(v^T G_KK v)), labelled as ``principal_directions`` does; k_env for a soft
     one, the virtual effector removed, k Kv / (Kv - k)."""
+    return along_many(theta_I, s_eff, g, v[:, None], kv=kv, a_param=a_param)[0]
+
+
+def along_many(
+    theta_I: NDArray[np.float64],
+    s_eff: NDArray[np.float64],
+    g: NDArray[np.float64],
+    vecs: NDArray[np.float64],
+    *,
+    kv: float,
+    a_param: float,
+) -> tuple[Direction, ...]:
+    """``along`` for each unit column of vecs (3, m), in one pass."""
     k = theta_I[1:4, :].T
-    stiff = float(v @ k @ v)
-    band = math.sqrt(max(0.0, a_param * float(v @ s_eff @ v) * float(v @ g[1:4, 1:4] @ v)))
-    label, k_env = _label(stiff, band, kv) if math.isfinite(stiff) else ("unknown", None)
-    return Direction(v, stiff, band, label, k_env)
+    stiff = np.einsum("im,ij,jm->m", vecs, k, vecs)
+    sv = np.einsum("im,ij,jm->m", vecs, s_eff, vecs)
+    gv = np.einsum("im,ij,jm->m", vecs, g[1:4, 1:4], vecs)
+    bands = np.sqrt(np.maximum(0.0, a_param * sv * gv))
+    out = []
+    for j in range(vecs.shape[1]):
+        kj, bj = float(stiff[j]), float(bands[j])
+        label, k_env = _label(kj, bj, kv) if math.isfinite(kj) else ("unknown", None)
+        out.append(Direction(vecs[:, j], kj, bj, label, k_env))
+    return tuple(out)
 
 
 def k_env_band(k: float, band: float, kv: float) -> float:

@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 from impercept.estimate.kernel import MIN_MOVING
 from impercept.estimate.result import EstimationResult
 from impercept.segment.batch import BatchEstimate, batch_estimate
-from impercept.segment.directions import Direction, along, k_env_band, principal_directions
+from impercept.segment.directions import Direction, along_many, k_env_band, principal_directions
 from impercept.segment.factor import RowBlocks
 
 __all__ = [
@@ -80,17 +80,13 @@ def env_stiffness(
     batch: BatchEstimate, mean_force_N: NDArray[np.float64], *, kv: float, a_param: float
 ) -> EnvStiffness:
     """``EnvStiffness`` of a batch estimate and its segment's mean force (3,) [N]."""
-    axes = []
-    for a in range(3):
-        e = np.zeros(3)
-        e[a] = 1.0
-        axes.append(along(batch.theta_I, batch.s_eff, batch.g, e, kv=kv, a_param=a_param))
-    envs = [_env(d.k_N_per_m, d.band_N_per_m, d.label, kv) for d in axes]
     norm = float(np.linalg.norm(mean_force_N))
     normal = mean_force_N / norm if norm > 0 and math.isfinite(norm) else None
-    nd = (
-        None if normal is None else along(batch.theta_I, batch.s_eff, batch.g, normal, kv=kv, a_param=a_param)
-    )
+    vecs = np.eye(3) if normal is None else np.column_stack((np.eye(3), normal))
+    dirs = along_many(batch.theta_I, batch.s_eff, batch.g, vecs, kv=kv, a_param=a_param)
+    axes = dirs[:3]
+    nd = None if normal is None else dirs[3]
+    envs = [_env(d.k_N_per_m, d.band_N_per_m, d.label, kv) for d in axes]
     ne = (None, None) if nd is None else _env(nd.k_N_per_m, nd.band_N_per_m, nd.label, kv)
     return EnvStiffness(
         k_env_axes=(envs[0][0], envs[1][0], envs[2][0]),
