@@ -15,7 +15,7 @@ from impercept.estimate.model import ELEMENT_NAMES, element_index
 from impercept.estimate.result import EstimationResult
 from impercept.read.levels import data_levels
 from impercept.segment.refine import Refinement
-from impercept.segment.table import Segment
+from impercept.segment.table import EnvStiffness, Segment
 
 __all__ = [
     "ESTIMATE_COLUMNS",
@@ -219,7 +219,24 @@ def _segment_doc(s: Segment) -> dict[str, Any]:
         "end": est(s.end),
         "best": est(s.best),
         "directions": [d.as_dict() for d in s.directions],
+        "env": None if s.env is None else _env_doc(s.env),
     }
+
+
+def _env_doc(env: EnvStiffness) -> dict[str, Any]:
+    """The environment's stiffness per axis and along the contact normal (segment/table.py)."""
+    out: dict[str, Any] = {}
+    for ax, k, b, label in zip(
+        ("xx", "yy", "zz"), env.k_env_axes, env.k_env_axes_band, env.axis_labels, strict=True
+    ):
+        out[f"k_env_{ax}_N_per_m"] = k
+        out[f"k_env_{ax}_band_N_per_m"] = b
+        out[f"label_{ax}"] = label
+    out["normal"] = None if env.normal is None else env.normal.tolist()
+    out["along_normal"] = None if env.normal_dir is None else env.normal_dir.as_dict()
+    out["k_env_normal_band_N_per_m"] = env.k_env_normal_band
+    safe: dict[str, Any] = json_safe(out)  # rigid: k_env "inf"
+    return safe
 
 
 def _named(theta: NDArray[np.float64], band: NDArray[np.float64]) -> dict[str, float | None]:
