@@ -111,7 +111,8 @@ def analyze(
     logs (searched recursively; *.truth.csv skipped) or a glob (quoted or not).
 
     Each result folder holds estimates.csv (every sample), segments.csv (one row per segment:
-    batch and on-line estimates, principal directions labelled free/soft/rigid/unknown),
+    batch and on-line estimates, principal directions labelled free/soft/rigid/non-passive/
+    unknown, the environment's stiffness k_env per axis and along the contact normal),
     report.json (parameters, sample period, the paper's on-line detections, the segments,
     provenance) and impedance.png (the paper's Fig. 4/5). A folder is written aside and moved
     into place whole. Names are the file names without extension, with parent folders or the
