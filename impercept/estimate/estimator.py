@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from impercept.errors import EstimationError
 from impercept.estimate import kernel
-from impercept.estimate.kernel import IPAR, IST, NA, NR
+from impercept.estimate.kernel import IPAR, IST, NA, NR, KernelOutput, KernelState
 from impercept.estimate.model import basis_scale, offset_band_weights
 from impercept.estimate.result import Detections, EstimationResult
 from impercept.params import Params
@@ -45,12 +46,30 @@ class ChunkOutput:
     def capacity(self) -> int:
         return int(self.du.shape[0])
 
+    def kernel_view(self) -> KernelOutput:
+        """The same arrays as the kernel's output structure."""
+        return KernelOutput(
+            self.p_m, self.du, self.e, self.kappa, self.theta_I, self.band, self.valid, self.cond,
+            self.det_k, self.det_kappa,
+        )  # fmt: skip
+
     def first(self, n: int) -> ChunkOutput:
         """A ChunkOutput whose arrays are views of this one's first n rows (a reused buffer)."""
         view = ChunkOutput.__new__(ChunkOutput)
         for name in self.__slots__:
             setattr(view, name, getattr(self, name)[:n])
         return view
+
+
+def _ring(cap: int) -> dict[str, NDArray[Any]]:
+    """The ring fields of KernelState for ``cap`` slots, zeroed."""
+    return {
+        "ring_x": np.zeros((cap, NR, NA)),
+        "ring_ls": np.zeros((cap, 3, 3)),
+        "ring_flag": np.zeros(cap, dtype=np.int8),
+        "ring_du": np.zeros(cap),
+        "ring_z": np.zeros((cap, NA)),
+    }
 
 
 class ImpedanceEstimator:
@@ -65,55 +84,53 @@ class ImpedanceEstimator:
             raise EstimationError(f"sample period {period_s!r} s is not a positive number")
         self.params = params
         self.period_s = float(period_s)
-        self._par = np.zeros(IPAR.N)
-        self._par[IPAR.T] = self.period_s
-        self._par[IPAR.KV] = params.Kv
-        self._par[IPAR.BV] = params.Bv
-        self._par[IPAR.TH] = params.TH
-        self._par[IPAR.XH] = params.XH
-        self._par[IPAR.A] = params.A
-        self._par[IPAR.U] = params.U
-        self._par[IPAR.S0] = params.S0
-        self._par[IPAR.RESEED] = 1.0 if params.reseed else 0.0
-        self._dscale = basis_scale(self.period_s)
+        par = np.zeros(IPAR.N)
+        par[IPAR.T] = self.period_s
+        par[IPAR.KV] = params.Kv
+        par[IPAR.BV] = params.Bv
+        par[IPAR.TH] = params.TH
+        par[IPAR.XH] = params.XH
+        par[IPAR.A] = params.A
+        par[IPAR.U] = params.U
+        par[IPAR.S0] = params.S0
+        par[IPAR.RESEED] = 1.0 if params.reseed else 0.0
         self._p0: NDArray[np.float64] | None = None
-        self._wc = np.zeros(NR)
-        self._ist = np.zeros(IST.N, dtype=np.int64)
-        self._ist[IST.LAST_NOT] = 1
-        self._wsum = np.zeros(2)
-        self._hist = np.zeros((6, 3))
-        self._rf = np.zeros((NA, NA))
-        self._adiag = np.zeros(NA)
-        self._alloc_ring(max(16, ring_capacity))
+        ist = np.zeros(IST.N, dtype=np.int64)
+        ist[IST.LAST_NOT] = 1
+        self._state = KernelState(
+            par=par,
+            dscale=basis_scale(self.period_s),
+            wc=np.zeros(NR),
+            p0=np.zeros(3),
+            ist=ist,
+            wsum=np.zeros(2),
+            hist=np.zeros((6, 3)),
+            rf=np.zeros((NA, NA)),
+            adiag=np.zeros(NA),
+            **_ring(max(16, ring_capacity)),
+        )
         self._det_k: list[int] = []
         self._det_kappa: list[int] = []
 
-    def _alloc_ring(self, cap: int) -> None:
-        self._ring_x = np.zeros((cap, NR, NA))
-        self._ring_ls = np.zeros((cap, 3, 3))
-        self._ring_flag = np.zeros(cap, dtype=np.int8)
-        self._ring_du = np.zeros(cap)
-        self._ring_z = np.zeros((cap, NA))
-
     def _grow_ring(self) -> None:
-        old = (self._ring_x, self._ring_ls, self._ring_flag, self._ring_du, self._ring_z)
-        old_cap = self._ring_du.shape[0]
-        k = int(self._ist[IST.K])
-        first = max(0, k - old_cap)
-        self._alloc_ring(2 * old_cap)
-        new = (self._ring_x, self._ring_ls, self._ring_flag, self._ring_du, self._ring_z)
-        idx = np.arange(first, k)
-        for dst, src in zip(new, old, strict=True):
-            dst[idx % (2 * old_cap)] = src[idx % old_cap]  # type: ignore[index]
+        """Twice the ring's capacity, samples k - cap .. k - 1 moved to their new slots."""
+        st = self._state
+        old_cap = st.ring_du.shape[0]
+        k = int(st.ist[IST.K])
+        idx = np.arange(max(0, k - old_cap), k)
+        ring = _ring(2 * old_cap)
+        for name, dst in ring.items():
+            dst[idx % (2 * old_cap)] = getattr(st, name)[idx % old_cap]
+        self._state = st._replace(**ring)
 
     @property
     def n_seen(self) -> int:
         """Samples fed so far."""
-        return int(self._ist[IST.K])
+        return int(self._state.ist[IST.K])
 
     @property
     def ring_capacity(self) -> int:
-        return int(self._ring_du.shape[0])
+        return int(self._state.ring_du.shape[0])
 
     def update(self, p_r_m: ArrayLike, f_N: ArrayLike, *, buffer: ChunkOutput | None = None) -> ChunkOutput:
         """Feed the next samples: real positions [m] (n, 3) and forces [N] (n, 3).
@@ -131,19 +148,17 @@ class ImpedanceEstimator:
             return out
         if self._p0 is None:
             self._p0 = p_r[0].copy()
-            self._wc = offset_band_weights(self.period_s, self._p0)
-        self._ist[IST.NDET] = 0
+            self._state.p0[:] = self._p0
+            self._state.wc[:] = offset_band_weights(self.period_s, self._p0)
+        ist = self._state.ist
+        ist[IST.NDET] = 0
+        view = out.kernel_view()
         done = 0
         while done < n:
-            done = int(kernel.run_chunk(
-                p_r, f, self._par, self._dscale, self._wc, self._p0, self._ist, self._wsum,
-                self._hist, self._rf, self._adiag, self._ring_x, self._ring_ls,
-                self._ring_flag, self._ring_du, self._ring_z, out.p_m, out.du, out.e, out.kappa,
-                out.theta_I, out.band, out.valid, out.cond, out.det_k, out.det_kappa, done,
-            ))  # fmt: skip
+            done = int(kernel.run_chunk(p_r, f, self._state, view, done))
             if done < n:
                 self._grow_ring()
-        nd = int(self._ist[IST.NDET])
+        nd = int(ist[IST.NDET])
         out.det_k = out.det_k[:nd].copy()
         out.det_kappa = out.det_kappa[:nd].copy()
         self._det_k.extend(int(v) for v in out.det_k)

@@ -19,12 +19,13 @@ the length of one U-window of the forgetting scale, never with the length of the
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ["CODE_S_PD", "CODE_VALID", "COND_MAX", "IPAR", "IST", "run_chunk"]
+__all__ = ["CODE_S_PD", "CODE_VALID", "COND_MAX", "IPAR", "IST", "KernelOutput", "KernelState", "run_chunk"]
 
 NR = 10  # regressors
 NA = 13  # augmented: regressors + 3 force components
@@ -54,6 +55,53 @@ class IST:
     """Names of the entries of ``ist`` for the Python side."""
 
     K, NMOV, RESET, LAST_NOT, KAPPA, NDET, N = S_K, S_NMOV, S_RESET, S_LAST_NOT, S_KAPPA, S_NDET, S_N
+
+
+class KernelState(NamedTuple):
+    """Everything the kernel carries from one chunk to the next: arrays, updated in place.
+
+    Parameters (read only): ``par`` (P_N,) floats named by IPAR; ``dscale`` (NR,) the basis
+    scale D of model.py; ``wc`` (NR,) the weights of c = c0 - K p0 (offset_band_weights);
+    ``p0`` (3,) the first position, origin of the regressors.
+    Running state: ``ist`` (S_N,) integers named by IST; ``wsum`` (2,) the window sum of du over
+    kappa+1 .. k and its compensation; ``hist`` (6, 3) rows p_r[k-1], p_r[k-2], dp[k-1], dp[k-2],
+    f[k-1], f[k-2]; ``rf`` (NA, NA) the square-root factor; ``adiag`` (NA,) the diagonal of
+    [[R_s, Q_s], [Q_s^T, F]] for the positive-definiteness tests.
+    Ring over one U-window (``cap`` slots, sample k in slot k % cap): ``ring_x`` (cap, NR, NA)
+    [V | Theta_s]; ``ring_ls`` (cap, 3, 3) the Cholesky factor of S + S0^2 I; ``ring_flag`` (cap,)
+    int8 CODE_*; ``ring_du`` (cap,); ``ring_z`` (cap, NA) [psi, phi] of each sample.
+    """
+
+    par: NDArray[np.float64]
+    dscale: NDArray[np.float64]
+    wc: NDArray[np.float64]
+    p0: NDArray[np.float64]
+    ist: NDArray[np.int64]
+    wsum: NDArray[np.float64]
+    hist: NDArray[np.float64]
+    rf: NDArray[np.float64]
+    adiag: NDArray[np.float64]
+    ring_x: NDArray[np.float64]
+    ring_ls: NDArray[np.float64]
+    ring_flag: NDArray[np.int8]
+    ring_du: NDArray[np.float64]
+    ring_z: NDArray[np.float64]
+
+
+class KernelOutput(NamedTuple):
+    """Per-sample outputs of one chunk (n rows; arrays as in EstimationResult), written by the
+    kernel; ``det_k``, ``det_kappa`` (n,) receive the detections, ist[NDET] of them."""
+
+    p_m: NDArray[np.float64]
+    du: NDArray[np.float64]
+    e: NDArray[np.float64]
+    kappa: NDArray[np.int64]
+    theta_I: NDArray[np.float64]
+    band: NDArray[np.float64]
+    valid: NDArray[np.bool_]
+    cond: NDArray[np.float64]
+    det_k: NDArray[np.int64]
+    det_kappa: NDArray[np.int64]
 
 
 @njit(cache=True, nogil=True, fastmath={"contract", "reassoc"})
@@ -204,39 +252,21 @@ def _estimate_from_factor(  # noqa: C901, PLR0912 - one compiled pass
 def run_chunk(  # noqa: PLR0912, PLR0915, C901 - one compiled pass
     p_r: NDArray[np.float64],
     f: NDArray[np.float64],
-    par: NDArray[np.float64],
-    dscale: NDArray[np.float64],
-    wc: NDArray[np.float64],
-    p0: NDArray[np.float64],
-    ist: NDArray[np.int64],
-    wsum: NDArray[np.float64],
-    hist: NDArray[np.float64],
-    rf: NDArray[np.float64],
-    adiag: NDArray[np.float64],
-    ring_x: NDArray[np.float64],
-    ring_ls: NDArray[np.float64],
-    ring_flag: NDArray[np.int8],
-    ring_du: NDArray[np.float64],
-    ring_z: NDArray[np.float64],
-    out_p: NDArray[np.float64],
-    out_du: NDArray[np.float64],
-    out_e: NDArray[np.float64],
-    out_kappa: NDArray[np.int64],
-    out_theta: NDArray[np.float64],
-    out_band: NDArray[np.float64],
-    out_valid: NDArray[np.bool_],
-    out_cond: NDArray[np.float64],
-    det_k: NDArray[np.int64],
-    det_kappa: NDArray[np.int64],
+    st: KernelState,
+    out: KernelOutput,
     start: int,
 ) -> int:
-    """Process samples ``start ..`` of the chunk; returns how many were done in total.
+    """Process samples ``start ..`` of the chunk (p_r, f: (n, 3)); returns how many were done in total.
 
-    Returns fewer than ``len(p_r)`` when the ring buffer is full (the caller grows it and calls
-    again from there). ``hist`` rows: p_r[k-1], p_r[k-2], dp[k-1], dp[k-2], f[k-1], f[k-2].
-    ``wsum`` holds the running window sum of du over kappa+1 .. k and its compensation;
-    ``adiag`` the diagonal of [[R_s, Q_s], [Q_s^T, F]] for the positive-definiteness tests.
+    ``st`` is updated in place, ``out`` receives one row per sample. Returns fewer than
+    ``len(p_r)`` when the ring buffer is full (the caller grows it and calls again from there).
     """
+    par, dscale, wc, p0 = st.par, st.dscale, st.wc, st.p0
+    ist, wsum, hist, rf, adiag = st.ist, st.wsum, st.hist, st.rf, st.adiag
+    ring_x, ring_ls, ring_flag, ring_du, ring_z = st.ring_x, st.ring_ls, st.ring_flag, st.ring_du, st.ring_z
+    out_p, out_du, out_e, out_kappa = out.p_m, out.du, out.e, out.kappa
+    out_theta, out_band, out_valid, out_cond = out.theta_I, out.band, out.valid, out.cond
+    det_k, det_kappa = out.det_k, out.det_kappa
     t = par[P_T]
     kv = par[P_KV]
     bv = par[P_BV]
