@@ -11,6 +11,7 @@ Pipeline: read -> kinematics -> estimate -> segment -> report, with the CLI on t
 from impercept.errors import EstimationError, ImperceptError, InputError, OutputError, ParameterError
 from impercept.estimate import Detections, EstimationResult, ImpedanceEstimator, estimate
 from impercept.params import Params
+from impercept.version import __version__
 
 __all__ = [
     "Detections",
@@ -22,6 +23,6 @@ __all__ = [
     "OutputError",
     "ParameterError",
     "Params",
+    "__version__",
     "estimate",
 ]
-__version__ = "0.1.0"

@@ -6,7 +6,8 @@
   threads (a Dask client, a progress bar) and numba's runtime is not fork-safe. Each worker pays
   its start once (importing impercept and loading numba's cached kernel, about 1-2 s), not per log;
 - DaskExecutor: a ``dask.distributed.Client`` on a scheduler address (``--scheduler``) or on a
-  cluster object such as ``LocalCluster``; its workers must see the same filesystem.
+  cluster object such as ``LocalCluster``; its workers must see the same filesystem. Dask is the
+  optional extra ``pip install 'impercept[cluster]'``.
 
 Workers ignore SIGINT (Ctrl-C reaches the whole process group; the parent decides). On SIGTERM
 a worker stops its job with JobStoppedError (so the result folder being written is removed on the way
@@ -194,7 +195,13 @@ class DaskExecutor:
     """Jobs on a Dask cluster: ``DaskExecutor("tcp://host:8786")`` or ``DaskExecutor(cluster)``."""
 
     def __init__(self, scheduler: Any, *, timeout_s: float = 10.0) -> None:
-        import dask.distributed  # noqa: PLC0415 - only this executor needs dask
+        try:
+            import dask.distributed  # noqa: PLC0415 - the optional extra impercept[cluster]
+        except ImportError as exc:
+            raise ParameterError(
+                f"--scheduler {scheduler}: Dask is not installed ({exc}); "
+                "pip install 'impercept[cluster]' to run logs on a Dask cluster"
+            ) from None
 
         self._dd: Any = dask.distributed  # untyped in places
         self.shares_cwd = False  # workers may run anywhere: give them absolute paths

@@ -20,6 +20,7 @@ from impercept.batch.executor import JobStoppedError
 from impercept.errors import ImperceptError
 from impercept.params import Params
 from impercept.pipeline import Progress, analyze_to_folder
+from impercept.version import __version__
 
 __all__ = ["LogJob", "LogResult", "analyze_one", "is_up_to_date", "provenance", "read_segment_rows"]
 
@@ -94,8 +95,6 @@ def _stat(path: Path) -> dict[str, Any]:
 def provenance(job: LogJob) -> dict[str, Any]:
     """What produced a result folder, as report.json keeps it under "provenance": the input
     (absolute path, size, mtime_ns), the parameters, config and write options, the version."""
-    from impercept import __version__  # noqa: PLC0415 - impercept imports nothing of batch
-
     source = Path(job.path).resolve()
     doc: dict[str, Any] = {"input": str(source), **_stat(source)}
     kinematics = job.config.get("kinematics")

@@ -16,6 +16,7 @@ from impercept.estimate.result import EstimationResult
 from impercept.read.levels import data_levels
 from impercept.segment.refine import Refinement
 from impercept.segment.table import Segment
+from impercept.version import __version__
 
 __all__ = [
     "ESTIMATE_COLUMNS",
@@ -228,7 +229,7 @@ def report_json(
     det = result.detections
     doc = {
         "source": str(source),
-        "impercept_version": _version(),
+        "impercept_version": __version__,
         "parameters": result.params.as_dict(),
         "sample_period_s": result.period_s,
         "counts": {
@@ -284,8 +285,3 @@ def _segmentation_doc(result: EstimationResult, ref: Refinement | None) -> dict[
         "contrast": [float(c) if math.isfinite(c) else None for c in ref.contrast],
     }
 
-
-def _version() -> str:
-    from impercept import __version__  # noqa: PLC0415 - avoids an import cycle
-
-    return __version__
