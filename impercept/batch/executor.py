@@ -4,7 +4,8 @@
 - ProcessExecutor: a ``concurrent.futures.ProcessPoolExecutor`` of N workers (``--jobs N``),
   started by forkserver where there is one (else spawn): never fork, since the parent may hold
   threads (a Dask client, a progress bar) and numba's runtime is not fork-safe. Each worker pays
-  its start once (importing impercept and loading numba's cached kernel, about 1-2 s), not per log;
+  its start once (importing impercept and loading numba's cached kernel, about 1-2 s), not per log.
+  A worker that dies outright fails its own job alone (WorkerCrashedError) and the pool carries on;
 - DaskExecutor: a ``dask.distributed.Client`` on a scheduler address (``--scheduler``) or on a
   cluster object such as ``LocalCluster``; its workers must see the same filesystem. Dask is the
   optional extra ``pip install 'impercept[cluster]'``.
@@ -18,12 +19,18 @@ process was killed outright exits within 0.5 s.
 from __future__ import annotations
 
 import concurrent.futures
+import concurrent.futures.process
+import dataclasses
 import multiprocessing
 import os
+import queue
+import shutil
 import signal
+import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from types import FrameType
 from typing import Any, Protocol, TypeVar
 
@@ -36,6 +43,7 @@ __all__ = [
     "InlineExecutor",
     "JobStoppedError",
     "ProcessExecutor",
+    "WorkerCrashedError",
     "pid_alive",
 ]
 
@@ -147,48 +155,173 @@ def default_mp_context() -> multiprocessing.context.BaseContext:
     return multiprocessing.get_context(method)
 
 
+class WorkerCrashedError(ImperceptError):
+    """The worker process running a job died outright (a signal, os._exit, the OOM killer)."""
+
+
+def _run_tracked(marker: str, fn: Callable[..., Any], *args: Any) -> Any:
+    """_run_job, leaving ``marker`` (a file holding this worker's pid) once the job has begun:
+    when a pool breaks, it tells the jobs that were under way from those still queued."""
+    with open(marker, "w", encoding="ascii") as fh:  # noqa: PTH123 - a plain open on a str path
+        fh.write(str(os.getpid()))
+    return _run_job(fn, *args)
+
+
+def _exit_reason(exitcode: int | None) -> str:
+    """How a worker process ended, in words."""
+    if exitcode is None:
+        return "ended abruptly"
+    if exitcode < 0:
+        try:
+            name = signal.Signals(-exitcode).name
+        except ValueError:
+            name = f"signal {-exitcode}"
+        if -exitcode == signal.SIGKILL:
+            return f"was killed by {name} (the out-of-memory killer does this)"
+        return f"was killed by {name}"
+    return f"exited with status {exitcode}"
+
+
+@dataclasses.dataclass
+class _Entry:
+    """One submitted job: the future handed out, what to run, its marker file, whether it runs
+    alone (in the one-worker pool) since a pool broke while it was under way."""
+
+    outer: concurrent.futures.Future[Any]
+    fn: Callable[..., Any]
+    args: tuple[Any, ...]
+    marker: Path
+    alone: bool = False
+
+
 class ProcessExecutor:
-    """``jobs`` worker processes of a ProcessPoolExecutor with an explicit start method."""
+    """``jobs`` worker processes of a ProcessPoolExecutor with an explicit start method.
+
+    A worker that dies outright (segfault, os._exit, SIGKILL by the out-of-memory killer) breaks
+    a ProcessPoolExecutor: every job it holds fails with BrokenProcessPool. Here the jobs that had
+    not begun go to a fresh pool, and those that were under way (the culprit and its innocent
+    neighbours) are run again one at a time in a pool of one worker: the one that kills that
+    worker too fails alone with WorkerCrashedError saying how the worker ended; the rest succeed.
+    """
 
     shares_cwd = True
 
     def __init__(self, jobs: int, mp_context: multiprocessing.context.BaseContext | None = None) -> None:
-        self._pool = concurrent.futures.ProcessPoolExecutor(
-            max_workers=jobs,
-            mp_context=mp_context or default_mp_context(),
-            initializer=_worker_init,
-            initargs=(os.getpid(),),
+        self._jobs = jobs
+        self._ctx = mp_context or default_mp_context()
+        self._markers = Path(tempfile.mkdtemp(prefix="impercept-jobs-"))
+        self._pools: list[concurrent.futures.ProcessPoolExecutor] = []
+        self._pool = self._new_pool(jobs)
+        self._alone: concurrent.futures.ProcessPoolExecutor | None = None
+        self._running: dict[concurrent.futures.Future[Any], tuple[_Entry, Any]] = {}
+        self._done: queue.SimpleQueue[concurrent.futures.Future[Any]] = queue.SimpleQueue()
+        self._submitted = 0
+
+    def _new_pool(self, workers: int) -> concurrent.futures.ProcessPoolExecutor:
+        pool = concurrent.futures.ProcessPoolExecutor(
+            max_workers=workers, mp_context=self._ctx, initializer=_worker_init, initargs=(os.getpid(),)
         )
-        self._futures: list[concurrent.futures.Future[Any]] = []
+        self._pools.append(pool)
+        return pool
 
     def submit(self, fn: Callable[..., Any], *args: Any) -> concurrent.futures.Future[Any]:
-        fut = self._pool.submit(_run_job, fn, *args)
-        self._futures.append(fut)
-        return fut
+        outer: concurrent.futures.Future[Any] = concurrent.futures.Future()
+        self._start(_Entry(outer, fn, args, self._markers / str(self._submitted)))
+        self._submitted += 1
+        return outer
+
+    def _start(self, entry: _Entry) -> None:
+        if entry.alone:
+            if self._alone is None:
+                self._alone = self._new_pool(1)
+            pool = self._alone
+        else:
+            pool = self._pool
+        inner = pool.submit(_run_tracked, str(entry.marker), entry.fn, *entry.args)
+        self._running[inner] = (entry, pool)
+        inner.add_done_callback(self._done.put)
+
+    def _broken(self, pool: Any) -> dict[int, int | None]:
+        """A pool broke: replace it, stop what is left of its workers; their pid -> exit code."""
+        if pool is self._pool:
+            self._pool = self._new_pool(self._jobs)
+        elif pool is self._alone:
+            self._alone = None
+        procs = list((getattr(pool, "_processes", None) or {}).values())
+        for proc in procs:  # the pool sent them SIGTERM; one may still wait on its dead queue
+            proc.join(1.0)
+            if proc.is_alive():
+                proc.kill()
+                proc.join(1.0)
+        pool.shutdown(wait=False)
+        return {proc.pid: proc.exitcode for proc in procs}
 
     def completed(self) -> Iterator[concurrent.futures.Future[Any]]:
-        yield from concurrent.futures.as_completed(self._futures)
+        exits: dict[int, int | None] = {}
+        broken: set[int] = set()
+        while self._running:
+            try:
+                inner = self._done.get(timeout=0.2)  # a timeout, so that signals get through
+            except queue.Empty:
+                continue
+            entry, pool = self._running.pop(inner)
+            if entry.outer.cancelled():
+                continue
+            if inner.cancelled():
+                entry.outer.cancel()
+                continue
+            exc = inner.exception()
+            if isinstance(exc, concurrent.futures.process.BrokenProcessPool):
+                if id(pool) not in broken:
+                    broken.add(id(pool))
+                    exits |= self._broken(pool)
+                began = entry.marker.exists()
+                if not (began and entry.alone):
+                    entry.alone = entry.alone or began
+                    entry.marker.unlink(missing_ok=True)
+                    self._start(entry)
+                    continue
+                pid = int(entry.marker.read_text(encoding="ascii") or -1)
+                exc = WorkerCrashedError(
+                    f"the worker process analysing it {_exit_reason(exits.get(pid))}, "
+                    "also when run again alone; the other logs were analysed"
+                )
+            if exc is None:
+                entry.outer.set_result(inner.result())
+            else:
+                entry.outer.set_exception(exc)
+            yield entry.outer
 
     def shutdown(self, *, cancel: bool = False) -> None:
+        live = [p for p in (self._pool, self._alone) if p is not None]
         if not cancel:
-            self._pool.shutdown(wait=True)
+            for pool in self._pools:
+                pool.shutdown(wait=True)
+            shutil.rmtree(self._markers, ignore_errors=True)
             return
-        # The pool's own handles (Python 3.14 has terminate_workers()). Cancel what waits, stop
-        # the jobs under way (SIGTERM: see _on_sigterm), let the pool end as usual; killing a
-        # worker instead would break the pool and race its queue threads.
-        procs = list((getattr(self._pool, "_processes", None) or {}).values())
-        self._pool.shutdown(wait=False, cancel_futures=True)
-        for proc in procs:
-            if proc.is_alive():
-                proc.terminate()
-        deadline = time.monotonic() + 10.0
-        for proc in procs:
-            proc.join(max(0.0, deadline - time.monotonic()))
-        for proc in procs:
-            if proc.is_alive():  # stuck in compiled code that long: no choice left
-                proc.kill()
-                proc.join(5.0)
-        self._pool.shutdown(wait=True)
+        for pool in live:
+            _stop_pool(pool)
+        for pool in self._pools:
+            pool.shutdown(wait=True)
+        shutil.rmtree(self._markers, ignore_errors=True)
+
+
+def _stop_pool(pool: concurrent.futures.ProcessPoolExecutor) -> None:
+    """Cancel what waits in ``pool``, stop the jobs under way (SIGTERM: see _on_sigterm)."""
+    # The pool's own handles (Python 3.14 has terminate_workers()). Let the pool end as usual
+    # after SIGTERM; killing a worker at once instead would break the pool and race its queue threads.
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
+        if proc.is_alive():
+            proc.terminate()
+    deadline = time.monotonic() + 10.0
+    for proc in procs:
+        proc.join(max(0.0, deadline - time.monotonic()))
+    for proc in procs:
+        if proc.is_alive():  # stuck in compiled code that long: no choice left
+            proc.kill()
+            proc.join(5.0)
 
 
 class DaskExecutor:

@@ -3,10 +3,11 @@
 Outputs are whole or not at all. Each result folder is written aside (``.NAME.XXXX.partial``)
 and renamed into place by write_results. On Ctrl-C (SIGINT) or SIGTERM the workers are stopped,
 the folders being written are removed, summary.csv is written for the logs that finished, and
-BatchInterruptedError is raised. A run that was killed outright (SIGKILL) can leave ``.partial``
-folders: the next run on the same OUTDIR removes them before it starts. A lock file,
-OUTDIR/.impercept-batch.lock (pid and host), keeps two runs from writing one OUTDIR at once; the
-lock of a dead process is taken over.
+BatchInterruptedError is raised. A worker that dies outright fails its log alone (see
+ProcessExecutor) and what it was writing is swept at the end. A run that was killed outright
+(SIGKILL) can leave ``.partial`` folders: the next run on the same OUTDIR removes them before it
+starts. A lock file, OUTDIR/.impercept-batch.lock (pid and host), keeps two runs from writing one
+OUTDIR at once; the lock of a dead process is taken over.
 """
 
 from __future__ import annotations
@@ -329,4 +330,5 @@ class _Batch:
                 sweep_stale(self.outdir)
                 raise
             ex.shutdown()
+            sweep_stale(self.outdir)  # what a worker that died outright was writing
         return self.report()

@@ -12,6 +12,8 @@ import dataclasses
 import io
 import json
 import math
+import os
+import signal
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -144,6 +146,22 @@ def _one_line(text: str) -> str:
     return " ".join(text.split())
 
 
+CRASH_ENV = "IMPERCEPT_TEST_CRASH"
+"""Test-only (tests/test_batch_crash.py): ``IMPERCEPT_TEST_CRASH="NAME:HOW"`` makes the process that
+starts analysing the log named NAME die at once, HOW = ``exit`` (os._exit(3)), ``segv`` (SIGSEGV)
+or ``kill`` (SIGKILL, as the out-of-memory killer does). Never set it otherwise."""
+
+
+def _test_crash(name: str) -> None:
+    """The hook of CRASH_ENV (test-only): a real crash of the worker process, no exception."""
+    want, _, how = os.environ.get(CRASH_ENV, "").partition(":")
+    if want != name:
+        return
+    if how == "exit":
+        os._exit(3)
+    os.kill(os.getpid(), signal.SIGSEGV if how == "segv" else signal.SIGKILL)
+
+
 def analyze_one(job: LogJob, progress: Progress | None = None) -> LogResult:
     """Analyse one log into OUTDIR/NAME/ (or find it up to date); never raises for a bad log:
     an ImperceptError becomes its message, anything else "internal error (...)"."""
@@ -157,6 +175,7 @@ def analyze_one(job: LogJob, progress: Progress | None = None) -> LogResult:
             rows = read_segment_rows(folder)
             return LogResult(name, source, status=SKIPPED, folder=str(folder), segments=rows)
         params = Params.from_mapping(job.params)
+        _test_crash(job.name)
         analysis, folder = analyze_to_folder(
             job.path, Path(job.outdir), params, job.config, name=job.name, provenance=prov, progress=progress,
             **job.write,

@@ -1,0 +1,47 @@
+"""A worker process that dies outright (segfault, os._exit, SIGKILL) fails its own log alone;
+the pool carries on and every other log is analysed. The crash is real: the test-only hook
+IMPERCEPT_TEST_CRASH (impercept/batch/task.py) makes the worker that starts the named log die."""
+
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import pytest
+from test_batch import CLI, ENV, FILES, assert_summary_matches_folders, hidden, result_folders, short
+
+from impercept.batch.task import CRASH_ENV
+from impercept.simulate.weighing_machine import simulate_weighing_machine
+
+
+@pytest.fixture(scope="module")
+def logs(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("crash-in")
+    sim = simulate_weighing_machine(1)
+    for k in range(5):
+        short(sim, 2500 + 50 * k).write(folder / f"log{k}.csv")
+    return folder
+
+
+@pytest.mark.parametrize(
+    ("how", "words"),
+    [("segv", "killed by SIGSEGV"), ("kill", "killed by SIGKILL"), ("exit", "exited with status 3")],
+)
+def test_a_crashing_worker_fails_its_log_alone(logs: Path, tmp_path: Path, how: str, words: str) -> None:
+    out = tmp_path / "out"
+    run = subprocess.run(
+        [*CLI, "analyze", str(logs), "-o", str(out), "--jobs", "2", "--no-figure"],
+        env={**ENV, CRASH_ENV: f"log2:{how}"}, capture_output=True, text=True, check=False, timeout=300,
+    )  # fmt: skip
+    assert run.returncode == 1, run.stderr
+    assert "Traceback" not in run.stderr and "internal error" not in run.stderr, run.stderr
+    assert [p.name for p in result_folders(out)] == ["log0", "log1", "log3", "log4"]
+    for folder in result_folders(out):
+        assert {p.name for p in folder.iterdir()} == FILES
+    rows = assert_summary_matches_folders(out)
+    bad = [r for r in rows if r["log"] == "log2"]
+    assert len(bad) == 1 and bad[0]["status"] == "failed", rows
+    assert words in bad[0]["error"] and "worker process" in bad[0]["error"], bad[0]["error"]
+    assert str(logs / "log2.csv") in bad[0]["error"]
+    assert {r["status"] for r in rows if r["log"] != "log2"} == {"ok"}
+    assert hidden(out) == []
