@@ -102,10 +102,12 @@ def _check_layout(
         assert bytes(ref) == blobs[k].tobytes(), "numpy CDR layout differs from rosbags'"
 
 
-def build(minutes: float) -> dict[str, Path]:
-    """The cached recording as CSV, ROS 2 MCAP and ROS 2 sqlite3 bag (built where missing)."""
+def build(minutes: float, formats: tuple[str, ...] = ("csv", "mcap", "ros2")) -> dict[str, Path]:
+    """The cached recording as CSV, ROS 2 MCAP and ROS 2 sqlite3 bag (those of ``formats``
+    built where missing)."""
     folder = CACHE / f"long-{minutes:g}min-epoch"
-    paths = {"csv": folder / "long.csv", "mcap": folder / "long.mcap", "ros2": folder / "long-ros2"}
+    every = {"csv": folder / "long.csv", "mcap": folder / "long.mcap", "ros2": folder / "long-ros2"}
+    paths = {fmt: every[fmt] for fmt in formats}
     if all(p.exists() for p in paths.values()):
         return paths
     folder.mkdir(parents=True, exist_ok=True)
@@ -117,15 +119,15 @@ def build(minutes: float) -> dict[str, Path]:
     wrench, wrench_size = _cdr_blobs(ns, -f, wrench=True)  # the force ON the sensor
     _check_layout(point, ns, p, wrench=False)
     _check_layout(wrench, ns, -f, wrench=True)
-    if not paths["csv"].exists():
+    if "csv" in paths and not paths["csv"].exists():
         t0 = time.perf_counter()
         _write_csv(paths["csv"], t, p, f)
         print(f"wrote {paths['csv']} in {time.perf_counter() - t0:.1f} s", flush=True)
-    if not paths["mcap"].exists():
+    if "mcap" in paths and not paths["mcap"].exists():
         t0 = time.perf_counter()
         _write_mcap(paths["mcap"], ns, point, wrench)
         print(f"wrote {paths['mcap']} in {time.perf_counter() - t0:.1f} s", flush=True)
-    if not paths["ros2"].exists():
+    if "ros2" in paths and not paths["ros2"].exists():
         t0 = time.perf_counter()
         _write_ros2(paths["ros2"], ns, point, wrench)
         print(f"wrote {paths['ros2']} in {time.perf_counter() - t0:.1f} s", flush=True)
@@ -200,9 +202,8 @@ def _write_ros2(
 _READ_LOG = "import sys; from impercept.read import read_log; r = read_log(sys.argv[1]); print(r.n_samples)"
 _PLAIN = {
     "csv": (
-        "numpy loadtxt",
-        "import sys, numpy as np; "
-        "d = np.loadtxt(sys.argv[1], delimiter=',', skiprows=1, usecols=range(7)); print(len(d))",
+        "pyarrow read_csv",
+        "import sys, pyarrow.csv as pc; print(pc.read_csv(sys.argv[1]).num_rows)",
     ),
     "mcap": (
         "mcap iter_messages",
@@ -218,6 +219,27 @@ _PLAIN = {
         "with AnyReader([Path(sys.argv[1])], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as r:\n"
         "    n = sum(1 for _ in r.messages())\n"
         "print(n)",
+    ),
+}
+
+
+_FLOOR = {
+    # What no analysis of the CSV can avoid: Arrow's CSV reader, then one estimator pass over every
+    # sample with every output computed (in chunks, into one reused buffer), in one process.
+    "csv": (
+        "floor: pyarrow+estimate",
+        "import sys, numpy as np, pyarrow.csv as pc\n"
+        "from impercept import Params\n"
+        "from impercept.estimate.estimator import PROGRESS_CHUNK, ChunkOutput, ImpedanceEstimator\n"
+        "tab = pc.read_csv(sys.argv[1])\n"
+        "c = [tab.column(i).to_numpy() for i in range(7)]\n"
+        "t, p, f = c[0], np.column_stack(c[1:4]), np.column_stack(c[4:7])\n"
+        "period = float((t[-1] - t[0]) / (len(t) - 1))\n"
+        "est = ImpedanceEstimator(Params().for_period(period)[0], period)\n"
+        "buf, n = ChunkOutput(PROGRESS_CHUNK), len(t)\n"
+        "for lo in range(0, n, PROGRESS_CHUNK):\n"
+        "    est.update(p[lo : lo + PROGRESS_CHUNK], f[lo : lo + PROGRESS_CHUNK], buffer=buf)\n"
+        "print(est.n_seen)",
     ),
 }
 
@@ -255,7 +277,8 @@ def main() -> None:
     ap.add_argument("--formats", default="csv,mcap,ros2")
     ap.add_argument("--no-analyze", action="store_true", help="time the readers only")
     args = ap.parse_args()
-    paths = build(args.minutes)
+    formats = tuple(args.formats.split(","))
+    paths = build(args.minutes, formats)
     py = sys.executable
     every = _has_every()
     analyze_extra = ["--every", "10"] if every else []
@@ -268,12 +291,18 @@ def main() -> None:
     head += "  result"
     print(head)
     print("-" * len(head))
-    for fmt in args.formats.split(","):
+    over_floor = []
+    for fmt in formats:
         path = paths[fmt]
         messages = 0
         plain_name, plain_code = _PLAIN[fmt]
         wall_p, cpu_p, rss_p, rc_p, out_p = measure([py, "-c", plain_code, str(path)])
         rows = [(plain_name, wall_p, cpu_p, rss_p, rc_p, out_p)]
+        floor = None
+        if fmt in _FLOOR and not args.no_analyze:
+            floor_name, floor_code = _FLOOR[fmt]
+            floor = measure([py, "-c", floor_code, str(path)])
+            rows.append((floor_name, *floor))
         wall_r, cpu_r, rss_r, rc_r, out_r = measure([py, "-c", _READ_LOG, str(path)])
         rows.append(("impercept read_log", wall_r, cpu_r, rss_r, rc_r, out_r))
         if out_r.isdigit():
@@ -294,7 +323,15 @@ def main() -> None:
                 f"  {result}",
                 flush=True,
             )
-    in_process(paths, args.formats.split(","))
+            if floor is not None and what == "impercept analyze":
+                flag = " ".join(analyze_extra)
+                over_floor.append(
+                    f"{names[fmt]}: analyze {flag} {wall:.1f} s over its floor {floor[0]:.1f} s = "
+                    f"{wall / floor[0]:.2f}x wall ({cpu:.1f} / {floor[1]:.1f} s cpu = {cpu / floor[1]:.2f}x)"
+                )
+    for line in over_floor:
+        print(line)
+    in_process(paths, list(formats))
 
 
 def in_process(paths: dict[str, Path], formats: list[str]) -> None:

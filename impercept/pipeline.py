@@ -11,6 +11,8 @@ Usable from a notebook::
 from __future__ import annotations
 
 import dataclasses
+import queue
+import threading
 from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -18,12 +20,19 @@ from typing import Any
 
 from impercept.errors import ParameterError
 from impercept.estimate import EstimationResult, estimate
+from impercept.estimate.estimator import KeptRows
 from impercept.estimate.model import ELEMENT_NAMES
 from impercept.params import Params
 from impercept.read import Recording, read_log
 from impercept.report.atomic import atomic_directory
 from impercept.report.figure import MAX_POINTS, FigureData, draw_figure, save_figure
-from impercept.report.files import report_json, segments_csv, write_estimates_csv
+from impercept.report.files import (
+    EstimatesCsvWriter,
+    chunk_columns,
+    report_json,
+    segments_csv,
+    write_estimates_csv,
+)
 from impercept.report.mcap_out import write_results_mcap
 from impercept.report.parquet_out import write_estimates_parquet
 from impercept.segment import Refinement, Segment, segment_log
@@ -87,13 +96,19 @@ def analyze_recording(
     return Analysis(recording, result, segments, refinement)
 
 
+def _for_period(recording: Recording, params: Params | None) -> tuple[Recording, Params]:
+    """The parameters for this log's sample period, those derived recorded in its details."""
+    used, derived = (params or Params()).for_period(recording.period_s)
+    if derived:
+        recording = dataclasses.replace(recording, details={**recording.details, "derived": derived})
+    return recording, used
+
+
 def _estimate(
     recording: Recording, params: Params | None, every: int, progress: Progress | None
 ) -> tuple[Recording, EstimationResult]:
     """The on-line pass, with the parameters derived for this log's sample period recorded."""
-    used, derived = (params or Params()).for_period(recording.period_s)
-    if derived:
-        recording = dataclasses.replace(recording, details={**recording.details, "derived": derived})
+    recording, used = _for_period(recording, params)
     return recording, estimate(
         recording.time_s, recording.p_r_m, recording.f_N, used, every=every, progress=progress
     )
@@ -163,18 +178,67 @@ def analyze_to_folder(
     progress: Progress | None = None,
 ) -> tuple[Analysis, Path]:
     """``analyze_log`` then ``write_results`` in one pass (what ``impercept analyze`` runs):
-    estimates.csv is written in the background while the segments are refined, which on a
-    two-core machine hides most of its cost on long logs. Same files, same numbers."""
+    estimates.csv is written in the background as the estimation hands over its rows, and then
+    while the segments are refined, which on a two-core machine hides most of its cost on long
+    logs. Same files, same numbers."""
     config = config or {}
-    recording, result = _estimate(read_log(path, config), params, output_every(config), progress)
-
-    def segmented() -> Analysis:
-        return Analysis(recording, result, *segment_log(result))
-
+    recording, used = _for_period(read_log(path, config), params)
     final = Path(outdir) / (name or recording.name)
-    analysis = _write_folder(final, result, segmented, figure=figure, mcap=mcap, parquet=parquet,
-                             provenance=provenance, progress=progress)  # fmt: skip
+    with atomic_directory(final) as tmp, _CsvInBackground(tmp / "estimates.csv", recording) as csv_out:
+        result = estimate(recording.time_s, recording.p_r_m, recording.f_N, used,
+                          every=output_every(config), progress=progress, sink=csv_out.put)  # fmt: skip
+        analysis = Analysis(recording, result, *segment_log(result))
+        _write_rest(analysis, tmp, figure=figure, mcap=mcap, parquet=parquet,
+                    provenance=provenance, progress=progress)  # fmt: skip
+        csv_out.finish()  # raises here, inside the atomic folder, if the writer failed
     return analysis, final
+
+
+class _CsvInBackground:
+    """estimates.csv written by a thread from the kept rows the estimation hands over (``put``);
+    Arrow's writer runs without the GIL, so it overlaps the estimation and the refinement.
+    ``finish`` waits for it and raises its error if it had one; leaving the block without
+    ``finish`` (an error elsewhere) stops the thread."""
+
+    def __init__(self, path: Path, recording: Recording) -> None:
+        self._path = path
+        self._rec = recording
+        self._queue: queue.SimpleQueue[dict[str, Any] | None] = queue.SimpleQueue()
+        self._error: BaseException | None = None
+        self._thread = threading.Thread(target=self._run, name="impercept-estimates-csv", daemon=True)
+
+    def __enter__(self) -> _CsvInBackground:
+        self._thread.start()
+        return self
+
+    def put(self, kept: KeptRows) -> None:
+        rec, rows = self._rec, kept.rows
+        self._queue.put(chunk_columns(rec.time_s[rows], rec.p_r_m[rows], kept.p_m, rec.f_N[rows], kept.e,
+                                      kept.theta_I, kept.band))  # fmt: skip
+
+    def _run(self) -> None:
+        try:
+            out = EstimatesCsvWriter(self._path)
+            try:
+                while (cols := self._queue.get()) is not None:
+                    out.write(cols)
+            finally:
+                out.close()
+        except BaseException as exc:  # handed to the main thread by finish()
+            self._error = exc
+            while self._queue.get() is not None:  # drain, so that put never piles up
+                pass
+
+    def finish(self) -> None:
+        self._queue.put(None)
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+
+    def __exit__(self, *exc: object) -> None:
+        if self._thread.is_alive():
+            self._queue.put(None)
+            self._thread.join()
 
 
 def _write_folder(

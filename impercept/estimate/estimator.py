@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -16,7 +16,7 @@ from impercept.estimate.model import basis_scale, offset_band_weights
 from impercept.estimate.result import Detections, EstimationResult
 from impercept.params import Params
 
-__all__ = ["ImpedanceEstimator", "check_uniform_time", "estimate"]
+__all__ = ["ImpedanceEstimator", "KeptRows", "check_uniform_time", "estimate"]
 
 PROGRESS_CHUNK = 1 << 17
 """Samples per update when progress is reported (about 0.1 s of work)."""
@@ -199,6 +199,7 @@ def estimate(
     *,
     every: int = 1,
     progress: Callable[[int, int], None] | None = None,
+    sink: Callable[[KeptRows], None] | None = None,
 ) -> EstimationResult:
     """Run the estimator over a whole log sampled uniformly.
 
@@ -207,7 +208,8 @@ def estimate(
     every: keep Theta_I and its bands at every ``every``-th sample only (``rows`` of the
     result), for long logs; everything else, detections included, is computed at full rate and
     is identical whatever ``every`` is. progress(done, total), if given, is called after each
-    chunk of samples.
+    chunk of samples; sink(kept), if given, receives the kept rows of each chunk as soon as they
+    are final (to write them out while the estimation goes on).
     """
     params = params or Params()
     t = np.ascontiguousarray(time_s, dtype=np.float64)
@@ -222,16 +224,19 @@ def estimate(
     n = t.shape[0]
     rows = None
     out: ChunkOutput | _Reduced
-    if progress is None and every == 1:
+    if progress is None and sink is None and every == 1:
         out = est.update(p_r, f)
     else:
         reduced = _Reduced(n, every)
         buffer = ChunkOutput(min(n, PROGRESS_CHUNK))
         for lo in range(0, n, PROGRESS_CHUNK):
-            part = est.update(p_r[lo : lo + PROGRESS_CHUNK], f[lo : lo + PROGRESS_CHUNK], buffer=buffer)
-            reduced.store(lo, part)
+            hi = min(lo + PROGRESS_CHUNK, n)
+            est.update(p_r[lo:hi], f[lo:hi], buffer=reduced.chunk(lo, hi, buffer))
+            kept = reduced.keep(lo, hi, buffer)
+            if sink is not None:
+                sink(kept)
             if progress is not None:
-                progress(min(lo + PROGRESS_CHUNK, n), n)
+                progress(hi, n)
         rows = None if every == 1 else reduced.rows
         out = reduced
     return EstimationResult(
@@ -253,8 +258,25 @@ def estimate(
     )
 
 
+class KeptRows(NamedTuple):
+    """The kept rows of one chunk of samples, final (views into the result being built)."""
+
+    rows: NDArray[np.int64]
+    """(R,) their sample indices."""
+    p_m: NDArray[np.float64]
+    """(R, 3) virtual positions [m] at those samples."""
+    e: NDArray[np.float64]
+    """(R,) the detection statistic e."""
+    theta_I: NDArray[np.float64]
+    """(R, 10, 3) Theta_I, NaN where not valid."""
+    band: NDArray[np.float64]
+    """(R, 10, 3) its bands."""
+
+
 class _Reduced:
-    """Full-rate scalars of a whole log and Theta_I, bands at every ``every``-th sample."""
+    """Full-rate scalars of a whole log and Theta_I, bands at every ``every``-th sample. The
+    kernel writes the scalars straight into them (``chunk``); Theta_I and its bands go through a
+    reused buffer unless every row is kept."""
 
     def __init__(self, n: int, every: int) -> None:
         self.every = every
@@ -268,12 +290,23 @@ class _Reduced:
         self.theta_I = np.empty((self.rows.shape[0], NR, 3))
         self.band = np.empty((self.rows.shape[0], NR, 3))
 
-    def store(self, lo: int, part: ChunkOutput) -> None:
-        hi = lo + part.du.shape[0]
-        for name in ("p_m", "du", "e", "kappa", "valid", "cond"):
-            getattr(self, name)[lo:hi] = getattr(part, name)
+    def chunk(self, lo: int, hi: int, buffer: ChunkOutput) -> ChunkOutput:
+        """Where the kernel writes samples lo .. hi-1: views of these arrays, the rest in buffer."""
+        view = buffer.first(hi - lo)
+        names = ["p_m", "du", "e", "kappa", "valid", "cond"]
+        if self.every == 1:
+            names += ["theta_I", "band"]
+        for name in names:
+            setattr(view, name, getattr(self, name)[lo:hi])
+        return view
+
+    def keep(self, lo: int, hi: int, buffer: ChunkOutput) -> KeptRows:
+        """Copy the kept rows of Theta_I and bands of samples lo .. hi-1 out of buffer."""
         first = -(-lo // self.every)  # first kept row at or after lo
         last = -(-hi // self.every)
-        take = self.rows[first:last] - lo
-        self.theta_I[first:last] = part.theta_I[take]
-        self.band[first:last] = part.band[take]
+        if self.every > 1:
+            start = first * self.every - lo
+            self.theta_I[first:last] = buffer.theta_I[start : hi - lo : self.every]
+            self.band[first:last] = buffer.band[start : hi - lo : self.every]
+        rows = self.rows[first:last]
+        return KeptRows(rows, self.p_m[rows], self.e[rows], self.theta_I[first:last], self.band[first:last])

@@ -20,6 +20,7 @@ from impercept.version import __version__
 
 __all__ = [
     "ESTIMATE_COLUMNS",
+    "EstimatesCsvWriter",
     "chunk_columns",
     "estimate_columns",
     "json_safe",
@@ -106,25 +107,41 @@ COMPACT_JSON_SEGMENTS = 500
 """report.json is indented unless it lists more segments than this."""
 
 
-def write_estimates_csv(result: EstimationResult, path: Path) -> None:
-    """estimates.csv: the shortest text that reads back as the same double, NaN as an empty field.
+class EstimatesCsvWriter:
+    """estimates.csv written as its rows arrive: the shortest text that reads back as the same
+    double, NaN as an empty field, by Arrow's C++ CSV writer (several times faster than Python's
+    repr, and it runs without the GIL). ``write`` columns as chunk_columns gives them, in row
+    order, then ``close``; the text does not depend on how the rows were cut into chunks."""
 
-    Written by Arrow's C++ CSV writer in batches of rows: several times faster than Python's
-    repr, which matters for long logs.
-    """
-    import pyarrow as pa  # noqa: PLC0415 - heavy; only when writing
-    import pyarrow.csv as pacsv  # noqa: PLC0415
+    def __init__(self, path: Path) -> None:
+        import pyarrow as pa  # noqa: PLC0415 - heavy; only when writing
+        import pyarrow.csv as pacsv  # noqa: PLC0415
 
-    cols = estimate_columns(result)
-    opts = pacsv.WriteOptions(include_header=False, batch_size=8192)
-    n = cols["time_s"].shape[0]
-    with path.open("wb") as fh:
-        fh.write((",".join(ESTIMATE_COLUMNS) + "\n").encode())
+        self._pa, self._pacsv = pa, pacsv
+        self._opts = pacsv.WriteOptions(include_header=False, batch_size=8192)
+        self._fh = path.open("wb")
+        self._fh.write((",".join(ESTIMATE_COLUMNS) + "\n").encode())
+
+    def write(self, cols: Mapping[str, NDArray[np.float64]]) -> None:
+        n = cols["time_s"].shape[0]
         for lo in range(0, n, CSV_BATCH_ROWS):
             part = {
-                k: pa.array(cols[k][lo : lo + CSV_BATCH_ROWS], from_pandas=True) for k in ESTIMATE_COLUMNS
+                k: self._pa.array(cols[k][lo : lo + CSV_BATCH_ROWS], from_pandas=True)
+                for k in ESTIMATE_COLUMNS
             }
-            pacsv.write_csv(pa.table(part), fh, opts)
+            self._pacsv.write_csv(self._pa.table(part), self._fh, self._opts)
+
+    def close(self) -> None:
+        self._fh.close()
+
+
+def write_estimates_csv(result: EstimationResult, path: Path) -> None:
+    """estimates.csv of a whole result (EstimatesCsvWriter)."""
+    out = EstimatesCsvWriter(path)
+    try:
+        out.write(estimate_columns(result))
+    finally:
+        out.close()
 
 
 K_NAMES = [n for n in ELEMENT_NAMES if n.startswith("K_")]
@@ -284,4 +301,3 @@ def _segmentation_doc(result: EstimationResult, ref: Refinement | None) -> dict[
         "boundaries_s": [float(t[k]) for k in ref.boundaries],
         "contrast": [float(c) if math.isfinite(c) else None for c in ref.contrast],
     }
-

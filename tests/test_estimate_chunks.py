@@ -1,0 +1,51 @@
+"""estimate() in chunks (every, progress, sink) gives exactly the one-pass result, and the sink
+sees every kept row once, in order, as it is in the final result."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from impercept import Params, estimate
+from impercept.estimate.estimator import PROGRESS_CHUNK, KeptRows
+from impercept.simulate.weighing_machine import simulate_weighing_machine
+
+
+def _long_log() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Consecutive weighing-machine runs, more samples than two chunks of the estimator."""
+    p, f = [], []
+    n = 0
+    seed = 0
+    while n < 2 * PROGRESS_CHUNK + 1000:
+        log = simulate_weighing_machine(seed)
+        p.append(log.p_r_m)
+        f.append(log.f_N)
+        n += log.p_r_m.shape[0]
+        seed += 1
+    period = float(log.time_s[1] - log.time_s[0])
+    return np.arange(n) * period, np.concatenate(p), np.concatenate(f)
+
+
+def test_chunked_every_and_sink_agree_bit_for_bit_with_one_pass() -> None:
+    t, p, f = _long_log()
+    params = Params()
+    whole = estimate(t, p, f, params)
+    for every in (1, 7):
+        got: list[KeptRows] = []
+        done: list[int] = []
+
+        def progress(d: int, _n: int, done: list[int] = done) -> None:
+            done.append(d)
+
+        res = estimate(t, p, f, params, every=every, sink=got.append, progress=progress)
+        assert done[-1] == t.shape[0] and len(done) == len(got) >= 3
+        for name in ("p_m", "du", "e", "kappa", "valid", "cond"):
+            assert np.array_equal(getattr(res, name), getattr(whole, name), equal_nan=True), name
+        rows = np.arange(0, t.shape[0], every)
+        assert np.array_equal(res.sample_rows, rows)
+        assert np.array_equal(res.theta_I, whole.theta_I[rows], equal_nan=True)
+        assert np.array_equal(res.band, whole.band[rows], equal_nan=True)
+        assert np.array_equal(res.detections.k_c, whole.detections.k_c)
+        assert np.array_equal(np.concatenate([k.rows for k in got]), rows)
+        for name in ("p_m", "e", "theta_I", "band"):
+            streamed = np.concatenate([getattr(k, name) for k in got])
+            assert np.array_equal(streamed, getattr(whole, name)[rows], equal_nan=True), name
