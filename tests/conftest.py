@@ -10,7 +10,8 @@ from numpy.typing import NDArray
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE_LOG = ROOT / "sample_logs" / "weighing-machine.csv"
-SHARED_DATA = ROOT.parent / "shared" / "data"
+SHARED_DATA = ROOT / "tests" / "data" / "shared"
+"""Real files written by others (tests/data/README.md: sources and licences), in the repository."""
 
 GROUPS = (slice(0, 1), slice(1, 4), slice(4, 7), slice(7, 10))  # rows of c, K, B, M in Theta_I
 UNIT_FLOORS = (1.0, 1.0, 1e-2, 1e-4)
@@ -40,6 +41,5 @@ def group_relative_error(
 
 @pytest.fixture(scope="session")
 def shared_data() -> Path:
-    if not SHARED_DATA.is_dir():
-        pytest.skip(f"{SHARED_DATA} is not here (it sits beside the project on developer and CI machines)")
+    assert SHARED_DATA.is_dir(), f"{SHARED_DATA} is missing: it is part of the repository"
     return SHARED_DATA

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT, SAMPLE_LOG
+from conftest import ROOT, SAMPLE_LOG, SHARED_DATA
 from mcap.writer import Writer
 from test_cli import run
 
@@ -170,9 +170,7 @@ def test_shared_ros2_bags_streams_found_by_type(shared_data: Path, bag: str) -> 
 
 
 def _shared_files() -> list[str]:
-    base = ROOT.parent / "shared" / "data"
-    if not base.is_dir():
-        return []
+    base = SHARED_DATA
     out = [str(p.relative_to(base)) for p in sorted((base / "bad-inputs").glob("*/*"))]
     out += [
         str(p.relative_to(base)) for p in sorted((base / "bags").glob("*")) if p.name != "mcap-conformance"

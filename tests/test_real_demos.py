@@ -1,4 +1,4 @@
-"""The real wiping demonstrations (../shared/data/real-demos): approach, contact, retreat.
+"""The real wiping demonstrations (tests/data/shared/real-demos): approach, contact, retreat.
 
 The contact is found here from the force alone, independently of the estimator: fz more than
 8 N below its value over the last 0.5 s (the tool lifted off), first to last such sample.

@@ -13,11 +13,30 @@ from impercept.estimate.estimator import ImpedanceEstimator
 from impercept.estimate.reference import estimate_reference
 from impercept.simulate.weighing_machine import simulate_weighing_machine
 
+PREFIX = 4700
+"""Samples the literal reference runs on: the weighing machine's first three changes (1.1 s,
+2.9 s, 4.5 s: free to frame, frame to spring, spring to free) and every case's detection of
+them, and the held rigid contact; the log goes on to repeat the first change."""
+
 
 @pytest.fixture(scope="module")
 def weighing() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     sim = simulate_weighing_machine(seed=0)
     return sim.time_s, sim.p_r_m, sim.f_N
+
+
+@pytest.fixture(scope="module")
+def references(weighing):  # type: ignore[no-untyped-def]
+    """The literal reference of each case on the prefix, computed once (it is slow), on demand."""
+    t, p, f = (x[:PREFIX] for x in weighing)
+    done: dict[str, object] = {}
+
+    def get(name: str):  # type: ignore[no-untyped-def]
+        if name not in done:
+            done[name] = estimate_reference(t, p, f, CASES[name])
+        return done[name]
+
+    return get
 
 
 CASES = {
@@ -30,11 +49,12 @@ CASES = {
 
 
 @pytest.mark.parametrize("name", list(CASES))
-def test_fast_and_reference_agree(weighing, name: str) -> None:  # type: ignore[no-untyped-def]
-    t, p, f = weighing
+def test_fast_and_reference_agree(weighing, references, name: str) -> None:  # type: ignore[no-untyped-def]
+    t, p, f = (x[:PREFIX] for x in weighing)
     params = CASES[name]
     fast = estimate(t, p, f, params)
-    ref = estimate_reference(t, p, f, params)
+    ref = references(name)
+    assert len(ref.detections) >= (1 if math.isinf(params.Kv) else 2)  # the agreement is about resets too
     np.testing.assert_array_equal(fast.detections.k_c, ref.detections.k_c)
     np.testing.assert_array_equal(fast.detections.kappa, ref.detections.kappa)
     np.testing.assert_array_equal(fast.kappa, ref.kappa)
@@ -70,11 +90,11 @@ def _exact_fit(res) -> np.ndarray:  # type: ignore[no-untyped-def]
     return res.valid[:, None] & (widest < 1e-3)
 
 
-def test_exact_fit_is_kv_in_both(weighing) -> None:  # type: ignore[no-untyped-def]
+def test_exact_fit_is_kv_in_both(weighing, references) -> None:  # type: ignore[no-untyped-def]
     """With S0 = 0 a held rigid contact is fitted exactly: K = Kv I and B = Bv I in both."""
-    t, p, f = weighing
-    params = Params(S0=0.0)
-    for res in (estimate(t, p, f, params), estimate_reference(t, p, f, params)):
+    t, p, f = (x[:PREFIX] for x in weighing)
+    params = CASES["paper (S0=0)"]
+    for res in (estimate(t, p, f, params), references("paper (S0=0)")):
         # Not within 50 samples of a (re)start: there 10 samples fit 10 parameters exactly too.
         k = np.arange(len(t))
         restart = np.concatenate(([0], res.detections.k_c))[np.searchsorted(res.detections.k_c, k, "right")]
