@@ -203,7 +203,7 @@ class _CsvInBackground:
     def __init__(self, path: Path, recording: Recording) -> None:
         self._path = path
         self._rec = recording
-        self._queue: queue.SimpleQueue[dict[str, Any] | None] = queue.SimpleQueue()
+        self._queue: queue.SimpleQueue[KeptRows | None] = queue.SimpleQueue()
         self._error: BaseException | None = None
         self._thread = threading.Thread(target=self._run, name="impercept-estimates-csv", daemon=True)
 
@@ -212,16 +212,17 @@ class _CsvInBackground:
         return self
 
     def put(self, kept: KeptRows) -> None:
-        rec, rows = self._rec, kept.rows
-        self._queue.put(chunk_columns(rec.time_s[rows], rec.p_r_m[rows], kept.p_m, rec.f_N[rows], kept.e,
-                                      kept.theta_I, kept.band))  # fmt: skip
+        self._queue.put(kept)  # final rows: the thread reads them while the estimation goes on
 
     def _run(self) -> None:
+        rec = self._rec
         try:
             out = EstimatesCsvWriter(self._path)
             try:
-                while (cols := self._queue.get()) is not None:
-                    out.write(cols)
+                while (kept := self._queue.get()) is not None:
+                    r = kept.rows
+                    out.write(chunk_columns(rec.time_s[r], rec.p_r_m[r], kept.p_m, rec.f_N[r], kept.e,
+                                            kept.theta_I, kept.band))  # fmt: skip
             finally:
                 out.close()
         except BaseException as exc:  # handed to the main thread by finish()

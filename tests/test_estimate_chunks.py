@@ -3,10 +3,14 @@ sees every kept row once, in order, as it is in the final result."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from impercept import Params, estimate
 from impercept.estimate.estimator import PROGRESS_CHUNK, KeptRows
+from impercept.pipeline import analyze_to_folder
+from impercept.report.files import write_estimates_csv
 from impercept.simulate.weighing_machine import simulate_weighing_machine
 
 
@@ -49,3 +53,19 @@ def test_chunked_every_and_sink_agree_bit_for_bit_with_one_pass() -> None:
         for name in ("p_m", "e", "theta_I", "band"):
             streamed = np.concatenate([getattr(k, name) for k in got])
             assert np.array_equal(streamed, getattr(whole, name)[rows], equal_nan=True), name
+
+
+def test_estimates_csv_streamed_by_analyze_is_the_one_written_at_once(tmp_path: Path) -> None:
+    """analyze writes estimates.csv chunk by chunk while it estimates: byte for byte the file
+    write_estimates_csv makes of the finished result (a log of several chunks, every 10)."""
+    t, p, f = _long_log()
+    log = tmp_path / "long.csv"
+    with log.open("w", encoding="utf-8") as fh:
+        fh.write("time_s,x_m,y_m,z_m,fx_N,fy_N,fz_N\n")
+        np.savetxt(fh, np.column_stack([t, p, f]), fmt="%.17g", delimiter=",")
+    every = {"output": {"every": 10}}
+    analysis, folder = analyze_to_folder(log, tmp_path / "out", config=every, figure=False)
+    write_estimates_csv(analysis.result, tmp_path / "at-once.csv")
+    streamed = (folder / "estimates.csv").read_bytes()
+    assert streamed == (tmp_path / "at-once.csv").read_bytes()
+    assert streamed.count(b"\n") == 1 + -(-t.shape[0] // 10)
