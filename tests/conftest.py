@@ -2,6 +2,14 @@
 
 from __future__ import annotations
 
+import os
+
+# One BLAS thread per process (before numpy loads OpenBLAS): the tests' linear algebra is small
+# (the literal reference's QR of a few hundred rows by 10, per sample), where OpenBLAS's threads
+# cost ten times the work on a busy two-core machine (1.4 s of CPU against 13 s per case).
+# The CLI subprocesses the tests start inherit it.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 from pathlib import Path
 
 import numpy as np
