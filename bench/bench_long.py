@@ -1,7 +1,7 @@
 """An hour at 1 kHz: ``impercept analyze`` end to end and ``read_log`` alone, per format, against a
 plain loop of the underlying library that only reads the same file.
 
-    python -m bench.bench_long [--minutes 60] [--formats csv,mcap,ros2] [--no-analyze]
+    python -m bench.bench_long [--minutes 60] [--formats csv,mcap,ros2] [--no-analyze] [--no-parquet]
 
 Builds once, cached in bench/.cache/ (git-ignored), a recording of consecutive simulated
 weighing-machine runs (7.2 s each, seeds 0, 1, ...) laid end to end in time: 3.6 M samples,
@@ -9,7 +9,9 @@ two streams (/ft_sensor/wrench geometry_msgs/WrenchStamped, /tip/point PointStam
 INTERFACE.md's CSV, as a ROS 2 (CDR) MCAP file with zstd chunks, and as a ROS 2 bag folder with
 sqlite3 storage. The CDR messages are serialised by numpy (the layout checked against rosbags'
 serialiser on the first messages). Each measurement runs in its own process; its wall time and
-peak memory (the child's max RSS, from os.wait4) are printed as one table.
+peak memory (the child's max RSS, from os.wait4) are printed as one table. For the CSV, the
+floor (Arrow's reader and one estimator pass with every output, in one process) is measured
+too, and analyze's time over it printed.
 """
 
 from __future__ import annotations
@@ -276,6 +278,7 @@ def main() -> None:
     ap.add_argument("--minutes", type=float, default=60.0)
     ap.add_argument("--formats", default="csv,mcap,ros2")
     ap.add_argument("--no-analyze", action="store_true", help="time the readers only")
+    ap.add_argument("--no-parquet", action="store_true", help="skip analyze --parquet")
     args = ap.parse_args()
     formats = tuple(args.formats.split(","))
     paths = build(args.minutes, formats)
@@ -311,9 +314,10 @@ def main() -> None:
             with tempfile.TemporaryDirectory() as tmp:
                 argv = [_impercept(), "analyze", str(path), "-o", tmp, *analyze_extra]
                 rows.append(("impercept analyze", *measure(argv)))
-            with tempfile.TemporaryDirectory() as tmp:  # and every sample as estimates.parquet
-                argv = [_impercept(), "analyze", str(path), "-o", tmp, *analyze_extra, "--parquet"]
-                rows.append(("analyze --parquet", *measure(argv)))
+            if not args.no_parquet:
+                with tempfile.TemporaryDirectory() as tmp:  # and every sample as estimates.parquet
+                    argv = [_impercept(), "analyze", str(path), "-o", tmp, *analyze_extra, "--parquet"]
+                    rows.append(("analyze --parquet", *measure(argv)))
         for what, wall, cpu, rss, rc, out in rows:
             rate = f"{messages / wall:,.0f}" if messages else ""
             ratio = f"{wall / wall_p:.2f}x" if what != plain_name else ""
