@@ -12,6 +12,8 @@ import dataclasses
 import io
 import json
 import math
+import os
+import signal
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -20,6 +22,7 @@ from impercept.batch.executor import JobStoppedError
 from impercept.errors import ImperceptError
 from impercept.params import Params
 from impercept.pipeline import Progress, analyze_to_folder
+from impercept.version import __version__
 
 __all__ = ["LogJob", "LogResult", "analyze_one", "is_up_to_date", "provenance", "read_segment_rows"]
 
@@ -96,8 +99,6 @@ def _stat(path: Path) -> dict[str, Any]:
 def provenance(job: LogJob) -> dict[str, Any]:
     """What produced a result folder, as report.json keeps it under "provenance": the input
     (absolute path, size, mtime_ns), the parameters, config and write options, the version."""
-    from impercept import __version__  # noqa: PLC0415 - impercept imports nothing of batch
-
     source = Path(job.path).resolve()
     doc: dict[str, Any] = {"input": str(source), **_stat(source)}
     kinematics = job.config.get("kinematics")
@@ -147,6 +148,22 @@ def _one_line(text: str) -> str:
     return " ".join(text.split())
 
 
+CRASH_ENV = "IMPERCEPT_TEST_CRASH"
+"""Test-only (tests/test_batch_crash.py): ``IMPERCEPT_TEST_CRASH="NAME:HOW"`` makes the process that
+starts analysing the log named NAME die at once, HOW = ``exit`` (os._exit(3)), ``segv`` (SIGSEGV)
+or ``kill`` (SIGKILL, as the out-of-memory killer does). Never set it otherwise."""
+
+
+def _test_crash(name: str) -> None:
+    """The hook of CRASH_ENV (test-only): a real crash of the worker process, no exception."""
+    want, _, how = os.environ.get(CRASH_ENV, "").partition(":")
+    if want != name:
+        return
+    if how == "exit":
+        os._exit(3)
+    os.kill(os.getpid(), signal.SIGSEGV if how == "segv" else signal.SIGKILL)
+
+
 def analyze_one(job: LogJob, progress: Progress | None = None) -> LogResult:
     """Analyse one log into OUTDIR/NAME/ (or find it up to date); never raises for a bad log:
     an ImperceptError becomes its message, anything else "internal error (...)"."""
@@ -161,6 +178,7 @@ def analyze_one(job: LogJob, progress: Progress | None = None) -> LogResult:
             return LogResult(name, source, status=SKIPPED, folder=str(folder), segments=rows)
         params = Params.from_mapping(job.params)
         existed = folder.exists()
+        _test_crash(job.name)
         analysis, folder = analyze_to_folder(
             job.path, Path(job.outdir), params, job.config, name=job.name, provenance=prov, progress=progress,
             **job.write,
