@@ -29,7 +29,7 @@ if TYPE_CHECKING:
 __all__ = ["DEFAULT_ELEMENTS", "FigureData", "draw_figure", "save_figure"]
 
 DEFAULT_ELEMENTS = ("K_xx", "K_yy", "K_zz")
-MAX_POINTS = 200_000
+MAX_POINTS = 100_000
 """Samples per curve an analysis hands to the figure at most (every n-th); a window denser than
 its pixel columns is drawn as a min/max envelope per column (report/envelope.py)."""
 ENVELOPE_FROM = 10
