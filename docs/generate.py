@@ -179,6 +179,14 @@ def _units_table() -> str:
         ("the environment's own stiffness k Kv / (Kv - k), soft directions", ("_k_env_N_per_m",)),
     ):
         family([c for c in columns if c.startswith("dir") and c.endswith(suffix)], what)
+    family([f"k_env_{ax}_N_per_m" for ax in ("xx", "yy", "zz")], "the environment's own stiffness per axis")
+    family([f"k_env_{ax}_band_N_per_m" for ax in ("xx", "yy", "zz")], "their bands")
+    family(["normal_x", "normal_y", "normal_z"], "unit vector of the contact normal")
+    family(["k_normal_N_per_m", "k_normal_band_N_per_m"], "stiffness along the normal and its band")
+    family(["normal_label"], "free, soft, rigid or unknown along the normal")
+    family(
+        ["k_env_normal_N_per_m", "k_env_normal_band_N_per_m"], "the environment's stiffness along the normal"
+    )
     family(
         list(SUMMARY_LEAD),
         "summary.csv: result folder, input path, ok / failed / skipped, the failure's reason",

@@ -30,7 +30,9 @@ def _expected_from_name(column: str) -> str | None:
         return None
     if column == "motion":
         return "half-lives"
-    if column in {"e", "n_samples"} or (column.startswith("dir") and column[-2:] in {"_x", "_y", "_z"}):
+    if column in {"e", "n_samples"} or (
+        column.startswith(("dir", "normal_")) and column[-2:] in {"_x", "_y", "_z"}
+    ):
         return "1"
     for suffix, unit in (("_N_per_m", "N/m"), ("_s", "s"), ("_m", "m"), ("_N", "N")):
         if column.endswith(suffix):
@@ -84,8 +86,14 @@ def test_parquet_fields_carry_the_same_units(batch_out: Path) -> None:
         )
 
 
+def test_a_newer_column_named_by_the_convention_gets_its_unit() -> None:
+    assert unit_of("k_env_zz_band_N_per_m") == unit_of("k_something_N_per_m") == "N/m"
+    assert unit_of("t_contact_s") == "s" and unit_of("depth_m") == "m" and unit_of("f_mean_N") == "N"
+    assert unit_of("normal_y") == "1" and unit_of("normal_label") is None and unit_of("phase_label") is None
+
+
 def test_unknown_column_has_no_unit() -> None:
-    for bad in ("K_xw", "Q_xx", "c_xy", "K_x", "fw_N", "dir4_x"):
+    for bad in ("K_xw", "Q_xx", "c_xy", "K_x", "dir4_x", "speed"):
         with pytest.raises(KeyError):
             unit_of(bad)
 

@@ -14,7 +14,8 @@ from numpy.typing import NDArray
 from impercept.estimate.model import ELEMENT_NAMES, element_index
 from impercept.estimate.result import EstimationResult
 from impercept.read.levels import data_levels
-from impercept.report.units import PARAMETER_UNITS, SUMMARY_LEAD, column_units
+from impercept.report.units import PARAMETER_UNITS, SUMMARY_LEAD
+from impercept.report.units import report_units as _units_of
 from impercept.segment.refine import Refinement
 from impercept.segment.table import Segment
 
@@ -271,7 +272,7 @@ def report_json(
 def report_units() -> dict[str, str | None]:
     """report.json's ``units``: every column of estimates.csv, segments.csv and summary.csv
     (report/units.py; "1" dimensionless, null for text)."""
-    return column_units(dict.fromkeys([*ESTIMATE_COLUMNS, *segment_columns(), *SUMMARY_LEAD]))
+    return _units_of(dict.fromkeys([*ESTIMATE_COLUMNS, *segment_columns(), *SUMMARY_LEAD]))
 
 
 def json_safe(obj: Any) -> Any:

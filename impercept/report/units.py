@@ -21,6 +21,7 @@ __all__ = [
     "TEXT",
     "column_units",
     "element_unit",
+    "report_units",
     "unit_of",
 ]
 
@@ -75,6 +76,12 @@ _FIXED: Mapping[str, str | None] = {
             ("k_env_N_per_m", "N/m"),
         )
     },
+    # the environment's stiffness per axis and along the contact normal (segment table)
+    **{f"k_env_{ax}_{w}N_per_m": "N/m" for ax in ("xx", "yy", "zz", "normal") for w in ("", "band_")},
+    **{f"normal_{a}": "1" for a in "xyz"},
+    "k_normal_N_per_m": "N/m",
+    "k_normal_band_N_per_m": "N/m",
+    "normal_label": TEXT,
     # summary.csv's leading columns (then those of segments.csv)
     "log": TEXT,
     "source": TEXT,
@@ -86,6 +93,16 @@ SUMMARY_LEAD = ("log", "source", "status", "error")
 """summary.csv's first columns, before those of segments.csv (impercept.batch.summary)."""
 
 _AXES = ("x", "y", "z")
+_SUFFIXES = (
+    ("_N_per_m", "N/m"),
+    ("_N_s_per_m", "N s/m"),
+    ("_kg", "kg"),
+    ("_s", "s"),
+    ("_m", "m"),
+    ("_N", "N"),
+    ("_label", TEXT),
+)
+"""Units spelled in a column's name, for columns this table does not list yet."""
 
 
 def element_unit(name: str) -> str:
@@ -108,7 +125,26 @@ def unit_of(column: str) -> str | None:
     name = column.removesuffix("_band")
     for prefix in ("end_", "best_"):
         name = name.removeprefix(prefix)
-    return element_unit(name)
+    try:
+        return element_unit(name)
+    except KeyError:
+        pass
+    for suffix, unit in _SUFFIXES:  # a newer column named by the convention (INTERFACE.md)
+        if column.endswith(suffix):
+            return unit
+    raise KeyError(column)
+
+
+def report_units(columns: Iterable[str]) -> dict[str, str | None]:
+    """``{column: unit}`` for report.json: like column_units, but a column without a unit gets
+    "unknown" instead of stopping the analysis (tests/test_units.py holds every column to a unit)."""
+    out: dict[str, str | None] = {}
+    for c in columns:
+        try:
+            out[c] = unit_of(c)
+        except KeyError:
+            out[c] = "unknown"
+    return out
 
 
 def column_units(columns: Iterable[str]) -> dict[str, str | None]:
