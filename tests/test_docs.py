@@ -117,9 +117,10 @@ def test_ci_runs_the_readme_commands() -> None:
 
 
 def test_the_printed_benchmark_command_works() -> None:
-    """docs/segmentation.md prints ``.venv/bin/python -m bench.bench_segmentation``, run from the
+    """docs/sample-logs.md prints ``.venv/bin/python -m bench.bench_segmentation``, run from the
     repository's root; its option parsing needs neither the suite nor ruptures."""
-    assert "python -m bench.bench_segmentation" in (ROOT / "docs" / "segmentation.md").read_text()
+    for page in ("sample-logs.md", "performance.md"):
+        assert "python -m bench.bench_segmentation" in (ROOT / "docs" / page).read_text()
     out = subprocess.run(
         [sys.executable, "-m", "bench.bench_segmentation", "--help"], cwd=ROOT, capture_output=True,
         text=True, check=False, env={**os.environ, "PYTHONPATH": str(ROOT)},
