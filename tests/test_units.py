@@ -107,14 +107,13 @@ def test_derived_parameters_stand_apart_from_the_given(tmp_path: Path) -> None:
     assert report["parameters"]["TH"] == 0.3 and report["parameters"]["TH_samples"] == 50.0
     assert report["derived"]["TH"] == 50 * report["sample_period_s"] == pytest.approx(50 / 74, rel=1e-6)
     assert "TH raised" in report["derived"]["reason"] and "derived" not in report["input"]
-    scalars = {
-        k for k, v in report["parameters"].items() if not isinstance(v, dict)
-    }  # a table: its own units
+    # the estimator's own parameters; a table of its own (refinement.NAME) documents its units apart
+    scalars = {k for k, v in report["parameters"].items() if "." not in k and not isinstance(v, dict)}
     assert set(report["parameter_units"]) == scalars == set(PARAMETER_UNITS)
     assert report["parameter_units"]["Kv"] == "N/m" and report["parameter_units"]["TH"] == "s"
 
 
 def test_nothing_derived_at_1khz(batch_out: Path) -> None:
     report = json.loads((batch_out / "a" / "report.json").read_text())
-    given = {k: v for k, v in Params().as_dict().items() if not isinstance(v, dict)}
+    given = {k: v for k, v in Params().as_dict().items() if "." not in k and not isinstance(v, dict)}
     assert report["derived"] == {} and {k: report["parameters"][k] for k in given} == given

@@ -87,6 +87,7 @@ _FIXED: Mapping[str, str | None] = {
     "source": TEXT,
     "status": TEXT,
     "error": TEXT,
+    "warnings": TEXT,
 }
 
 SUMMARY_LEAD = ("log", "source", "status", "error")
