@@ -30,7 +30,9 @@ def _expected_from_name(column: str) -> str | None:
         return None
     if column == "motion":
         return "half-lives"
-    if column in {"e", "n_samples"} or (column.startswith("dir") and column[-2:] in {"_x", "_y", "_z"}):
+    if column in {"e", "n_samples"} or (
+        column.startswith(("dir", "normal_")) and column[-2:] in {"_x", "_y", "_z"}
+    ):
         return "1"
     for suffix, unit in (("_N_per_m", "N/m"), ("_s", "s"), ("_m", "m"), ("_N", "N")):
         if column.endswith(suffix):
@@ -84,8 +86,14 @@ def test_parquet_fields_carry_the_same_units(batch_out: Path) -> None:
         )
 
 
+def test_a_newer_column_named_by_the_convention_gets_its_unit() -> None:
+    assert unit_of("k_env_zz_band_N_per_m") == unit_of("k_something_N_per_m") == "N/m"
+    assert unit_of("t_contact_s") == "s" and unit_of("depth_m") == "m" and unit_of("f_mean_N") == "N"
+    assert unit_of("normal_y") == "1" and unit_of("normal_label") is None and unit_of("phase_label") is None
+
+
 def test_unknown_column_has_no_unit() -> None:
-    for bad in ("K_xw", "Q_xx", "c_xy", "K_x", "fw_N", "dir4_x"):
+    for bad in ("K_xw", "Q_xx", "c_xy", "K_x", "dir4_x", "speed"):
         with pytest.raises(KeyError):
             unit_of(bad)
 
@@ -99,10 +107,13 @@ def test_derived_parameters_stand_apart_from_the_given(tmp_path: Path) -> None:
     assert report["parameters"]["TH"] == 0.3 and report["parameters"]["TH_samples"] == 50.0
     assert report["derived"]["TH"] == 50 * report["sample_period_s"] == pytest.approx(50 / 74, rel=1e-6)
     assert "TH raised" in report["derived"]["reason"] and "derived" not in report["input"]
-    assert set(report["parameter_units"]) == set(report["parameters"]) == set(PARAMETER_UNITS)
+    # the estimator's own parameters; a table of its own (refinement.NAME) documents its units apart
+    scalars = {k for k, v in report["parameters"].items() if "." not in k and not isinstance(v, dict)}
+    assert set(report["parameter_units"]) == scalars == set(PARAMETER_UNITS)
     assert report["parameter_units"]["Kv"] == "N/m" and report["parameter_units"]["TH"] == "s"
 
 
 def test_nothing_derived_at_1khz(batch_out: Path) -> None:
     report = json.loads((batch_out / "a" / "report.json").read_text())
-    assert report["derived"] == {} and report["parameters"] == Params().as_dict()
+    given = {k: v for k, v in Params().as_dict().items() if "." not in k and not isinstance(v, dict)}
+    assert report["derived"] == {} and {k: report["parameters"][k] for k in given} == given
