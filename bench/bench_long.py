@@ -82,7 +82,7 @@ def _check_layout(
     blobs: NDArray[np.uint8], ns: NDArray[np.int64], vec: NDArray[np.float64], wrench: bool
 ) -> None:
     """The numpy serialisation equals rosbags' on the first messages."""
-    from impercept.read.rosbag_log import typestore  # noqa: PLC0415
+    from impercept.read.ros.types import typestore  # noqa: PLC0415
 
     store = typestore()
     ty = store.types
@@ -152,7 +152,7 @@ def _write_mcap(
 ) -> None:
     from mcap.writer import CompressionType, Writer  # noqa: PLC0415
 
-    from impercept.read.rosbag_log import typestore  # noqa: PLC0415
+    from impercept.read.ros.types import typestore  # noqa: PLC0415
 
     store = typestore()
     tmp = path.with_name(path.name + ".partial")
@@ -177,7 +177,7 @@ def _write_ros2(
     from rosbags.rosbag2 import StoragePlugin  # noqa: PLC0415
     from rosbags.rosbag2 import Writer as Writer2  # noqa: PLC0415
 
-    from impercept.read.rosbag_log import typestore  # noqa: PLC0415
+    from impercept.read.ros.types import typestore  # noqa: PLC0415
 
     store = typestore()
     tmp = folder.with_name(folder.name + "-partial")

@@ -143,7 +143,7 @@ def test_joint_state_bag_by_joint_name(tmp_path: Path) -> None:
     from rosbags.rosbag2 import Writer  # noqa: PLC0415
 
     from impercept.read import read_log  # noqa: PLC0415
-    from impercept.read.rosbag_log import typestore  # noqa: PLC0415
+    from impercept.read.ros.types import typestore  # noqa: PLC0415
 
     store = typestore()
     prof = load_profile()

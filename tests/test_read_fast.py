@@ -16,7 +16,11 @@ from mcap.writer import CompressionType, Writer
 
 from impercept.errors import InputError
 from impercept.read import Streams, read_log
-from impercept.read.cdr_fast import (
+from impercept.read.formats.csv_log import CsvLayout, _parse_numbers, _parse_plain
+from impercept.read.formats.rosbag2 import Rosbag2Reader as RosbagReader
+from impercept.read.formats.rosbag2 import read_fast
+from impercept.read.mcap_scan import iter_batches
+from impercept.read.ros.cdr_fast import (
     KIND_COUNTS,
     KIND_JOINTS,
     KIND_VECTOR,
@@ -25,10 +29,8 @@ from impercept.read.cdr_fast import (
     fast_kind,
     join_blobs,
 )
-from impercept.read.csv_log import CsvLayout, _parse_numbers, _parse_plain
-from impercept.read.mcap_scan import iter_batches
-from impercept.read.ros_json import VALUE_PATHS, json_schema, ros_type
-from impercept.read.rosbag_log import RosbagReader, attr_path, message_stamp_ns, read_fast, typestore
+from impercept.read.ros.types import VALUE_PATHS, attr_path, message_stamp_ns, ros_type, typestore
+from impercept.read.ros_json import json_schema
 
 SAMPLES = ROOT / "sample_logs"
 
@@ -420,7 +422,7 @@ def test_csv_in_many_blocks_with_more_lines_than_guessed(
 ) -> None:
     """Small blocks on two threads, and lines that get shorter after the first 64 KiB (the row
     count guessed from them is too small): the same numbers as the line-by-line reading."""
-    from impercept.read import csv_log  # noqa: PLC0415
+    from impercept.read.formats import csv_log  # noqa: PLC0415
 
     monkeypatch.setattr(csv_log, "_BLOCK", 4096)
     lines = SAMPLE_LOG.read_text().splitlines()

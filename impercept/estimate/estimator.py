@@ -14,14 +14,12 @@ from impercept.estimate.kernel import IPAR, IST, NA, NR
 from impercept.estimate.model import basis_scale, offset_band_weights
 from impercept.estimate.result import Detections, EstimationResult
 from impercept.params import Params
+from impercept.records import UNIFORM_RTOL
 
 __all__ = ["ImpedanceEstimator", "check_uniform_time", "estimate"]
 
 PROGRESS_CHUNK = 1 << 17
 """Samples per update when progress is reported (about 0.1 s of work)."""
-
-UNIFORM_RTOL = 1e-3
-"""Sample intervals within 0.1% of their mean are a uniform clock whose stamps were rounded."""
 
 
 class ChunkOutput:

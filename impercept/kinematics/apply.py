@@ -8,7 +8,7 @@ import numpy as np
 
 from impercept.kinematics.chain import forward
 from impercept.kinematics.profile import KinematicProfile
-from impercept.read.records import Streams
+from impercept.records import Streams
 
 __all__ = ["to_base_frame"]
 

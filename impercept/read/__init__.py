@@ -1,4 +1,7 @@
-"""Read: logs of any supported format -> uniform samples in the base frame (Recording)."""
+"""Read: logs of any supported format -> uniform samples in the base frame (Recording).
+
+One reader per format in impercept/read/formats/ (found by impercept.read.registry), helpers the
+readers share beside them (ros/ for ROS logs, mcap_container and mcap_scan for MCAP files)."""
 
 from __future__ import annotations
 
@@ -8,18 +11,18 @@ from typing import Any
 
 from impercept.kinematics.apply import to_base_frame
 from impercept.kinematics.profile import load_profile
-from impercept.read import csv_log as _csv_log  # noqa: F401 - registers the reader
-from impercept.read import mcap_log as _mcap_log  # noqa: F401 - registers the reader
-from impercept.read import rosbag_log as _rosbag_log  # noqa: F401 - registers the reader
-from impercept.read.base import LogReader, find_reader, register_reader, registered_readers
-from impercept.read.records import Recording, Streams
+from impercept.read.base import LogReader, StreamInfo
+from impercept.read.registry import check_config, find_reader, register_reader, registered_readers
 from impercept.read.resample import resample_uniform
 from impercept.read.sanity import check_force_alive
+from impercept.records import Recording, Streams
 
 __all__ = [
     "LogReader",
     "Recording",
+    "StreamInfo",
     "Streams",
+    "check_config",
     "find_reader",
     "read_log",
     "register_reader",
@@ -31,10 +34,13 @@ __all__ = [
 def read_log(path: Path | str, config: Mapping[str, Any] | None = None) -> Recording:
     """Read any supported log, turn joint positions into the base frame, resample uniformly.
 
-    ``config["kinematics"]``: a kinematic profile file (default: the Mini-Robot's).
+    ``config``: the config file's tables; every reader's table is validated (``[csv]``,
+    ``[mcap]``, ``[ros]``), whatever the log. ``config["kinematics"]``: a kinematic profile
+    file (default: the Mini-Robot's).
     """
     p = Path(path)
     cfg = config or {}
+    check_config(cfg)
     streams = find_reader(p).read(p, cfg)
     if streams.q is not None:
         kin = cfg.get("kinematics")

@@ -1,55 +1,61 @@
-"""The reader plug-in interface: a new log format is one new module that registers a reader."""
+"""The reader plug-in interface: a new log format is one new module in impercept/read/formats/
+(see its __init__), found there by the registry."""
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, Protocol
 
-from impercept.errors import InputError
-from impercept.read.records import Streams
+from impercept.records import Streams
 
-__all__ = ["LogReader", "find_reader", "register_reader", "registered_readers"]
+__all__ = ["LogReader", "StreamInfo"]
+
+
+@dataclasses.dataclass(frozen=True)
+class StreamInfo:
+    """One stream (topic or CSV table) of a log, as ``impercept inspect`` lists it."""
+
+    name: str
+    type: str
+    encoding: str
+    count: int
+    t_first_s: float | None
+    t_last_s: float | None
+
+    @property
+    def rate_hz(self) -> float | None:
+        if (
+            self.count < 2
+            or self.t_first_s is None
+            or self.t_last_s is None
+            or self.t_last_s <= self.t_first_s
+        ):
+            return None
+        return (self.count - 1) / (self.t_last_s - self.t_first_s)
 
 
 class LogReader(Protocol):
     """Reads one kind of log into Streams (base frame, SI units, ALGORITHM.md's force sign)."""
 
     name: str
+    """Short name, shown by ``impercept inspect`` and in messages listing the readers."""
 
     def can_read(self, path: Path) -> bool:
-        """Whether ``path`` looks like this reader's format (by name or first bytes)."""
+        """Whether ``path`` is this reader's format (by name, first bytes or channel encodings);
+        the readers' answers never overlap."""
+        ...
+
+    def check_config(self, config: Mapping[str, Any]) -> None:
+        """Validate the config tables this reader uses (ParameterError: one line, the bad key or
+        value and what is accepted), whatever log is read."""
         ...
 
     def read(self, path: Path, config: Mapping[str, Any]) -> Streams:
         """The streams of the log; InputError naming file, column/topic and row on bad data."""
         ...
 
-
-_READERS: list[LogReader] = []
-
-
-def register_reader(reader: LogReader) -> LogReader:
-    """Add a reader; the first registered that can read a path is used."""
-    _READERS.append(reader)
-    return reader
-
-
-def registered_readers() -> tuple[LogReader, ...]:
-    return tuple(_READERS)
-
-
-def find_reader(path: Path) -> LogReader:
-    """The reader for ``path``, or InputError listing what is understood."""
-    if not path.exists():
-        raise InputError(f"{path}: no such file or folder")
-    for reader in _READERS:
-        if reader.can_read(path):
-            return reader
-    names = ", ".join(r.name for r in _READERS)
-    if path.is_dir():
-        raise InputError(
-            f"{path}: a folder without metadata.yaml; a ROS 2 bag folder has one (readers: {names}); "
-            "to analyse every log in a folder, name the files"
-        )
-    raise InputError(f"{path}: not a log format impercept reads (readers: {names})")
+    def streams(self, path: Path) -> tuple[StreamInfo, ...]:
+        """What the log holds, stream by stream (for ``impercept inspect``)."""
+        ...

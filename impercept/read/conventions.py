@@ -2,23 +2,21 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
 
 from impercept.errors import InputError
 
 __all__ = ["force_frame"]
 
 
-def force_frame(cfg: Mapping[str, Any], *, joints: bool, path: Path) -> str:
-    """``force_frame = "sensor"`` (the default with joint positions: the kinematics rotates the
-    force into the base frame) or ``"base"`` (the force already is in the base frame)."""
-    frame = str(cfg.get("force_frame", "sensor" if joints else "base"))
-    if frame not in {"sensor", "base"}:
-        raise InputError(f'{path}: config force_frame = {frame!r}: use "sensor" or "base"')
+def force_frame(value: str | None, *, joints: bool, path: Path, table: str) -> str:
+    """The force's frame for a log: ``value`` (a validated ``force_frame``: "sensor", "base" or
+    None for the default) where it fits: "sensor" (the default with joint positions: the
+    kinematics rotates the force into the base frame) or "base" (the force already is)."""
+    frame = value or ("sensor" if joints else "base")
     if frame == "sensor" and not joints:
         raise InputError(
-            f'{path}: config force_frame = "sensor" needs joint positions, to know how the sensor is turned'
+            f'{path}: config [{table}] force_frame = "sensor" needs joint positions, to know how the '
+            "sensor is turned"
         )
     return frame

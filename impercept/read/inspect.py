@@ -3,38 +3,16 @@
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from impercept.errors import ImperceptError, InputError
-from impercept.read.base import find_reader
-from impercept.read.mcap_scan import ChannelScan
+from impercept.read import read_log
+from impercept.read.base import StreamInfo
+from impercept.read.registry import find_reader
 
 __all__ = ["Inspection", "StreamInfo", "inspect_log"]
-
-
-@dataclasses.dataclass(frozen=True)
-class StreamInfo:
-    """One stream (topic or CSV table) of a log."""
-
-    name: str
-    type: str
-    encoding: str
-    count: int
-    t_first_s: float | None
-    t_last_s: float | None
-
-    @property
-    def rate_hz(self) -> float | None:
-        if (
-            self.count < 2
-            or self.t_first_s is None
-            or self.t_last_s is None
-            or self.t_last_s <= self.t_first_s
-        ):
-            return None
-        return (self.count - 1) / (self.t_last_s - self.t_first_s)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,71 +42,11 @@ class Inspection:
         return out
 
 
-def _streams(path: Path, reader: str) -> tuple[StreamInfo, ...]:
-    if reader == "csv":
-        lines = path.read_text(encoding="utf-8-sig", errors="replace").splitlines()
-        return (StreamInfo("(table)", lines[0] if lines else "", "csv", max(0, len(lines) - 1), None, None),)
-    if reader == "mcap":
-        from impercept.read.mcap_scan import scan  # noqa: PLC0415
-
-        result = scan(path, lambda _channel: None)
-        if result.damage is not None and result.messages == 0:
-            raise InputError(f"{path}: {result.damage.why}")
-        return tuple(
-            StreamInfo(
-                c.topic,
-                c.ros or "(no schema)",
-                c.encoding,
-                c.count,
-                c.first_ns / 1e9 if c.first_ns is not None else None,
-                c.last_ns / 1e9 if c.last_ns is not None else None,
-            )
-            for c in sorted(_last_per_topic(result.channels.values()), key=lambda c: c.topic)
-        )
-    from rosbags.highlevel import AnyReader  # noqa: PLC0415
-    from rosbags.typesys import Stores, get_typestore  # noqa: PLC0415
-
-    with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as r:
-        stamps: dict[str, list[int]] = {c.topic: [] for c in r.connections}
-        for con, ns, _raw in r.messages():
-            stamps[con.topic].append(ns)
-        enc = "ros1" if path.suffix == ".bag" else "cdr"
-        return tuple(
-            StreamInfo(
-                c.topic,
-                c.msgtype.replace("/msg/", "/"),
-                enc,
-                len(stamps[c.topic]),
-                min(stamps[c.topic]) / 1e9 if stamps[c.topic] else None,
-                max(stamps[c.topic]) / 1e9 if stamps[c.topic] else None,
-            )
-            for c in sorted(r.connections, key=lambda c: c.topic)
-        )
-
-
-def _last_per_topic(channels: Iterable[ChannelScan]) -> list[ChannelScan]:
-    """One entry per topic (several channels on one topic: their counts and spans together)."""
-    out: dict[str, ChannelScan] = {}
-    for c in channels:
-        seen = out.get(c.topic)
-        if seen is None:
-            out[c.topic] = dataclasses.replace(c)
-            continue
-        seen.ros, seen.encoding, seen.count = c.ros, c.encoding, seen.count + c.count
-        spans = [x for x in (seen.first_ns, c.first_ns) if x is not None]
-        seen.first_ns = min(spans) if spans else None
-        ends = [x for x in (seen.last_ns, c.last_ns) if x is not None]
-        seen.last_ns = max(ends) if ends else None
-    return list(out.values())
-
-
 def inspect_log(path: Path, config: Mapping[str, Any] | None = None) -> Inspection:
     """Streams of ``path`` and what analyze would make of them."""
-    from impercept.read import read_log  # noqa: PLC0415 - read_log lives in the package root
-
     reader = find_reader(path)
     try:
-        streams = _streams(path, reader.name)
+        streams = reader.streams(path)
     except Exception as exc:
         raise InputError(f"{path}: cannot list its streams: {exc}") from None
     try:

@@ -366,10 +366,9 @@ def scan(
 ) -> McapScan:
     """One pass over ``path``: every channel's count and log-time span, and the messages of the
     channels ``decoder_for`` gives a decoder for (asked once per channel, on its first batch),
-    decoded batch by batch. The channel's ``ros`` type is the schema name without '/msg/'.
+    decoded batch by batch. The channel's ``ros`` type is the schema name without '/msg/' (as
+    ROS 1 names types).
     ``expected``: channel id -> message count (a summary's statistics), to size the arrays."""
-    from impercept.read.ros_json import ros_type  # noqa: PLC0415 - keeps this module format-neutral
-
     found: dict[int, ChannelScan] = {}
     decoders: dict[int, Decoder | None] = {}
     total = 0
@@ -380,7 +379,7 @@ def scan(
                 if cid not in found:
                     schema = batch.schemas.get(ch.schema_id)
                     found[cid] = ChannelScan(
-                        ch.topic, ros_type(schema.name) if schema else "", ch.message_encoding
+                        ch.topic, schema.name.replace("/msg/", "/") if schema else "", ch.message_encoding
                     )
             if batch.channel.shape[0] == 0:
                 continue

@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from impercept.errors import InputError
-from impercept.estimate.estimator import UNIFORM_RTOL
-from impercept.read.records import Recording, Streams
+from impercept.records import UNIFORM_RTOL, Recording, Streams
 
 __all__ = ["MAX_GAP_PERIODS", "MIN_SAMPLES", "resample_uniform"]
 

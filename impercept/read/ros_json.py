@@ -1,18 +1,11 @@
-"""ROS message types as JSON (the layout Foxglove and rosbridge use), shared by the readers."""
+"""ROS messages as JSON (the layout Foxglove and rosbridge use): reading a vector and a header
+stamp out of one, and the JSON schemas of the types impercept writes."""
 
 from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["FORCE_TYPES", "POSITION_TYPES", "field_path", "json_schema", "ros_type", "stamp_ns", "vector"]
-
-FORCE_TYPES = ("geometry_msgs/WrenchStamped",)
-POSITION_TYPES = ("geometry_msgs/PoseStamped", "geometry_msgs/PointStamped")
-
-
-def ros_type(schema_name: str) -> str:
-    """'geometry_msgs/msg/WrenchStamped' (ROS 2) and 'geometry_msgs/WrenchStamped' alike."""
-    return schema_name.replace("/msg/", "/")
+__all__ = ["json_schema", "stamp_ns", "vector"]
 
 
 def vector(msg: Any, path: tuple[str, ...]) -> tuple[float, float, float]:
@@ -33,22 +26,6 @@ def stamp_ns(msg: Any) -> int | None:
         return None
     ns = sec * 1_000_000_000 + nsec
     return ns or None
-
-
-VALUE_PATHS = {
-    "geometry_msgs/WrenchStamped": ("wrench", "force"),
-    "geometry_msgs/PointStamped": ("point",),
-    "geometry_msgs/PoseStamped": ("pose", "position"),
-}
-
-
-def field_path(kind: str, cfg: Any, role: str) -> tuple[str, ...]:
-    """Where the (x, y, z) of a message is: ``[mcap]``/``[ros]`` ``{role}_field = "a.b"`` if set
-    (role: force or position), else the type's usual field (wrench.force, point, pose.position)."""
-    custom = cfg.get(f"{role}_field") if hasattr(cfg, "get") else None
-    if custom:
-        return tuple(str(custom).split("."))
-    return VALUE_PATHS.get(kind, ())
 
 
 _VEC3 = {

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from impercept.errors import InputError
-from impercept.read.records import Recording
+from impercept.records import Recording
 
 __all__ = ["FLAT_WARN_S", "STUCK_MIN_S", "STUCK_WARN_SHARE", "check_force_alive"]
 

@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 from impercept.read.ros_json import json_schema
 from impercept.report.atomic import atomic_write_text
+from impercept.simulate.rosbag_out import write_ros1_bag, write_ros2_bag
 
 __all__ = ["Change", "SimulatedLog", "truth_path"]
 
@@ -71,8 +72,6 @@ class SimulatedLog:
         """As ``fmt`` (csv, csv-encoders, mcap, ros1, ros1-encoders, ros2, ros2-mcap), by default
         from the suffix (.csv, .mcap, .bag; none: a ROS 2 bag folder); the truth goes beside it.
         Returns its path."""
-        from impercept.simulate.rosbag_out import write_ros1_bag, write_ros2_bag  # noqa: PLC0415
-
         fmt = fmt or {".csv": "csv", ".mcap": "mcap", ".bag": "ros1", "": "ros2"}.get(
             path.suffix.lower(), "csv"
         )

@@ -10,23 +10,42 @@ from __future__ import annotations
 import dataclasses
 import shutil
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
+from numpy.typing import NDArray
 from rosbags.rosbag1 import Writer as Writer1
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Writer2
 
-from impercept.read.rosbag_log import typestore
-from impercept.simulate.log import SimulatedLog
+from impercept.read.ros.types import typestore
 
-__all__ = ["write_ros1_bag", "write_ros2_bag"]
+__all__ = ["Samples", "write_ros1_bag", "write_ros2_bag"]
+
+
+class Samples(Protocol):
+    """What is written: a simulated log (impercept.simulate.log.SimulatedLog) or its like."""
+
+    @property
+    def time_s(self) -> NDArray[np.float64]: ...
+    @property
+    def p_r_m(self) -> NDArray[np.float64]: ...
+    @property
+    def f_N(self) -> NDArray[np.float64]: ...  # noqa: N802 - the log's own name
+    def encoder_view(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+
+
+@dataclasses.dataclass(frozen=True)
+class _Tip:
+    time_s: NDArray[np.float64]
+    p_r_m: NDArray[np.float64]
+    f_N: NDArray[np.float64]
 
 POINT, WRENCH = "geometry_msgs/msg/PointStamped", "geometry_msgs/msg/WrenchStamped"
 ENCODERS = "impercept_msgs/msg/EncoderCounts"
 
 
-def _messages(log: SimulatedLog, store: Any):  # type: ignore[no-untyped-def]
+def _messages(log: Samples | _Tip, store: Any):  # type: ignore[no-untyped-def]
     t = store.types
     header_t, time_t, vec_t, point_t = (
         t["std_msgs/msg/Header"],
@@ -48,7 +67,7 @@ def _messages(log: SimulatedLog, store: Any):  # type: ignore[no-untyped-def]
         yield ns, point, wrench
 
 
-def write_ros2_bag(log: SimulatedLog, folder: Path, *, storage: str = "sqlite3") -> None:
+def write_ros2_bag(log: Samples, folder: Path, *, storage: str = "sqlite3") -> None:
     """A ROS 2 bag folder (metadata.yaml and one sqlite3 or mcap file)."""
     store = typestore()
     tmp = folder.with_name(f".{folder.name}.partial")
@@ -71,7 +90,7 @@ def write_ros2_bag(log: SimulatedLog, folder: Path, *, storage: str = "sqlite3")
     tmp.rename(folder)
 
 
-def write_ros1_bag(log: SimulatedLog, path: Path, *, encoders: bool = False) -> None:
+def write_ros1_bag(log: Samples, path: Path, *, encoders: bool = False) -> None:
     """A ROS 1 bag with the message definitions embedded. ``encoders``: as the Mini-Robot records
     it, /joint_encoders (impercept_msgs/EncoderCounts) and the wrench in the sensor frame."""
     store = typestore()
@@ -82,7 +101,7 @@ def write_ros1_bag(log: SimulatedLog, path: Path, *, encoders: bool = False) -> 
         if encoders:
             c_enc = w.add_connection("/joint_encoders", ENCODERS, typestore=store)
             counts, f_sensor = log.encoder_view()
-            view = dataclasses.replace(log, f_N=f_sensor)
+            view = _Tip(log.time_s, log.p_r_m, f_sensor)
             enc_t, header_t, time_t = (
                 store.types[ENCODERS],
                 store.types["std_msgs/msg/Header"],

@@ -14,12 +14,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from impercept.errors import InputError, ParameterError
-from impercept.read.base import register_reader
+from impercept.read.base import StreamInfo
 from impercept.read.conventions import force_frame
-from impercept.read.records import Streams
 from impercept.read.text_numbers import parse_into
+from impercept.records import Streams
 
-__all__ = ["CsvReader"]
+__all__ = ["READER", "CsvLayout", "CsvReader"]
 
 TIME_NAMES = ("time_s", "t")
 POSITION_NAMES = ("x_m", "y_m", "z_m")
@@ -35,6 +35,13 @@ class CsvReader:
     def can_read(self, path: Path) -> bool:
         return path.is_file() and path.suffix.lower() in {".csv", ".txt", ".tsv"}
 
+    def check_config(self, config: Mapping[str, Any]) -> None:
+        CsvLayout.from_config(config.get("csv", {}))
+
+    def streams(self, path: Path) -> tuple[StreamInfo, ...]:
+        lines = path.read_text(encoding="utf-8-sig", errors="replace").splitlines()
+        return (StreamInfo("(table)", lines[0] if lines else "", "csv", max(0, len(lines) - 1), None, None),)
+
     def read(self, path: Path, config: Mapping[str, Any]) -> Streams:
         layout = CsvLayout.from_config(config.get("csv", {}))
         quick = _plain_header(path, layout)
@@ -48,7 +55,7 @@ class CsvReader:
             header, cols, q_unit, parsed = self._read_lines(path, layout)
         data, line_no = parsed
         return self._streams(
-            path, config, layout, header, cols, q_unit, layout.to_si(data, q_unit, copy=False), line_no
+            path, layout, header, cols, q_unit, layout.to_si(data, q_unit, copy=False), line_no
         )
 
     def _read_lines(
@@ -73,7 +80,6 @@ class CsvReader:
     def _streams(
         self,
         path: Path,
-        config: Mapping[str, Any],
         layout: CsvLayout,
         header: Sequence[str],
         cols: Sequence[int],
@@ -101,7 +107,7 @@ class CsvReader:
             details={"reader": self.name, "columns": [header[c] for c in cols], **layout.describe()},
             q=joints,
             q_unit=q_unit,
-            force_frame=force_frame(config.get("csv", {}), joints=bool(q_unit), path=path),
+            force_frame=force_frame(layout.force_frame, joints=bool(q_unit), path=path, table="csv"),
         )
 
     @staticmethod
@@ -310,6 +316,8 @@ class CsvLayout:
     position = "mm"
     [csv.scale]              # a factor per column after the units, e.g. a sign
     fz_N = -1
+
+    (and ``force_frame``, as in every reader's table)
     """
 
     delimiter: str = ","
@@ -317,6 +325,8 @@ class CsvLayout:
     columns: Mapping[str, str] = dataclasses.field(default_factory=dict)
     units: Mapping[str, str] = dataclasses.field(default_factory=dict)
     scale: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    force_frame: str | None = None
+    """"sensor" (the default with joint columns) or "base"; None: the default."""
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> CsvLayout:  # noqa: C901 - one check per key
@@ -356,7 +366,10 @@ class CsvLayout:
                     f"config [csv.scale] {ours} = {factor!r}: a number for one of {', '.join(OUR_COLUMNS)}"
                 )
             scale[ours] = float(factor)
-        return cls(delim, line, cols, units, scale)
+        frame = cfg.get("force_frame")
+        if frame is not None and frame not in ("sensor", "base"):
+            raise ParameterError(f'config [csv] force_frame = {frame!r}: use "sensor" or "base"')
+        return cls(delim, line, cols, units, scale, frame)
 
     def rename(self, header: Sequence[str]) -> list[str]:
         """The file's header with its names for impercept's columns replaced by impercept's."""
@@ -389,7 +402,7 @@ class CsvLayout:
         return out
 
     def describe(self) -> dict[str, Any]:
-        if self == CsvLayout():
+        if dataclasses.replace(self, force_frame=None) == CsvLayout():
             return {}
         return {
             "csv_layout": {
@@ -402,4 +415,4 @@ class CsvLayout:
         }
 
 
-register_reader(CsvReader())
+READER = CsvReader()

@@ -10,66 +10,60 @@ Conventions, recorded in report.json:
 
 The file is read once, in file order, chunk by chunk (mcap_scan): the JSON messages of every
 force or position channel are decoded batch by batch into arrays, none is kept as bytes; a file
-damaged or cut off is read up to the damage, with a warning. ROS 2 (CDR) channels go to the ROS
-bag reader's bulk decoder, ROS 1 channels through rosbags.
+damaged or cut off is read up to the damage, with a warning. Files whose channels are ROS 1 or
+ROS 2 (CDR) without JSON ones are other readers' (mcap_ros1, rosbag2).
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap.reader import make_reader
 from numpy.typing import NDArray
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from impercept.errors import InputError
 from impercept.read.align import streams_from_topics
-from impercept.read.base import register_reader
+from impercept.read.base import StreamInfo
 from impercept.read.conventions import force_frame
-from impercept.read.mcap_scan import MAGIC, ChannelScan, Decoder, McapScan, scan
-from impercept.read.records import Streams
-from impercept.read.ros_json import FORCE_TYPES, POSITION_TYPES, field_path, ros_type, stamp_ns, vector
-from impercept.read.rosbag_log import RosbagReader, attr_path, message_stamp_ns
+from impercept.read.mcap_container import channel_encodings, is_mcap, list_mcap_streams
+from impercept.read.mcap_scan import ChannelScan, Decoder, McapScan, scan
+from impercept.read.ros.config import TopicConfig
+from impercept.read.ros.types import FORCE_TYPES, POSITION_TYPES, field_path
+from impercept.read.ros_json import stamp_ns, vector
+from impercept.records import Streams
 
-__all__ = ["McapReader"]
+__all__ = ["READER", "McapJsonReader"]
 
 
-class McapReader:
-    """MCAP logs with JSON-encoded geometry_msgs channels."""
+class McapJsonReader:
+    """MCAP logs with JSON-encoded geometry_msgs channels (and any MCAP file without ROS channels,
+    which this reader refuses saying what it holds)."""
 
     name = "mcap"
 
     def can_read(self, path: Path) -> bool:
-        if not path.is_file():
+        if not is_mcap(path):
             return False
-        if path.suffix.lower() == ".mcap":
-            return True
-        with path.open("rb") as fh:
-            return fh.read(len(MAGIC)) == MAGIC
+        enc = channel_encodings(path)
+        return "json" in enc or not enc & {"cdr", "ros1"}
+
+    def check_config(self, config: Mapping[str, Any]) -> None:
+        TopicConfig.from_table("mcap", config.get("mcap"))
+
+    def streams(self, path: Path) -> tuple[StreamInfo, ...]:
+        return list_mcap_streams(path)
 
     def read(self, path: Path, config: Mapping[str, Any]) -> Streams:
-        cfg = dict(config.get("mcap", {}))
-        time_source = str(cfg.get("time", "header"))
-        if time_source not in {"header", "log"}:
-            raise InputError(f'config [mcap] time = {time_source!r}: use "header" or "log"')
-        force_sign = float(cfg.get("force_sign", -1.0))
-        force_frame(cfg, joints=False, path=path)  # tip positions: the force must be in the base frame
-        indexed = _channels(path)
-        if indexed is not None:
-            encodings = {enc for _ty, enc in indexed.values()}
-            if "json" not in encodings and "ros1" in encodings:
-                return _read_ros1(path, cfg, time_source, force_sign)
-            if "json" not in encodings and "cdr" in encodings:
-                return RosbagReader().read(path, {"ros": cfg, **config})  # ROS 2, through rosbags
+        cfg = TopicConfig.from_table("mcap", config.get("mcap"))
+        force_frame(cfg.force_frame, joints=False, path=path, table="mcap")  # tip positions: base frame
         errors: dict[str, InputError] = {}
-        result, warnings = _scan_json(path, cfg, time_source, errors)
+        result, warnings = _scan_json(path, cfg, errors)
         topics = result.topics()  # all of them: a summary may lack some
-        force_topic = self._choose(path, topics, cfg.get("force_topic"), FORCE_TYPES, "force")
-        pos_topic = self._choose(path, topics, cfg.get("position_topic"), POSITION_TYPES, "position")
+        force_topic = self._choose(path, topics, cfg.force_topic, FORCE_TYPES, "force")
+        pos_topic = self._choose(path, topics, cfg.position_topic, POSITION_TYPES, "position")
         data = {}
         for topic in (force_topic, pos_topic):
             if topic in errors:
@@ -81,14 +75,14 @@ class McapReader:
             data[force_topic],
             pos_topic,
             data[pos_topic],
-            force_sign=force_sign,
+            force_sign=cfg.force_sign,
             q_unit="",
             in_place=True,  # the scan's own arrays
             details={
                 "reader": self.name,
                 "force_topic": force_topic,
                 "position_topic": pos_topic,
-                "time": "header.stamp (log time where unset)" if time_source == "header" else "log time",
+                "time": cfg.time_note,
             },
         )
         if warnings:
@@ -128,89 +122,7 @@ class McapReader:
         return topic
 
 
-def _read_ros1(path: Path, cfg: Mapping[str, Any], time_source: str, force_sign: float) -> Streams:
-    """ROS 1 channels (ros1msg schemas): types from the definitions in the file, decoded with rosbags."""
-    store = get_typestore(Stores.EMPTY)
-    with path.open("rb") as fh:
-        reader = make_reader(fh)
-        summary = reader.get_summary()
-        assert summary is not None
-        topics: dict[str, tuple[str, str]] = {}
-        names: dict[str, str] = {}
-        for ch in summary.channels.values():
-            schema = summary.schemas.get(ch.schema_id)
-            if schema is None or ch.message_encoding != "ros1":
-                topics[ch.topic] = ("", ch.message_encoding)
-                continue
-            pkg, _, typ = schema.name.replace("/msg/", "/").partition("/")
-            full = f"{pkg}/msg/{typ}"
-            try:
-                store.register(get_types_from_msg(schema.data.decode(), full))
-            except Exception as exc:  # a definition rosbags cannot parse: that channel is unusable
-                raise InputError(
-                    f"{path}: topic {ch.topic!r}: cannot parse its {schema.name} definition ({exc})"
-                ) from None
-            topics[ch.topic] = (ros_type(full), "json")  # decodable: treated like JSON channels below
-            names[ch.topic] = full
-        force_topic = McapReader._choose(path, topics, cfg.get("force_topic"), FORCE_TYPES, "force")
-        pos_topic = McapReader._choose(path, topics, cfg.get("position_topic"), POSITION_TYPES, "position")
-        data: dict[str, tuple[list[int], list[Sequence[float]]]] = {
-            force_topic: ([], []),
-            pos_topic: ([], []),
-        }
-        for _schema, channel, message in reader.iter_messages(topics=[force_topic, pos_topic]):
-            stamps, values = data[channel.topic]
-            msg = store.deserialize_ros1(message.data, names[channel.topic])
-            role = "force" if channel.topic == force_topic else "position"
-            vec = attr_path(msg, field_path(topics[channel.topic][0], cfg, role))
-            values.append((float(vec.x), float(vec.y), float(vec.z)))
-            head = message_stamp_ns(msg) if time_source == "header" else None
-            stamps.append(head if head is not None else message.log_time)
-    return streams_from_topics(
-        path,
-        force_topic,
-        data[force_topic],
-        pos_topic,
-        data[pos_topic],
-        force_sign=force_sign,
-        q_unit="",
-        details={
-            "reader": "mcap (ROS 1 channels)",
-            "force_topic": force_topic,
-            "position_topic": pos_topic,
-            "time": "header.stamp (log time where unset)" if time_source == "header" else "log time",
-        },
-    )
-
-
-def _channels(path: Path) -> dict[str, tuple[str, str]] | None:
-    """topic -> (ROS type, encoding) from the summary; None where it is missing or damaged."""
-    try:
-        with path.open("rb") as fh:
-            summary = make_reader(fh).get_summary()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read: {exc.strerror}") from None
-    except Exception:  # damaged: the caller reads in order
-        return None
-    if summary is None:
-        return None
-    return _topics(summary)
-
-
-def _topics(summary: Any) -> dict[str, tuple[str, str]]:
-    """topic -> (ROS type, encoding) of every channel in an MCAP summary."""
-    return {
-        ch.topic: (
-            ros_type(summary.schemas[ch.schema_id].name) if ch.schema_id in summary.schemas else "",
-            ch.message_encoding,
-        )
-        for ch in summary.channels.values()
-    }
-
-
-def _scan_json(
-    path: Path, cfg: Mapping[str, Any], time_source: str, errors: dict[str, InputError]
-) -> tuple[McapScan, list[str]]:
+def _scan_json(path: Path, cfg: TopicConfig, errors: dict[str, InputError]) -> tuple[McapScan, list[str]]:
     """One pass, decoding every JSON channel of a force or position type; and the warning where
     the file breaks off after some messages (InputError where it does before any)."""
 
@@ -223,7 +135,7 @@ def _scan_json(
             role = "position"
         else:
             return None  # _choose refuses it, whatever the config says
-        return _json_decoder(path, info, field_path(info.ros, cfg, role), time_source, errors)
+        return _json_decoder(path, info, field_path(info.ros, cfg.field(role)), cfg.time, errors)
 
     try:
         result = scan(path, decoder_for)
@@ -278,4 +190,4 @@ def _json_decoder(
     return decode
 
 
-register_reader(McapReader())
+READER = McapJsonReader()

@@ -1,0 +1,97 @@
+"""MCAP files whose channels are ROS 1 (ros1msg schemas, ``ros1`` message encoding): types from
+the definitions in the file, decoded with rosbags; topics, fields, times and conventions from
+the ``[ros]`` table (or, without one, the ``[mcap]`` table)."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from mcap.reader import make_reader
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+from impercept.errors import InputError
+from impercept.read.base import StreamInfo
+from impercept.read.mcap_container import channel_encodings, is_mcap, list_mcap_streams, table_for
+from impercept.read.ros.config import TopicConfig
+from impercept.read.ros.fast import full_type_name
+from impercept.read.ros.topics import choose_topic, ros_streams, value_of
+from impercept.read.ros.types import field_path, message_stamp_ns, ros_type
+from impercept.records import Streams
+
+__all__ = ["READER", "McapRos1Reader"]
+
+
+class McapRos1Reader:
+    """MCAP files with ROS 1 channels (and no JSON ones)."""
+
+    name = "mcap-ros1"
+
+    def can_read(self, path: Path) -> bool:
+        if not is_mcap(path):
+            return False
+        enc = channel_encodings(path)
+        return "json" not in enc and "ros1" in enc
+
+    def check_config(self, config: Mapping[str, Any]) -> None:
+        TopicConfig.from_table("mcap", config.get("mcap"))
+        TopicConfig.from_table("ros", config.get("ros"))
+
+    def streams(self, path: Path) -> tuple[StreamInfo, ...]:
+        return list_mcap_streams(path)
+
+    def read(self, path: Path, config: Mapping[str, Any]) -> Streams:
+        cfg = TopicConfig.from_table(*table_for(path, config))
+        store = get_typestore(Stores.EMPTY)
+        try:
+            fh = path.open("rb")
+        except OSError as exc:
+            raise InputError(f"{path}: cannot read: {exc.strerror}") from None
+        with fh:
+            reader = make_reader(fh)
+            summary = reader.get_summary()
+            if summary is None:
+                raise InputError(f"{path}: an MCAP file with ROS 1 channels but no summary")
+            types: dict[str, str] = {}
+            names: dict[str, str] = {}
+            for ch in summary.channels.values():
+                schema = summary.schemas.get(ch.schema_id)
+                if schema is None or ch.message_encoding != "ros1":
+                    continue
+                full = full_type_name(schema.name)
+                try:
+                    store.register(get_types_from_msg(schema.data.decode(), full))
+                except Exception as exc:  # a definition rosbags cannot parse: that channel is unusable
+                    raise InputError(
+                        f"{path}: topic {ch.topic!r}: cannot parse its {schema.name} definition ({exc})"
+                    ) from None
+                types[ch.topic] = ros_type(full)
+                names[ch.topic] = full
+            force = choose_topic(path, types, cfg, "force")
+            pos = choose_topic(path, types, cfg, "position")
+            data: dict[str, tuple[list[int], list[Sequence[float]]]] = {force: ([], []), pos: ([], [])}
+            for _schema, channel, message in reader.iter_messages(topics=[force, pos]):
+                stamps, values = data[channel.topic]
+                msg = store.deserialize_ros1(message.data, names[channel.topic])
+                kind = types[channel.topic]
+                role = "force" if channel.topic == force else "position"
+                values.append(
+                    value_of(
+                        path,
+                        channel.topic,
+                        len(values) + 1,
+                        kind,
+                        msg,
+                        cfg.joints,
+                        field_path(kind, cfg.field(role)),
+                    )
+                )
+                head = message_stamp_ns(msg) if cfg.time == "header" else None
+                stamps.append(head if head is not None else message.log_time)
+        return ros_streams(
+            path, cfg, force, data[force], pos, data[pos], types[pos], reader="mcap (ROS 1 channels)"
+        )
+
+
+READER = McapRos1Reader()

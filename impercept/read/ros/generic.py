@@ -1,0 +1,72 @@
+"""Any file rosbags opens (ROS 1 bags, ROS 2 bag folders, .db3, ROS-encoded .mcap), every message
+decoded by rosbags into a Python object: any type, any field, named joints; and the listing of
+its topics for ``impercept inspect``."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from rosbags.highlevel import AnyReader
+
+from impercept.errors import InputError
+from impercept.read.base import StreamInfo
+from impercept.read.ros.config import TopicConfig
+from impercept.read.ros.topics import choose_topic, ros_streams, value_of
+from impercept.read.ros.types import field_path, message_stamp_ns, ros_type, typestore
+from impercept.records import Streams
+
+__all__ = ["list_streams", "read_generic"]
+
+
+def read_generic(path: Path, cfg: TopicConfig) -> Streams:
+    """The two chosen topics, message by message through rosbags' deserialiser."""
+    try:
+        with AnyReader([path], default_typestore=typestore()) as reader:
+            conns = {c.topic: c for c in reader.connections}
+            types = {t: ros_type(c.msgtype) for t, c in conns.items()}
+            force = choose_topic(path, types, cfg, "force")
+            pos = choose_topic(path, types, cfg, "position")
+            data: dict[str, tuple[list[int], list[Sequence[float]]]] = {force: ([], []), pos: ([], [])}
+            for con, log_ns, raw in reader.messages(connections=[conns[force], conns[pos]]):
+                stamps, values = data[con.topic]
+                msg = reader.deserialize(raw, con.msgtype)
+                kind = types[con.topic]
+                role = "force" if con.topic == force else "position"
+                values.append(
+                    value_of(
+                        path,
+                        con.topic,
+                        len(values) + 1,
+                        kind,
+                        msg,
+                        cfg.joints,
+                        field_path(kind, cfg.field(role)),
+                    )
+                )
+                head = message_stamp_ns(msg) if cfg.time == "header" else None
+                stamps.append(head if head is not None else log_ns)
+    except InputError:
+        raise
+    except Exception as exc:  # rosbags raises many kinds; each is a file it cannot read
+        raise InputError(f"{path}: cannot read it as a ROS bag: {exc}") from None
+    return ros_streams(path, cfg, force, data[force], pos, data[pos], types[pos])
+
+
+def list_streams(path: Path, encoding: str) -> tuple[StreamInfo, ...]:
+    """Every topic of the file: type, message count and log-time span."""
+    with AnyReader([path], default_typestore=typestore()) as r:
+        stamps: dict[str, list[int]] = {c.topic: [] for c in r.connections}
+        for con, ns, _raw in r.messages():
+            stamps[con.topic].append(ns)
+        return tuple(
+            StreamInfo(
+                c.topic,
+                ros_type(c.msgtype),
+                encoding,
+                len(stamps[c.topic]),
+                min(stamps[c.topic]) / 1e9 if stamps[c.topic] else None,
+                max(stamps[c.topic]) / 1e9 if stamps[c.topic] else None,
+            )
+            for c in sorted(r.connections, key=lambda c: c.topic)
+        )
