@@ -23,7 +23,7 @@ __all__ = ["READER", "CsvLayout", "CsvReader"]
 
 TIME_NAMES = ("time_s", "t")
 POSITION_NAMES = ("x_m", "y_m", "z_m")
-FORCE_NAMES = ("fx_n", "fy_n", "fz_n")
+FORCE_NAMES = ("fx_N", "fy_N", "fz_N")
 JOINT_NAMES = (("enc1", "enc2", "enc3"), ("q1_rad", "q2_rad", "q3_rad"))
 
 
@@ -49,7 +49,7 @@ class CsvReader:
         if quick is not None:
             header_line, body_at = quick
             header = [h.strip() for h in next(csv.reader([header_line], delimiter=layout.delimiter))]
-            cols, q_unit = self._columns(path, layout.rename(header))
+            cols, q_unit = self._columns(path, layout.rename(header), layout)
             parsed = _parse_plain(path, body_at, cols, layout)
         if parsed is None:  # anything unusual: the line-by-line reading, which says what is wrong
             header, cols, q_unit, parsed = self._read_lines(path, layout)
@@ -74,7 +74,7 @@ class CsvReader:
                 + (f" on line {layout.header_line}" if layout.header_line > 1 else "")
             )
         header = [h.strip() for h in next(csv.reader([lines[0]], delimiter=layout.delimiter))]
-        cols, q_unit = self._columns(path, layout.rename(header))
+        cols, q_unit = self._columns(path, layout.rename(header), layout)
         return header, cols, q_unit, _parse_numbers(path, lines, header, cols, layout)
 
     def _streams(
@@ -94,7 +94,7 @@ class CsvReader:
             verb = "repeats" if t[i + 1] == t[i] else "goes backwards"
             raise InputError(
                 f"{path}: column {header[cols[0]]!r}, line {line_no[i + 1]}: time {verb} "
-                f"({t[i + 1]!r} s after {t[i]!r} s on line {line_no[i]}); sort the log by time"
+                f"({float(t[i + 1])!r} s after {float(t[i])!r} s on line {line_no[i]}); sort the log by time"
             )
         joints = data[:, 1:4] if q_unit else None
         return Streams(
@@ -111,35 +111,50 @@ class CsvReader:
         )
 
     @staticmethod
-    def _columns(path: Path, header: Sequence[str]) -> tuple[list[int], str]:
+    def _columns(path: Path, header: Sequence[str], layout: CsvLayout) -> tuple[list[int], str]:
         """Column indices of time, position (Cartesian, counts or radians) and force, and the
         joint unit ("" for Cartesian)."""
         lower = [h.lower() for h in header]
+        found = ", ".join(header) or "(none)"
+        hint = _delimiter_hint(header, layout)
 
         def find(names: Sequence[str], what: str) -> list[int]:
-            missing = [n for n in names if n not in lower]
+            missing = [n for n in names if n.lower() not in lower]
             if missing:
-                found = ", ".join(header) or "(none)"
                 raise InputError(
                     f"{path}: missing {what} column {missing[0]!r} (expected {', '.join(names)}; "
-                    f"found {found})"
+                    f"found {found}){hint or _rename_hint(missing[0])}"
                 )
-            return [lower.index(n) for n in names]
+            return [lower.index(n.lower()) for n in names]
 
         time_col = next((lower.index(n) for n in TIME_NAMES if n in lower), None)
         if time_col is None:
-            raise InputError(f"{path}: missing time column 'time_s' (or 't'); found {', '.join(header)}")
+            fix = hint or _rename_hint("time_s")
+            raise InputError(f"{path}: missing time column 'time_s' (or 't'); found {found}{fix}")
         force = find(FORCE_NAMES, "force")
-        if all(n in lower for n in POSITION_NAMES):
+        if all(n.lower() in lower for n in POSITION_NAMES):
             return [time_col, *find(POSITION_NAMES, "position"), *force], ""
         for names, unit in zip(JOINT_NAMES, ("counts", "rad"), strict=True):
             if all(n in lower for n in names):
                 return [time_col, *find(names, "joint"), *force], unit
-        found = ", ".join(header)
         raise InputError(
             f"{path}: no position columns: expected x_m,y_m,z_m (base frame), enc1,enc2,enc3 (encoder "
-            f"counts) or q1_rad,q2_rad,q3_rad; found {found}"
+            f"counts) or q1_rad,q2_rad,q3_rad; found {found}{hint or _rename_hint('x_m')}"
         )
+
+
+def _delimiter_hint(header: Sequence[str], layout: CsvLayout) -> str:
+    """Where the header is one field holding another usual delimiter: the fix, else ""."""
+    if len(header) != 1:
+        return ""
+    for delim, shown in ((";", ";"), ("\t", "\\t"), ("|", "|"), (",", ",")):
+        if delim != layout.delimiter and header[0].count(delim) >= 2:
+            return f'; the columns look separated by {delim!r}: set [csv] delimiter = "{shown}" in the config'
+    return ""
+
+
+def _rename_hint(ours: str) -> str:
+    return f'; if the file names it otherwise, map it with [csv.columns] {ours} = "its name" in the config'
 
 
 _BLOCK = 1 << 24
@@ -242,6 +257,8 @@ def _parse_numbers(
     numpy's parser does the work; when it objects, a plain pass finds the line and column.
     """
     body = lines[1:]
+    if not any(line.strip() for line in body):
+        raise InputError(f"{path}: header only, no samples")
     try:
         data = np.loadtxt(
             body, delimiter=layout.delimiter, usecols=cols, ndmin=2, dtype=np.float64, comments=None
@@ -356,7 +373,12 @@ class CsvLayout:
             "force": _FORCE_UNITS,
         }
         for what, unit in units.items():
-            if what not in tables or unit not in tables[what]:
+            if what not in tables:
+                raise ParameterError(
+                    f"config [csv.units]: unknown key {what!r}; the keys are kinds of column "
+                    f'({", ".join(tables)}), such as position = "mm"'
+                )
+            if unit not in tables[what]:
                 choices = "; ".join(f"{k}: {' '.join(v)}" for k, v in tables.items())
                 raise ParameterError(f"config [csv.units] {what} = {unit!r}: use {choices}")
         scale = {}
