@@ -60,7 +60,7 @@ class McapJsonReader:
         cfg = TopicConfig.from_table("mcap", config.get("mcap"))
         force_frame(cfg.force_frame, joints=False, path=path, table="mcap")  # tip positions: base frame
         errors: dict[str, InputError] = {}
-        result, warnings = _scan_json(path, cfg, errors)
+        result = _scan_json(path, cfg, errors)
         topics = result.topics()  # all of them: a summary may lack some
         force_topic = self._choose(path, topics, cfg.force_topic, FORCE_TYPES, "force")
         pos_topic = self._choose(path, topics, cfg.position_topic, POSITION_TYPES, "position")
@@ -85,9 +85,9 @@ class McapJsonReader:
                 "time": cfg.time_note,
             },
         )
-        if warnings:
-            t_end = float(streams.time_s[-1])
-            streams.details["warnings"] = [f"{w}; analysed up to t = {t_end:.6f} s" for w in warnings]
+        warning = result.warning(path, float(streams.time_s[-1]))
+        if warning:
+            streams.details["warnings"] = [warning]
         return streams
 
     @staticmethod
@@ -122,9 +122,9 @@ class McapJsonReader:
         return topic
 
 
-def _scan_json(path: Path, cfg: TopicConfig, errors: dict[str, InputError]) -> tuple[McapScan, list[str]]:
-    """One pass, decoding every JSON channel of a force or position type; and the warning where
-    the file breaks off after some messages (InputError where it does before any)."""
+def _scan_json(path: Path, cfg: TopicConfig, errors: dict[str, InputError]) -> McapScan:
+    """One pass, decoding every JSON channel of a force or position type (InputError where the
+    file breaks off before any message)."""
 
     def decoder_for(info: ChannelScan) -> Decoder | None:
         if info.encoding != "json":
@@ -141,14 +141,8 @@ def _scan_json(path: Path, cfg: TopicConfig, errors: dict[str, InputError]) -> t
         result = scan(path, decoder_for)
     except OSError as exc:
         raise InputError(f"{path}: cannot read: {exc.strerror}") from None
-    damage = result.damage
-    if damage is None:
-        return result, []
-    if result.messages == 0:
-        raise InputError(f"{path}: not a readable MCAP file: it breaks off before any message ({damage.why})")
-    return result, [
-        f"{path}: the file is damaged at byte {damage.offset} ({damage.why}) after {result.messages} messages"
-    ]
+    result.refuse_if_nothing(path)
+    return result
 
 
 def _json_decoder(

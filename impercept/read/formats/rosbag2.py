@@ -27,25 +27,24 @@ from typing import Any
 
 import numba
 import numpy as np
-from mcap.reader import make_reader
 from numpy.typing import NDArray
 from ruamel.yaml import YAML
 
+from impercept.errors import InputError
 from impercept.read.base import StreamInfo
 from impercept.read.buffers import StampedValues
 from impercept.read.mcap_container import channel_encodings, is_mcap, table_for
-from impercept.read.mcap_scan import ChannelScan, Decoder, scan
 from impercept.read.ros.config import TopicConfig
 from impercept.read.ros.fast import (
     NeedsGenericError,
     decode_all,
-    full_type_name,
     layout_for,
     parse_definition,
 )
 from impercept.read.ros.generic import list_streams, read_generic
+from impercept.read.ros.mcap_bulk import read_mcap_bulk
 from impercept.read.ros.topics import choose_topic, ros_streams, stamps_where_set
-from impercept.read.ros.types import ros_type
+from impercept.read.ros.types import ros_type, typestore
 from impercept.records import Streams
 
 __all__ = ["READER", "Rosbag2Reader", "read_fast"]
@@ -73,6 +72,7 @@ class Rosbag2Reader:
 
     def read(self, path: Path, config: Mapping[str, Any]) -> Streams:
         cfg = TopicConfig.from_table(*table_for(path, config))
+        check_container(path)
         fast = read_fast(path, cfg)
         if fast is not None:
             return fast
@@ -105,6 +105,59 @@ def read_fast(path: Path, cfg: TopicConfig | TopicConfig) -> Streams | None:
         return None
 
 
+def check_container(path: Path) -> None:
+    """Refuse, in one line, a bag folder whose metadata.yaml is empty or not a bag's, and a
+    sqlite3 storage file that fails SQLite's own integrity check (a damaged page: rows may be
+    missing without any error on reading)."""
+    if path.is_dir():
+        meta_path = path / "metadata.yaml"
+        try:
+            text = meta_path.read_text(encoding="utf-8")
+            meta = YAML(typ="safe").load(text)
+        except OSError as exc:
+            raise InputError(f"{meta_path}: cannot read: {exc.strerror}") from None
+        except Exception as exc:  # ruamel's parse errors
+            mark = getattr(exc, "problem_mark", None)
+            where = f"line {mark.line + 1}: " if mark is not None else ""
+            problem = getattr(exc, "problem", None) or str(exc).strip().splitlines()[0]
+            raise InputError(f"{meta_path}: not valid YAML ({where}{problem})") from None
+        if not isinstance(meta, dict) or not isinstance(meta.get("rosbag2_bagfile_information"), dict):
+            what = (
+                "empty" if not text.strip() else "not a ROS 2 bag's metadata (no rosbag2_bagfile_information)"
+            )
+            raise InputError(
+                f"{meta_path}: {what}; it lists the bag's storage files and topics: restore it, or "
+                f"recreate it with `ros2 bag reindex {path}`"
+            )
+        databases = sorted(path.glob("*.db3"))
+    else:
+        databases = [path] if path.suffix.lower() == ".db3" else []
+    for db in databases:
+        _integrity(db)
+
+
+def _integrity(db: Path) -> None:
+    """SQLite's quick_check of one storage file (every page read and checked, as SQLite does)."""
+    try:
+        con = sqlite3.connect(f"file:{db}?mode=ro&immutable=1", uri=True)
+    except sqlite3.Error as exc:
+        raise InputError(f"{db}: cannot open it as an SQLite database ({exc})") from None
+    try:
+        rows = con.execute("PRAGMA quick_check").fetchall()
+    except sqlite3.DatabaseError as exc:
+        rows = [(str(exc),)]
+    finally:
+        con.close()
+    if rows != [("ok",)]:
+        first = " ".join(str(rows[0][0]).replace("*** in database main ***", "").split())
+        if first == "file is not a database":
+            raise InputError(f"{db}: not an SQLite database, as a ROS 2 bag's .db3 file is")
+        raise InputError(
+            f"{db}: the database is damaged (SQLite's integrity check: {first}); rows may be missing, "
+            f"so it is not read: recover what is left with `sqlite3 {db.name} .recover`, or re-record"
+        )
+
+
 def _storage(path: Path) -> tuple[str, list[Path], dict[str, int] | None] | None:
     """("sqlite3" or "mcap", the storage files, the topics metadata.yaml lists with their message
     counts (None: all in the file)) of an uncompressed ROS 2 bag folder or standalone file."""
@@ -127,9 +180,7 @@ def _storage(path: Path) -> tuple[str, list[Path], dict[str, int] | None] | None
     return storage, files, listed
 
 
-def _fast_sqlite(
-    path: Path, files: list[Path], listed: dict[str, int] | None, cfg: TopicConfig
-) -> Streams:
+def _fast_sqlite(path: Path, files: list[Path], listed: dict[str, int] | None, cfg: TopicConfig) -> Streams:
     time_source = cfg.time
     conns = [sqlite3.connect(f"file:{f}?mode=ro&immutable=1", uri=True) for f in files]
     try:
@@ -297,68 +348,10 @@ def _joined(
     return np.concatenate(stamps), np.concatenate(values)
 
 
-def _mcap_kind(
-    types: Mapping[str, str], topic: str, role: str, cfg: TopicConfig, schema: Any, encoding: str
-) -> int:
-    """The cdr_fast layout of an MCAP channel (its schema checked), or NeedsGenericError."""
-    if encoding != "cdr" or schema is None:
-        raise NeedsGenericError
-    full = full_type_name(schema.name)
-    defs = parse_definition(schema.encoding, schema.data.decode(errors="replace"), full)
-    return layout_for(types[topic], role, cfg, defs, full)
-
-
 def _fast_mcap(path: Path, files: list[Path], cfg: TopicConfig) -> Streams:
     if len(files) != 1:
         raise NeedsGenericError
-    (file,) = files
-    time_source = cfg.time
-    try:
-        with file.open("rb") as fh:
-            summary = make_reader(fh).get_summary()
-    except Exception:
-        raise NeedsGenericError from None
-    if summary is None:
-        raise NeedsGenericError
-    types: dict[str, str] = {}
-    schema_of: dict[str, Any] = {}
-    for ch in summary.channels.values():
-        schema = summary.schemas.get(ch.schema_id)
-        types[ch.topic] = ros_type(schema.name) if schema else ""
-        schema_of[ch.topic] = (schema, ch.message_encoding)
-    force = choose_topic(path, types, cfg, "force")
-    pos = choose_topic(path, types, cfg, "position")
-    kinds = {
-        topic: _mcap_kind(types, topic, role, cfg, *schema_of[topic])
-        for topic, role in ((force, "force"), (pos, "position"))
-    }
-
-    def decoder_for(info: ChannelScan) -> Decoder | None:
-        if info.topic not in kinds or info.encoding != "cdr":
-            return None
-        kind = kinds[info.topic]
-
-        def decode(
-            buf: NDArray[np.uint8],
-            start: NDArray[np.int64],
-            end: NDArray[np.int64],
-            log_ns: NDArray[np.int64],
-            _first: int,
-        ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-            head, vals = decode_all(buf, start, end, kind)
-            return stamps_where_set(head, log_ns, time_source), vals
-
-        return decode
-
-    counts = dict(summary.statistics.channel_message_counts) if summary.statistics else {}
-    result = scan(file, decoder_for, counts)
-    if result.damage is not None:
-        raise NeedsGenericError  # rosbags says where
-    data = {}
-    for topic in (force, pos):
-        stamps, values = result.by_topic(topic).arrays()
-        data[topic] = (stamps, values)
-    return ros_streams(path, cfg, force, data[force], pos, data[pos], types[pos])
+    return read_mcap_bulk(files[0], cfg, encoding="cdr", reference=typestore(), reader="rosbag", source=path)
 
 
 READER = Rosbag2Reader()

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 from rosbags.typesys import get_types_from_idl, get_types_from_msg
+from rosbags.typesys.store import Typestore
 
 from impercept.read.ros.cdr_fast import decode_messages, definition_matches, fast_kind
 from impercept.read.ros.config import TopicConfig
@@ -42,13 +43,17 @@ def parse_definition(encoding: str, text: str, full: str) -> Any:
     raise NeedsGenericError
 
 
-def layout_for(ros: str, role: str, cfg: TopicConfig, defs: Any, full: str) -> int:
+def layout_for(
+    ros: str, role: str, cfg: TopicConfig, defs: Any, full: str, *, reference: Typestore | None = None
+) -> int:
     """The cdr_fast layout for a topic of type ``ros`` read as ``role``, its file's definitions
-    ``defs`` (or None) checked against the standard ones; NeedsGenericError where it does not apply."""
+    ``defs`` (or None) checked against the standard ones (``reference``'s, by default ROS 2
+    Humble's); NeedsGenericError where it does not apply."""
     kind = fast_kind(ros, field_path(ros, cfg.field(role)), cfg.joints)
     if kind is None:
         raise NeedsGenericError
-    if defs is not None and not definition_matches(full, defs, typestore().fielddefs):
+    ref = (reference or typestore()).fielddefs
+    if defs is not None and not definition_matches(full, defs, ref):
         raise NeedsGenericError
     return kind
 
