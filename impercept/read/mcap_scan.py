@@ -286,7 +286,7 @@ def _start(fh: BinaryIO) -> int:
     """The file's size, after its magic (DamagedMcapError without)."""
     size = os.fstat(fh.fileno()).st_size
     if size < len(MAGIC):
-        raise DamagedMcapError(0, f"the file is {size} bytes, shorter than the 8-byte MCAP magic")
+        raise DamagedMcapError(0, f"the file is {size} bytes, shorter than the 8-byte MCAP magic", cut=True)
     if fh.read(len(MAGIC)) != MAGIC:
         raise DamagedMcapError(0, "no MCAP magic at the start")
     return size
@@ -333,6 +333,7 @@ def _summary(fh: BinaryIO, size: int, chunks: dict[int, int]) -> Statistics | No
     stats = None
     start = fh.tell()
     groups: list[tuple[int, SummaryOffset]] = []
+    indexes: list[tuple[int, ChunkIndex]] = []
     while True:
         offset = fh.tell()
         head = fh.read(9)
@@ -351,11 +352,13 @@ def _summary(fh: BinaryIO, size: int, chunks: dict[int, int]) -> Statistics | No
         if op == _STATISTICS:
             stats = _record(Statistics, body, offset)
         elif op == _CHUNK_INDEX:
-            _check_chunk_index(_record(ChunkIndex, body, offset), offset, chunks)
+            indexes.append((offset, _record(ChunkIndex, body, offset)))
         elif op == _SUMMARY_OFFSET:
             groups.append((offset, _record(SummaryOffset, body, offset)))
         elif op == _FOOTER:
             _check_footer(fh, offset, _record(Footer, body, offset), start if offset > start else 0)
+            for at, index in indexes:  # after the CRC: where there is one, it says it first
+                _check_chunk_index(index, at, chunks)
             for at, group in groups:
                 end = group.group_start + group.group_length
                 if not start <= group.group_start <= end <= offset:
