@@ -142,8 +142,8 @@ def test_damaged_first_chunk_is_refused(tmp_path: Path) -> None:
         read_log(log)
     message = str(info.value)
     assert message.startswith(
-        f"{log}: not a readable MCAP file: damaged at byte {chunks[0][0]}, before any message (a chunk does not "
-        "check: CRCValidationError"
+        f"{log}: not a readable MCAP file: damaged at byte {chunks[0][0]}, before any message "
+        "(a chunk does not check: CRCValidationError"
     )
     assert "\n" not in message
 
@@ -297,5 +297,6 @@ def test_metadata_yaml_that_does_not_parse_is_refused(tmp_path: Path) -> None:
     with pytest.raises(InputError) as info:
         read_log(bag)
     assert str(info.value) == (
-        f"{bag / 'metadata.yaml'}: not valid YAML (line 2: expected the node content, but found '<stream end>')"
+        f"{bag / 'metadata.yaml'}: not valid YAML "
+        "(line 2: expected the node content, but found '<stream end>')"
     )

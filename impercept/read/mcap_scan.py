@@ -360,15 +360,20 @@ def _summary(fh: BinaryIO, size: int, chunks: dict[int, int]) -> Statistics | No
             for at, index in indexes:  # after the CRC: where there is one, it says it first
                 _check_chunk_index(index, at, chunks)
             for at, group in groups:
-                end = group.group_start + group.group_length
-                if not start <= group.group_start <= end <= offset:
-                    raise DamagedMcapError(
-                        at,
-                        f"a summary offset (bytes {group.group_start} to {end}) points outside the "
-                        f"summary (bytes {start} to {offset})",
-                        complete=True,
-                    )
+                _check_group(group, at, start, offset)
             return stats
+
+
+def _check_group(group: SummaryOffset, offset: int, start: int, footer_at: int) -> None:
+    """A SummaryOffset points inside the summary (bytes ``start`` to ``footer_at``)."""
+    end = group.group_start + group.group_length
+    if not start <= group.group_start <= end <= footer_at:
+        raise DamagedMcapError(
+            offset,
+            f"a summary offset (bytes {group.group_start} to {end}) points outside the summary "
+            f"(bytes {start} to {footer_at})",
+            complete=True,
+        )
 
 
 def _check_chunk_index(index: ChunkIndex, offset: int, chunks: dict[int, int]) -> None:
