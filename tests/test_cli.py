@@ -138,7 +138,7 @@ def _shifted_after(k: int, dt_s: float) -> str:
 BAD_FILES = {
     "missing-column.csv": (
         "time_s,x_m,y_m,z_m,fx_N,fy_N\n" + "\n".join(r.rsplit(",", 1)[0] for r in _good_rows()),
-        ["missing-column.csv", "'fz_n'"],
+        ["missing-column.csv", "'fz_N'"],
     ),
     "text-in-number.csv": (_with_row(7, "0.007,0.3,abc,0.2,0,0,0"), ["column 'y_m'", "line 9", "'abc'"]),
     "nan.csv": (_with_row(20, "0.020,0.3,0.1,0.2,nan,0,0"), ["nan.csv", "column 'fx_N'", "line 22", "'nan'"]),

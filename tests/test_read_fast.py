@@ -363,11 +363,11 @@ def test_unusual_csv_lines_take_the_careful_path(tmp_path: Path) -> None:
         read_log(short)
 
 
-def test_float_parser_is_float_bit_for_bit() -> None:
-    """repr, %.18e (19 digits, near halfway) and %.6g forms of doubles of every magnitude."""
+def test_csv_numbers_are_float_bit_for_bit(tmp_path: Path) -> None:
+    """repr, %.18e (19 digits, near halfway) and %.6g forms of doubles of every magnitude, read
+    by the CSV reader's fast path (pyarrow), are what float() makes of them; what float() does
+    not read as a finite number sends the file to the careful path."""
     import struct  # noqa: PLC0415
-
-    from impercept.read.text_numbers import parse_float  # noqa: PLC0415
 
     rng = np.random.default_rng(3)
     values = [float(v) for v in rng.standard_normal(15000) * 10.0 ** rng.integers(-300, 300, 15000)]
@@ -381,6 +381,8 @@ def test_float_parser_is_float_bit_for_bit() -> None:
         "7.2057594037927933e16",
         "1e23",
         "8.988465674311579e307",
+        "12345678901234567890",
+        "4.9e-324",
     ]
     texts += [
         "-0.0",
@@ -393,28 +395,16 @@ def test_float_parser_is_float_bit_for_bit() -> None:
         "123456789012345678",
         "2.2250738585072014e-308",
     ]
-    deferred = 0
-    for text in texts:
-        got = parse_float(text)
-        if got is None:
-            deferred += 1
-            continue
-        assert struct.pack("<d", got) == struct.pack("<d", float(text)), text
-    assert deferred < 0.01 * len(texts)  # subnormals only
-    for other in [
-        "inf",
-        "nan",
-        "1e",
-        "1.2.3",
-        "0x10",
-        "1_000",
-        "12345678901234567890",
-        "",
-        "-",
-        "e5",
-        "1e999999",
-    ]:
-        assert parse_float(other) is None, other
+    path = tmp_path / "numbers.csv"
+    path.write_text("".join(f"{t},{t},{t},{t},{t},{t},{t}\n" for t in texts))
+    got = _parse_plain(path, 0, list(range(7)), CsvLayout())
+    assert got is not None
+    for text, value in zip(texts, got[0][:, 3].tolist(), strict=True):
+        assert struct.pack("<d", value) == struct.pack("<d", float(text)), text
+    np.testing.assert_array_equal(got[0], got[0][:, :1] * np.ones(7))
+    for other in ["inf", "nan", "-inf", "1e", "1.2.3", "0x10", "1_000", "", "-", "e5", "1e999999"]:
+        path.write_text("".join(f"{t},{t},{t},{t},{t},{t},{t}\n" for t in ["1.5", other, "2.5"]))
+        assert _parse_plain(path, 0, list(range(7)), CsvLayout()) is None, other
 
 
 def test_csv_in_many_blocks_with_more_lines_than_guessed(

@@ -6,17 +6,17 @@ import csv
 import dataclasses
 import math
 from collections.abc import Mapping, Sequence
-from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 from numpy.typing import NDArray
+from pyarrow import csv as pa_csv
 
 from impercept.errors import InputError, ParameterError
 from impercept.read.base import StreamInfo
 from impercept.read.conventions import force_frame
-from impercept.read.text_numbers import parse_into
 from impercept.records import Streams
 
 __all__ = ["READER", "CsvLayout", "CsvReader"]
@@ -158,7 +158,7 @@ def _rename_hint(ours: str) -> str:
 
 
 _BLOCK = 1 << 24
-"""Bytes read at a time when checking a file's lines."""
+"""Bytes pyarrow's CSV reader parses at a time (a block per thread)."""
 
 
 def _plain_header(path: Path, layout: CsvLayout) -> tuple[str, int] | None:
@@ -203,50 +203,43 @@ def _unusual(raw: bytes) -> bool:
 def _parse_plain(
     path: Path, body_at: int, cols: Sequence[int], layout: CsvLayout
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]] | None:
-    """(N, 7) numbers of the chosen columns and the line numbers (N,), parsed straight from the
-    file's bytes (text_numbers: correctly rounded, as float() and numpy), blocks of lines on two
-    threads; None where anything needs the careful path (an empty or unusual line, a field that
-    is not a plain decimal number, a non-finite number)."""
+    """(N, 7) numbers of the chosen columns and the line numbers (N,), parsed by pyarrow's CSV
+    reader from the file's bytes after the header (``body_at``), in blocks on several threads
+    (correctly rounded, as float() and numpy); None where anything needs the careful path (a row
+    of another width, an empty line, a field that is not a number, a non-finite number)."""
+    names = [f"f{c}" for c in cols]
     try:
-        size = path.stat().st_size
-        with path.open("rb") as fh, ThreadPoolExecutor(max_workers=2) as pool:
-            fh.seek(body_at)
-            first = fh.read(1 << 16)
-            per_line = max(1, len(first) // max(1, first.count(b"\n")))
-            out = np.empty((int((size - body_at) / per_line * 1.02) + 16, len(cols)), dtype=np.float64)
-            fh.seek(body_at)
-            done, carry, final = 0, b"", False
-            running: list[Future[bool]] = []
-            while not final:
-                block = fh.read(_BLOCK)
-                final = not block
-                data = carry + block
-                cut = len(data) if final else data.rfind(b"\n") + 1
-                data, carry = data[:cut], data[cut:]
-                rows = data.count(b"\n") + (1 if data and not data.endswith(b"\n") else 0)
-                if done + rows > out.shape[0]:  # more lines than guessed: grow, once the others are done
-                    if not all(f.result() for f in running):
-                        return None
-                    running = []
-                    grown = np.empty((max(2 * out.shape[0], done + rows), len(cols)), dtype=np.float64)
-                    grown[:done] = out[:done]
-                    out = grown
-                if rows:
-                    running.append(
-                        pool.submit(parse_into, data, layout.delimiter, list(cols), out[done : done + rows])
-                    )
-                    done += rows
-                if len(running) > 2 and not running.pop(0).result():
-                    return None
-            if not all(f.result() for f in running):
-                return None
-    except OSError:
+        with pa.memory_map(str(path)) as source:
+            source.seek(body_at)
+            table = pa_csv.read_csv(
+                source,
+                read_options=pa_csv.ReadOptions(autogenerate_column_names=True, block_size=_BLOCK),
+                parse_options=pa_csv.ParseOptions(delimiter=layout.delimiter, ignore_empty_lines=False),
+                convert_options=pa_csv.ConvertOptions(
+                    include_columns=names,
+                    column_types=dict.fromkeys(names, pa.float64()),
+                    null_values=[],
+                    strings_can_be_null=False,
+                    quoted_strings_can_be_null=False,
+                ),
+            )
+    except (pa.ArrowException, OSError):
         return None
-    data_out = out[:done]
-    if done == 0 or not np.isfinite(data_out).all():
+    n = table.num_rows
+    if n == 0:
+        return None
+    out = np.empty((n, len(cols)), dtype=np.float64)
+    for j, name in enumerate(names):
+        column, k = table.column(name), 0
+        if column.null_count:
+            return None
+        for chunk in column.chunks:
+            out[k : k + len(chunk), j] = chunk.to_numpy(zero_copy_only=True)
+            k += len(chunk)
+    if not np.isfinite(out).all():
         return None
     first_line = layout.header_line + 1
-    return data_out, np.arange(first_line, first_line + done, dtype=np.int64)
+    return out, np.arange(first_line, first_line + n, dtype=np.int64)
 
 
 def _parse_numbers(
