@@ -10,9 +10,9 @@ ROS 2 CDR: a 4-byte encapsulation header (0x00 0x00 big-endian, 0x00 0x01 little
 the data with every primitive aligned to its size relative to the byte after that header;
 ``header.stamp`` is int32 sec + uint32 nanosec, ``frame_id`` a uint32 length (with its NUL) and
 the bytes. ROS 1: little-endian, unaligned, ``header`` = uint32 seq + uint32 secs + uint32 nsecs
-+ string. Messages the kernel cannot decode (another encapsulation, truncated, not exactly three
-counts or joints) are flagged, and the caller decodes them with rosbags, which gives the message's
-own error.
++ string (or, for ROS 2 types written in ROS 1 serialisation, without the seq). Messages the
+kernel cannot decode (another encapsulation, truncated, not exactly three counts or joints) are
+flagged, and the caller decodes them with rosbags, which gives the message's own error.
 """
 
 from __future__ import annotations
@@ -99,8 +99,12 @@ def decode_messages(
     kind: int,
     *,
     ros1: bool = False,
+    ros1_seq: bool = True,
 ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.bool_]]:
-    """Decode N messages of one layout (``kind``) held in ``buf[starts[i]:ends[i]]``.
+    """Decode N messages of one layout (``kind``) held in ``buf[starts[i]:ends[i]]``; ``ros1``:
+    ROS 1 serialisation, whose header starts with uint32 seq (``ros1_seq``, as in ROS 1's
+    std_msgs/Header) or not (ROS 2 message types written in ROS 1 serialisation, as rosbags'
+    writer does with a ROS 2 typestore).
 
     Returns header stamps (N,) [ns] (sec * 1e9 + nanosec, 0 where unset), the values (N, 3)
     (the vector in the message's unit, or the three counts / joint positions as float64), and
@@ -111,7 +115,7 @@ def decode_messages(
     values = np.empty((n, 3), dtype=np.float64)
     status = np.empty(n, dtype=np.int8)
     if n:
-        _kernel(buf, starts, ends, kind, ros1, stamps, values, status)
+        _kernel(buf, starts, ends, kind, ros1, ros1_seq, stamps, values, status)
     return stamps, values, status == OK
 
 
@@ -126,7 +130,15 @@ def _u32(buf: Any, at: int, big: bool) -> int:
 
 @numba.njit(cache=True, nogil=True)
 def _kernel(  # noqa: C901, PLR0912, PLR0915 - one walk through each message, in one function for speed
-    buf: Any, starts: Any, ends: Any, kind: int, ros1: bool, stamps: Any, values: Any, status: Any
+    buf: Any,
+    starts: Any,
+    ends: Any,
+    kind: int,
+    ros1: bool,
+    ros1_seq: bool,
+    stamps: Any,
+    values: Any,
+    status: Any,
 ) -> None:
     word = np.zeros(1, dtype=np.uint64)
     raw, as_float, as_int = word.view(np.uint8), word.view(np.float64), word.view(np.int64)
@@ -139,24 +151,24 @@ def _kernel(  # noqa: C901, PLR0912, PLR0915 - one walk through each message, in
                 base = s
                 if e - s < 16:
                     break
-                pos = s + 4  # seq
-                sec = _u32(buf, pos, False)
-                nsec = _u32(buf, pos + 4, False)
+                pos = s + 4 if ros1_seq else s  # seq
+                sec = np.int64(_u32(buf, pos, False))
+                nsec = np.int64(_u32(buf, pos + 4, False))
             else:
                 if e - s < 16 or buf[s] != 0 or buf[s + 1] > 1:
                     break
                 big = buf[s + 1] == 0
                 base = s + 4
                 pos = base
-                sec = _u32(buf, pos, big)
+                sec = np.int64(_u32(buf, pos, big))
                 if sec >= 2**31:
-                    sec -= 2**32  # int32
-                nsec = _u32(buf, pos + 4, big)
+                    sec -= np.int64(2**32)  # int32
+                nsec = np.int64(_u32(buf, pos + 4, big))
             pos += 8
             pos += 4 + _u32(buf, pos, big)  # frame_id
             if pos > e:
                 break
-            stamps[m] = sec * 1_000_000_000 + nsec
+            stamps[m] = sec * np.int64(1_000_000_000) + nsec  # in int64: an epoch's ns exceed 2**53
             if kind == KIND_JOINTS:  # string[] name
                 if not ros1:
                     pos += (4 - (pos - base) % 4) % 4

@@ -19,6 +19,7 @@ __all__ = [
     "attr_path",
     "field_path",
     "message_stamp_ns",
+    "ros1_typestore",
     "ros_type",
     "typestore",
 ]
@@ -54,6 +55,14 @@ def field_path(kind: str, custom: Sequence[str] | None) -> tuple[str, ...]:
     if custom:
         return tuple(custom)
     return VALUE_PATHS.get(kind, ())
+
+
+@functools.cache
+def ros1_typestore() -> Typestore:
+    """ROS 1 Noetic's types plus impercept_msgs/msg/EncoderCounts: the standard ROS 1 definitions."""
+    store = get_typestore(Stores.ROS1_NOETIC)
+    store.register(get_types_from_msg(ENCODER_COUNTS_MSG, "impercept_msgs/msg/EncoderCounts"))
+    return store
 
 
 @functools.cache
