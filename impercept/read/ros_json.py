@@ -3,9 +3,16 @@ stamp out of one, and the JSON schemas of the types impercept writes."""
 
 from __future__ import annotations
 
+import io
 from typing import Any
 
-__all__ = ["json_schema", "stamp_ns", "vector"]
+import numba
+import numpy as np
+import pyarrow as pa
+from numpy.typing import NDArray
+from pyarrow import json as pa_json
+
+__all__ = ["decode_json_batch", "json_schema", "stamp_ns", "vector"]
 
 
 def vector(msg: Any, path: tuple[str, ...]) -> tuple[float, float, float]:
@@ -26,6 +33,94 @@ def stamp_ns(msg: Any) -> int | None:
         return None
     ns = sec * 1_000_000_000 + nsec
     return ns or None
+
+
+@numba.njit(cache=True, nogil=True)
+def _lines(
+    buf: NDArray[np.uint8], start: NDArray[np.int64], end: NDArray[np.int64]
+) -> tuple[NDArray[np.uint8], bool]:
+    """The messages buf[start[i]:end[i]] one per line (newline-delimited JSON), and False where
+    one holds a line break itself (then each is parsed on its own)."""
+    total = 0
+    for i in range(start.shape[0]):
+        total += end[i] - start[i] + 1
+    out = np.empty(total, dtype=np.uint8)
+    k = 0
+    for i in range(start.shape[0]):
+        for j in range(start[i], end[i]):
+            c = buf[j]
+            if c == 10 or c == 13:
+                return out[:0], False
+            out[k] = c
+            k += 1
+        out[k] = 10
+        k += 1
+    return out, True
+
+
+_STAMP = pa.struct([(name, pa.int64()) for name in ("sec", "secs", "nanosec", "nsec", "nsecs")])
+
+
+def _schema(where: tuple[str, ...]) -> pa.Schema:
+    node: pa.DataType = pa.struct([(a, pa.float64()) for a in "xyz"])
+    for key in reversed(where[1:]):
+        node = pa.struct([(key, node)])
+    return pa.schema([(where[0], node), ("header", pa.struct([("stamp", _STAMP)]))])
+
+
+def _first_set(*columns: pa.Array) -> NDArray[np.int64]:
+    """Per row, the first of ``columns`` that is set (JSON's stamp field names), else 0."""
+    out = np.zeros(len(columns[0]), dtype=np.int64)
+    done = np.zeros(len(columns[0]), dtype=np.bool_)
+    for col in columns:
+        valid = ~np.asarray(col.is_null(), dtype=np.bool_)
+        take = valid & ~done
+        out[take] = np.asarray(col.fill_null(0), dtype=np.int64)[take]
+        done |= valid
+    return out
+
+
+def decode_json_batch(
+    buf: NDArray[np.uint8], start: NDArray[np.int64], end: NDArray[np.int64], where: tuple[str, ...]
+) -> tuple[NDArray[np.int64], NDArray[np.float64]] | None:
+    """N JSON messages in bulk (pyarrow's JSON reader): header stamps (N,) [ns] as ``stamp_ns``
+    gives them (0 where it gives None) and the (x, y, z) at ``where`` (N, 3); None where any
+    message needs json.loads to be read exactly as it reads it (a line break, a null, a field
+    missing or of another type), which then also says what is wrong."""
+    if start.shape[0] == 0 or not where:
+        return None
+    lines, plain = _lines(buf, start, end)
+    if not plain or lines.tobytes().find(b"null") >= 0:
+        return None
+    try:
+        table = pa_json.read_json(
+            io.BytesIO(lines.tobytes()),
+            read_options=pa_json.ReadOptions(block_size=max(1 << 20, int(lines.shape[0]) + 1)),
+            parse_options=pa_json.ParseOptions(
+                explicit_schema=_schema(where), unexpected_field_behavior="ignore"
+            ),
+        )
+    except pa.ArrowException:
+        return None
+    if table.num_rows != start.shape[0]:
+        return None
+    node = table.column(where[0]).combine_chunks()
+    for key in where[1:]:
+        if node.null_count:
+            return None
+        node = node.field(key)
+    values = np.empty((table.num_rows, 3), dtype=np.float64)
+    for a, axis in enumerate("xyz"):
+        col = node.field(axis)
+        if node.null_count or col.null_count:
+            return None
+        values[:, a] = np.asarray(col, dtype=np.float64)
+    stamp = table.column("header").combine_chunks().field("stamp")
+    sec = _first_set(stamp.field("sec"), stamp.field("secs"))
+    nsec = _first_set(stamp.field("nanosec"), stamp.field("nsec"), stamp.field("nsecs"))
+    head = sec * np.int64(1_000_000_000) + nsec
+    head[np.asarray(stamp.is_null(), dtype=np.bool_)] = 0
+    return head, values
 
 
 _VEC3 = {

@@ -31,8 +31,9 @@ from impercept.read.conventions import force_frame
 from impercept.read.mcap_container import channel_encodings, is_mcap, list_mcap_streams
 from impercept.read.mcap_scan import ChannelScan, Decoder, McapScan, scan
 from impercept.read.ros.config import TopicConfig
+from impercept.read.ros.topics import stamps_where_set
 from impercept.read.ros.types import FORCE_TYPES, POSITION_TYPES, field_path
-from impercept.read.ros_json import stamp_ns, vector
+from impercept.read.ros_json import decode_json_batch, stamp_ns, vector
 from impercept.records import Streams
 
 __all__ = ["READER", "McapJsonReader"]
@@ -148,8 +149,10 @@ def _scan_json(path: Path, cfg: TopicConfig, errors: dict[str, InputError]) -> M
 def _json_decoder(
     path: Path, info: ChannelScan, where: tuple[str, ...], time_source: str, errors: dict[str, InputError]
 ) -> Decoder:
-    """Messages of one JSON channel -> (stamps (n,) [ns], vectors (n, 3)), one json.loads each.
-    The first bad message's InputError goes into ``errors[topic]`` (raised if the topic is used)."""
+    """Messages of one JSON channel -> (stamps (n,) [ns], vectors (n, 3)): a batch in bulk
+    (pyarrow's JSON reader), or, where that does not read it exactly as json.loads, one
+    json.loads each. The first bad message's InputError goes into ``errors[topic]`` (raised if
+    the topic is used)."""
     topic, ros = info.topic, info.ros
 
     def decode(
@@ -161,9 +164,13 @@ def _json_decoder(
     ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
         n = start.shape[0]
         stamps = log_ns.copy()
-        values = np.empty((n, 3), dtype=np.float64)
         if topic in errors:
-            return stamps[:0], values[:0]
+            return stamps[:0], np.empty((0, 3))
+        bulk = decode_json_batch(buf, start, end, where)
+        if bulk is not None:
+            bulk_head, vals = bulk
+            return stamps_where_set(bulk_head, log_ns, time_source), vals
+        values = np.empty((n, 3), dtype=np.float64)
         raw = buf.tobytes()
         for i, (s, e) in enumerate(zip(start.tolist(), end.tolist(), strict=True)):
             try:

@@ -1,5 +1,6 @@
-"""ROS 1 bags decoded in bulk (the chunks in file order, the compiled decoder) give rosbags'
-numbers bit for bit; a bag cut off or not closed is read up to the damage with a warning."""
+"""ROS 1 bags and JSON MCAP decoded in bulk (the chunks in file order; the compiled decoder,
+pyarrow's JSON reader) give rosbags' and json.loads' numbers bit for bit; a bag cut off or not
+closed is read up to the damage with a warning."""
 
 from __future__ import annotations
 
@@ -187,3 +188,72 @@ def test_ros2_fast_path_with_epoch_stamps_is_rosbags(tmp_path: Path) -> None:
     _same(fast, read_generic(bag, TopicConfig()))
     assert fast.details["time_origin_ns"] == 1_700_000_000_000_000_000
     np.testing.assert_array_equal(fast.time_s, np.arange(500) / 1e3)
+
+
+def _json_messages(values: list[float], stamps: list[dict[str, object] | None]) -> list[bytes]:
+    import json  # noqa: PLC0415
+
+    out = []
+    for k, stamp in enumerate(stamps):
+        msg: dict[str, object] = {
+            "point": {"x": values[3 * k], "y": values[3 * k + 1], "z": values[3 * k + 2]}
+        }
+        if stamp is not None:
+            msg["header"] = {"stamp": stamp, "frame_id": "b"}
+        out.append(json.dumps(msg).encode())
+    return out
+
+
+def test_json_in_bulk_is_json_loads_bit_for_bit() -> None:
+    """Doubles of every magnitude (repr, %.17g, integers), stamps as ROS 2 and ROS 1 name them,
+    zero or absent: what stamp_ns and vector make of each message with json.loads."""
+    import json  # noqa: PLC0415
+
+    from impercept.read.ros.cdr_fast import join_blobs  # noqa: PLC0415
+    from impercept.read.ros_json import decode_json_batch, stamp_ns, vector  # noqa: PLC0415
+
+    rng = np.random.default_rng(11)
+    n = 3000
+    values = [float(v) for v in rng.standard_normal(3 * n) * 10.0 ** rng.integers(-300, 300, 3 * n)]
+    values[:6] = [0.0, -0.0, 1.0, 5e-324, 1.7976931348623157e308, 123456789012345678.0]
+    stamps: list[dict[str, object] | None] = []
+    for k in range(n):
+        sec, nsec = 1_700_000_000 + k, int(rng.integers(0, 10**9))
+        stamps.append(
+            [
+                {"sec": sec, "nanosec": nsec},
+                {"secs": sec, "nsecs": nsec},
+                {"sec": sec, "nsec": nsec},
+                None,
+                {"sec": 0, "nanosec": 0},
+            ][k % 5]  # fmt: skip
+        )
+    blobs = _json_messages(values, stamps)
+    got = decode_json_batch(*join_blobs(blobs), ("point",))
+    assert got is not None
+    head, vals = got
+    for k, blob in enumerate(blobs):
+        msg = json.loads(blob)
+        assert tuple(vals[k].tolist()) == vector(msg, ("point",)), k
+        assert int(head[k]) == (stamp_ns(msg) or 0), k
+    assert np.signbit(vals[0, 1])  # -0.0 kept
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        b'{"point": {"x": 1, "y": 2, "z": null}}',  # json.loads then says what is wrong
+        b'{"point": {"x": "1.5", "y": 2, "z": 3}}',  # float("1.5"): json.loads' reading
+        b'{"point": {"x": 1,\n "y": 2, "z": 3}}',
+        b'{"point": {"x": 1, "y": 2}}',
+        b'{"header": {"stamp": {"sec": 1.5}}, "point": {"x": 1, "y": 2, "z": 3}}',
+        b"not json",
+    ],
+)
+def test_json_in_bulk_declines_what_json_loads_must_read(text: bytes) -> None:
+    from impercept.read.ros.cdr_fast import join_blobs  # noqa: PLC0415
+    from impercept.read.ros_json import decode_json_batch  # noqa: PLC0415
+
+    good = b'{"point": {"x": 1, "y": 2, "z": 3}}'
+    assert decode_json_batch(*join_blobs([good, good]), ("point",)) is not None
+    assert decode_json_batch(*join_blobs([good, text, good]), ("point",)) is None
