@@ -226,7 +226,7 @@ def test_json_in_bulk_is_json_loads_bit_for_bit() -> None:
                 {"sec": sec, "nsec": nsec},
                 None,
                 {"sec": 0, "nanosec": 0},
-            ][k % 5]  # fmt: skip
+            ][k % 5]
         )
     blobs = _json_messages(values, stamps)
     got = decode_json_batch(*join_blobs(blobs), ("point",))

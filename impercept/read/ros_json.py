@@ -49,7 +49,7 @@ def _lines(
     for i in range(start.shape[0]):
         for j in range(start[i], end[i]):
             c = buf[j]
-            if c == 10 or c == 13:
+            if c in (10, 13):
                 return out[:0], False
             out[k] = c
             k += 1
@@ -78,6 +78,28 @@ def _first_set(*columns: pa.Array) -> NDArray[np.int64]:
         out[take] = np.asarray(col.fill_null(0), dtype=np.int64)[take]
         done |= valid
     return out
+
+
+def _table(
+    buf: NDArray[np.uint8], start: NDArray[np.int64], end: NDArray[np.int64], where: tuple[str, ...]
+) -> pa.Table | None:
+    """The messages as a table of the schema of ``where`` and the header stamp, or None."""
+    if start.shape[0] == 0 or not where:
+        return None
+    lines, plain = _lines(buf, start, end)
+    if not plain or lines.tobytes().find(b"null") >= 0:
+        return None
+    try:
+        table = pa_json.read_json(
+            io.BytesIO(lines.tobytes()),
+            read_options=pa_json.ReadOptions(block_size=max(1 << 20, int(lines.shape[0]) + 1)),
+            parse_options=pa_json.ParseOptions(
+                explicit_schema=_schema(where), unexpected_field_behavior="ignore"
+            ),
+        )
+    except pa.ArrowException:
+        return None
+    return table if table.num_rows == start.shape[0] else None
 
 
 def decode_json_batch(
