@@ -68,6 +68,11 @@ def _schema(where: tuple[str, ...]) -> pa.Schema:
     return pa.schema([(where[0], node), ("header", pa.struct([("stamp", _STAMP)]))])
 
 
+def _child(struct: pa.StructArray, name: str) -> pa.Array:
+    """A field of a struct array, null where the struct is."""
+    return struct.flatten()[struct.type.get_field_index(name)]
+
+
 def _first_set(*columns: pa.Array) -> NDArray[np.int64]:
     """Per row, the first of ``columns`` that is set (JSON's stamp field names), else 0."""
     out = np.zeros(len(columns[0]), dtype=np.int64)
@@ -109,37 +114,24 @@ def decode_json_batch(
     gives them (0 where it gives None) and the (x, y, z) at ``where`` (N, 3); None where any
     message needs json.loads to be read exactly as it reads it (a line break, a null, a field
     missing or of another type), which then also says what is wrong."""
-    if start.shape[0] == 0 or not where:
-        return None
-    lines, plain = _lines(buf, start, end)
-    if not plain or lines.tobytes().find(b"null") >= 0:
-        return None
-    try:
-        table = pa_json.read_json(
-            io.BytesIO(lines.tobytes()),
-            read_options=pa_json.ReadOptions(block_size=max(1 << 20, int(lines.shape[0]) + 1)),
-            parse_options=pa_json.ParseOptions(
-                explicit_schema=_schema(where), unexpected_field_behavior="ignore"
-            ),
-        )
-    except pa.ArrowException:
-        return None
-    if table.num_rows != start.shape[0]:
+    table = _table(buf, start, end, where)
+    if table is None:
         return None
     node = table.column(where[0]).combine_chunks()
-    for key in where[1:]:
+    for key in [*where[1:], None]:
         if node.null_count:
             return None
-        node = node.field(key)
+        if key is not None:
+            node = _child(node, key)
     values = np.empty((table.num_rows, 3), dtype=np.float64)
     for a, axis in enumerate("xyz"):
-        col = node.field(axis)
-        if node.null_count or col.null_count:
+        col = _child(node, axis)
+        if col.null_count:
             return None
         values[:, a] = np.asarray(col, dtype=np.float64)
-    stamp = table.column("header").combine_chunks().field("stamp")
-    sec = _first_set(stamp.field("sec"), stamp.field("secs"))
-    nsec = _first_set(stamp.field("nanosec"), stamp.field("nsec"), stamp.field("nsecs"))
+    stamp = _child(table.column("header").combine_chunks(), "stamp")
+    sec = _first_set(_child(stamp, "sec"), _child(stamp, "secs"))
+    nsec = _first_set(_child(stamp, "nanosec"), _child(stamp, "nsec"), _child(stamp, "nsecs"))
     head = sec * np.int64(1_000_000_000) + nsec
     head[np.asarray(stamp.is_null(), dtype=np.bool_)] = 0
     return head, values
