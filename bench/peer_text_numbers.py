@@ -1,21 +1,26 @@
-"""Decimal numbers in delimited text parsed in bulk, correctly rounded (numba).
+"""The offline peer of the CSV reader's fast path: the hand-written correctly rounded number
+parser impercept used before pyarrow.csv (impercept/read/text_numbers.py and csv_log's
+_parse_plain, as they were), kept for bench/bench_read.py's side-by-side measurement only.
 
-A field is ``[+-]digits[.digits][(e|E)[+-]digits]`` with up to 19 significant digits, possibly
-surrounded by spaces or tabs. Its float64 is the correctly rounded value, the one Python's
-``float()`` gives: Clinger's exact path where the digits fit in 53 bits and the power of ten is
-exact, else the Eisel-Lemire algorithm (as in fast_float, whose product is proven sufficient for
-19 digits). Anything else (more digits, inf, nan, subnormal or overflowing results, other
-characters, short or empty lines, carriage returns not before a newline) stops the parse with the
-line where it happened, and the caller takes its careful path.
+As its docstring said: a field is ``[+-]digits[.digits][(e|E)[+-]digits]`` with up to 19
+significant digits; its float64 is the correctly rounded value, the one Python's ``float()``
+gives (Clinger's exact path where it applies, else the Eisel-Lemire algorithm, as in fast_float);
+anything else stops the parse and the caller takes its careful path. Blocks of lines are parsed
+on two threads.
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["parse_float", "parse_into"]
+__all__ = ["hand_parse_plain", "parse_float", "parse_into"]
 
 _SMALLEST_Q, _LARGEST_Q = -342, 308
 
@@ -256,3 +261,55 @@ def parse_into(data: bytes, delimiter: str, cols: list[int], out: NDArray[np.flo
         slot[c] = j
     rows, stop = _columns(buf, ord(delimiter), slot, len(cols), out, _POW5)
     return bool(stop == -1 and rows == out.shape[0])
+
+
+_BLOCK = 1 << 24
+
+
+def hand_parse_plain(
+    path: Path, body_at: int, cols: Sequence[int], layout: Any
+) -> tuple[NDArray[np.float64], NDArray[np.int64]] | None:
+    """(N, 7) numbers of the chosen columns and the line numbers (N,), parsed straight from the
+    file's bytes (text_numbers: correctly rounded, as float() and numpy), blocks of lines on two
+    threads; None where anything needs the careful path (an empty or unusual line, a field that
+    is not a plain decimal number, a non-finite number)."""
+    try:
+        size = path.stat().st_size
+        with path.open("rb") as fh, ThreadPoolExecutor(max_workers=2) as pool:
+            fh.seek(body_at)
+            first = fh.read(1 << 16)
+            per_line = max(1, len(first) // max(1, first.count(b"\n")))
+            out = np.empty((int((size - body_at) / per_line * 1.02) + 16, len(cols)), dtype=np.float64)
+            fh.seek(body_at)
+            done, carry, final = 0, b"", False
+            running: list[Future[bool]] = []
+            while not final:
+                block = fh.read(_BLOCK)
+                final = not block
+                data = carry + block
+                cut = len(data) if final else data.rfind(b"\n") + 1
+                data, carry = data[:cut], data[cut:]
+                rows = data.count(b"\n") + (1 if data and not data.endswith(b"\n") else 0)
+                if done + rows > out.shape[0]:  # more lines than guessed: grow, once the others are done
+                    if not all(f.result() for f in running):
+                        return None
+                    running = []
+                    grown = np.empty((max(2 * out.shape[0], done + rows), len(cols)), dtype=np.float64)
+                    grown[:done] = out[:done]
+                    out = grown
+                if rows:
+                    running.append(
+                        pool.submit(parse_into, data, layout.delimiter, list(cols), out[done : done + rows])
+                    )
+                    done += rows
+                if len(running) > 2 and not running.pop(0).result():
+                    return None
+            if not all(f.result() for f in running):
+                return None
+    except OSError:
+        return None
+    data_out = out[:done]
+    if done == 0 or not np.isfinite(data_out).all():
+        return None
+    first_line = layout.header_line + 1
+    return data_out, np.arange(first_line, first_line + done, dtype=np.int64)
