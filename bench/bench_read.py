@@ -184,11 +184,10 @@ def main() -> None:  # noqa: PLR0915 - one table
         run("CSV: plain pyarrow.csv.read_csv", paths["csv"], n, lambda: _plain_pyarrow_csv(paths["csv"]))
 
         json_new = run("MCAP JSON (shipped)", paths["json"], 2 * n)
-        with _swapped(ros_json, "decode_json_batch", lambda *_a: None):
-            with _swapped(mcap_json, "decode_json_batch", lambda *_a: None):
-                json_loads = run("MCAP JSON: json.loads per message", paths["json"], 2 * n)
-                with _swapped(mcap_scan, "iter_batches", peer_mcap_scan.iter_batches):
-                    json_prev = run("MCAP JSON: previous (old scanner, json.loads)", paths["json"], 2 * n)
+        with _swapped(mcap_json, "decode_json_batch", lambda *_a: None):
+            json_loads = run("MCAP JSON: json.loads per message", paths["json"], 2 * n)
+            with _swapped(mcap_scan, "iter_batches", peer_mcap_scan.iter_batches):
+                json_prev = run("MCAP JSON: previous (old scanner, json.loads)", paths["json"], 2 * n)
         with _swapped(mcap_scan, "iter_batches", _library_batches):
             json_lib = run("MCAP JSON: mcap StreamReader, bulk JSON", paths["json"], 2 * n)
         run(
