@@ -38,7 +38,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
 from bench import peer_mcap_scan, peer_text_numbers
-from impercept.read import mcap_scan, read_log, ros_json
+from impercept.read import mcap_scan, read_log
 from impercept.read.formats import csv_log, mcap_json, rosbag1, rosbag2
 from impercept.read.ros import mcap_bulk
 from impercept.read.ros.generic import read_generic
