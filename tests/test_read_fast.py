@@ -16,7 +16,11 @@ from mcap.writer import CompressionType, Writer
 
 from impercept.errors import InputError
 from impercept.read import Streams, read_log
-from impercept.read.cdr_fast import (
+from impercept.read.formats.csv_log import CsvLayout, _parse_numbers, _parse_plain
+from impercept.read.formats.rosbag2 import Rosbag2Reader as RosbagReader
+from impercept.read.formats.rosbag2 import read_fast
+from impercept.read.mcap_scan import iter_batches
+from impercept.read.ros.cdr_fast import (
     KIND_COUNTS,
     KIND_JOINTS,
     KIND_VECTOR,
@@ -25,10 +29,8 @@ from impercept.read.cdr_fast import (
     fast_kind,
     join_blobs,
 )
-from impercept.read.csv_log import CsvLayout, _parse_numbers, _parse_plain
-from impercept.read.mcap_scan import iter_batches
-from impercept.read.ros_json import VALUE_PATHS, json_schema, ros_type
-from impercept.read.rosbag_log import RosbagReader, attr_path, message_stamp_ns, read_fast, typestore
+from impercept.read.ros.types import VALUE_PATHS, attr_path, message_stamp_ns, ros_type, typestore
+from impercept.read.ros_json import json_schema
 
 SAMPLES = ROOT / "sample_logs"
 
@@ -361,11 +363,11 @@ def test_unusual_csv_lines_take_the_careful_path(tmp_path: Path) -> None:
         read_log(short)
 
 
-def test_float_parser_is_float_bit_for_bit() -> None:
-    """repr, %.18e (19 digits, near halfway) and %.6g forms of doubles of every magnitude."""
+def test_csv_numbers_are_float_bit_for_bit(tmp_path: Path) -> None:
+    """repr, %.18e (19 digits, near halfway) and %.6g forms of doubles of every magnitude, read
+    by the CSV reader's fast path (pyarrow), are what float() makes of them; what float() does
+    not read as a finite number sends the file to the careful path."""
     import struct  # noqa: PLC0415
-
-    from impercept.read.text_numbers import parse_float  # noqa: PLC0415
 
     rng = np.random.default_rng(3)
     values = [float(v) for v in rng.standard_normal(15000) * 10.0 ** rng.integers(-300, 300, 15000)]
@@ -379,6 +381,8 @@ def test_float_parser_is_float_bit_for_bit() -> None:
         "7.2057594037927933e16",
         "1e23",
         "8.988465674311579e307",
+        "12345678901234567890",
+        "4.9e-324",
     ]
     texts += [
         "-0.0",
@@ -391,28 +395,16 @@ def test_float_parser_is_float_bit_for_bit() -> None:
         "123456789012345678",
         "2.2250738585072014e-308",
     ]
-    deferred = 0
-    for text in texts:
-        got = parse_float(text)
-        if got is None:
-            deferred += 1
-            continue
-        assert struct.pack("<d", got) == struct.pack("<d", float(text)), text
-    assert deferred < 0.01 * len(texts)  # subnormals only
-    for other in [
-        "inf",
-        "nan",
-        "1e",
-        "1.2.3",
-        "0x10",
-        "1_000",
-        "12345678901234567890",
-        "",
-        "-",
-        "e5",
-        "1e999999",
-    ]:
-        assert parse_float(other) is None, other
+    path = tmp_path / "numbers.csv"
+    path.write_text("".join(f"{t},{t},{t},{t},{t},{t},{t}\n" for t in texts))
+    got = _parse_plain(path, 0, list(range(7)), CsvLayout())
+    assert got is not None
+    for text, value in zip(texts, got[0][:, 3].tolist(), strict=True):
+        assert struct.pack("<d", value) == struct.pack("<d", float(text)), text
+    np.testing.assert_array_equal(got[0], got[0][:, :1] * np.ones(7))
+    for other in ["inf", "nan", "-inf", "1e", "1.2.3", "0x10", "1_000", "", "-", "e5", "1e999999"]:
+        path.write_text("".join(f"{t},{t},{t},{t},{t},{t},{t}\n" for t in ["1.5", other, "2.5"]))
+        assert _parse_plain(path, 0, list(range(7)), CsvLayout()) is None, other
 
 
 def test_csv_in_many_blocks_with_more_lines_than_guessed(
@@ -420,7 +412,7 @@ def test_csv_in_many_blocks_with_more_lines_than_guessed(
 ) -> None:
     """Small blocks on two threads, and lines that get shorter after the first 64 KiB (the row
     count guessed from them is too small): the same numbers as the line-by-line reading."""
-    from impercept.read import csv_log  # noqa: PLC0415
+    from impercept.read.formats import csv_log  # noqa: PLC0415
 
     monkeypatch.setattr(csv_log, "_BLOCK", 4096)
     lines = SAMPLE_LOG.read_text().splitlines()

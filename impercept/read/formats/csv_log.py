@@ -6,24 +6,24 @@ import csv
 import dataclasses
 import math
 from collections.abc import Mapping, Sequence
-from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow as pa
 from numpy.typing import NDArray
+from pyarrow import csv as pa_csv
 
 from impercept.errors import InputError, ParameterError
-from impercept.read.base import register_reader
+from impercept.read.base import StreamInfo
 from impercept.read.conventions import force_frame
-from impercept.read.records import Streams
-from impercept.read.text_numbers import parse_into
+from impercept.records import Streams
 
-__all__ = ["CsvReader"]
+__all__ = ["READER", "CsvLayout", "CsvReader"]
 
 TIME_NAMES = ("time_s", "t")
 POSITION_NAMES = ("x_m", "y_m", "z_m")
-FORCE_NAMES = ("fx_n", "fy_n", "fz_n")
+FORCE_NAMES = ("fx_N", "fy_N", "fz_N")
 JOINT_NAMES = (("enc1", "enc2", "enc3"), ("q1_rad", "q2_rad", "q3_rad"))
 
 
@@ -35,6 +35,13 @@ class CsvReader:
     def can_read(self, path: Path) -> bool:
         return path.is_file() and path.suffix.lower() in {".csv", ".txt", ".tsv"}
 
+    def check_config(self, config: Mapping[str, Any]) -> None:
+        CsvLayout.from_config(config.get("csv", {}))
+
+    def streams(self, path: Path) -> tuple[StreamInfo, ...]:
+        lines = path.read_text(encoding="utf-8-sig", errors="replace").splitlines()
+        return (StreamInfo("(table)", lines[0] if lines else "", "csv", max(0, len(lines) - 1), None, None),)
+
     def read(self, path: Path, config: Mapping[str, Any]) -> Streams:
         layout = CsvLayout.from_config(config.get("csv", {}))
         quick = _plain_header(path, layout)
@@ -42,13 +49,13 @@ class CsvReader:
         if quick is not None:
             header_line, body_at = quick
             header = [h.strip() for h in next(csv.reader([header_line], delimiter=layout.delimiter))]
-            cols, q_unit = self._columns(path, layout.rename(header))
+            cols, q_unit = self._columns(path, layout.rename(header), layout)
             parsed = _parse_plain(path, body_at, cols, layout)
         if parsed is None:  # anything unusual: the line-by-line reading, which says what is wrong
             header, cols, q_unit, parsed = self._read_lines(path, layout)
         data, line_no = parsed
         return self._streams(
-            path, config, layout, header, cols, q_unit, layout.to_si(data, q_unit, copy=False), line_no
+            path, layout, header, cols, q_unit, layout.to_si(data, q_unit, copy=False), line_no
         )
 
     def _read_lines(
@@ -67,13 +74,12 @@ class CsvReader:
                 + (f" on line {layout.header_line}" if layout.header_line > 1 else "")
             )
         header = [h.strip() for h in next(csv.reader([lines[0]], delimiter=layout.delimiter))]
-        cols, q_unit = self._columns(path, layout.rename(header))
+        cols, q_unit = self._columns(path, layout.rename(header), layout)
         return header, cols, q_unit, _parse_numbers(path, lines, header, cols, layout)
 
     def _streams(
         self,
         path: Path,
-        config: Mapping[str, Any],
         layout: CsvLayout,
         header: Sequence[str],
         cols: Sequence[int],
@@ -88,7 +94,7 @@ class CsvReader:
             verb = "repeats" if t[i + 1] == t[i] else "goes backwards"
             raise InputError(
                 f"{path}: column {header[cols[0]]!r}, line {line_no[i + 1]}: time {verb} "
-                f"({t[i + 1]!r} s after {t[i]!r} s on line {line_no[i]}); sort the log by time"
+                f"({float(t[i + 1])!r} s after {float(t[i])!r} s on line {line_no[i]}); sort the log by time"
             )
         joints = data[:, 1:4] if q_unit else None
         return Streams(
@@ -101,43 +107,58 @@ class CsvReader:
             details={"reader": self.name, "columns": [header[c] for c in cols], **layout.describe()},
             q=joints,
             q_unit=q_unit,
-            force_frame=force_frame(config.get("csv", {}), joints=bool(q_unit), path=path),
+            force_frame=force_frame(layout.force_frame, joints=bool(q_unit), path=path, table="csv"),
         )
 
     @staticmethod
-    def _columns(path: Path, header: Sequence[str]) -> tuple[list[int], str]:
+    def _columns(path: Path, header: Sequence[str], layout: CsvLayout) -> tuple[list[int], str]:
         """Column indices of time, position (Cartesian, counts or radians) and force, and the
         joint unit ("" for Cartesian)."""
         lower = [h.lower() for h in header]
+        found = ", ".join(header) or "(none)"
+        hint = _delimiter_hint(header, layout)
 
         def find(names: Sequence[str], what: str) -> list[int]:
-            missing = [n for n in names if n not in lower]
+            missing = [n for n in names if n.lower() not in lower]
             if missing:
-                found = ", ".join(header) or "(none)"
                 raise InputError(
                     f"{path}: missing {what} column {missing[0]!r} (expected {', '.join(names)}; "
-                    f"found {found})"
+                    f"found {found}){hint or _rename_hint(missing[0])}"
                 )
-            return [lower.index(n) for n in names]
+            return [lower.index(n.lower()) for n in names]
 
         time_col = next((lower.index(n) for n in TIME_NAMES if n in lower), None)
         if time_col is None:
-            raise InputError(f"{path}: missing time column 'time_s' (or 't'); found {', '.join(header)}")
+            fix = hint or _rename_hint("time_s")
+            raise InputError(f"{path}: missing time column 'time_s' (or 't'); found {found}{fix}")
         force = find(FORCE_NAMES, "force")
-        if all(n in lower for n in POSITION_NAMES):
+        if all(n.lower() in lower for n in POSITION_NAMES):
             return [time_col, *find(POSITION_NAMES, "position"), *force], ""
         for names, unit in zip(JOINT_NAMES, ("counts", "rad"), strict=True):
             if all(n in lower for n in names):
                 return [time_col, *find(names, "joint"), *force], unit
-        found = ", ".join(header)
         raise InputError(
             f"{path}: no position columns: expected x_m,y_m,z_m (base frame), enc1,enc2,enc3 (encoder "
-            f"counts) or q1_rad,q2_rad,q3_rad; found {found}"
+            f"counts) or q1_rad,q2_rad,q3_rad; found {found}{hint or _rename_hint('x_m')}"
         )
 
 
+def _delimiter_hint(header: Sequence[str], layout: CsvLayout) -> str:
+    """Where the header is one field holding another usual delimiter: the fix, else ""."""
+    if len(header) != 1:
+        return ""
+    for delim, shown in ((";", ";"), ("\t", "\\t"), ("|", "|"), (",", ",")):
+        if delim != layout.delimiter and header[0].count(delim) >= 2:
+            return f'; the columns look separated by {delim!r}: set [csv] delimiter = "{shown}" in the config'
+    return ""
+
+
+def _rename_hint(ours: str) -> str:
+    return f'; if the file names it otherwise, map it with [csv.columns] {ours} = "its name" in the config'
+
+
 _BLOCK = 1 << 24
-"""Bytes read at a time when checking a file's lines."""
+"""Bytes pyarrow's CSV reader parses at a time (a block per thread)."""
 
 
 def _plain_header(path: Path, layout: CsvLayout) -> tuple[str, int] | None:
@@ -182,50 +203,43 @@ def _unusual(raw: bytes) -> bool:
 def _parse_plain(
     path: Path, body_at: int, cols: Sequence[int], layout: CsvLayout
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]] | None:
-    """(N, 7) numbers of the chosen columns and the line numbers (N,), parsed straight from the
-    file's bytes (text_numbers: correctly rounded, as float() and numpy), blocks of lines on two
-    threads; None where anything needs the careful path (an empty or unusual line, a field that
-    is not a plain decimal number, a non-finite number)."""
+    """(N, 7) numbers of the chosen columns and the line numbers (N,), parsed by pyarrow's CSV
+    reader from the file's bytes after the header (``body_at``), in blocks on several threads
+    (correctly rounded, as float() and numpy); None where anything needs the careful path (a row
+    of another width, an empty line, a field that is not a number, a non-finite number)."""
+    names = [f"f{c}" for c in cols]
     try:
-        size = path.stat().st_size
-        with path.open("rb") as fh, ThreadPoolExecutor(max_workers=2) as pool:
-            fh.seek(body_at)
-            first = fh.read(1 << 16)
-            per_line = max(1, len(first) // max(1, first.count(b"\n")))
-            out = np.empty((int((size - body_at) / per_line * 1.02) + 16, len(cols)), dtype=np.float64)
-            fh.seek(body_at)
-            done, carry, final = 0, b"", False
-            running: list[Future[bool]] = []
-            while not final:
-                block = fh.read(_BLOCK)
-                final = not block
-                data = carry + block
-                cut = len(data) if final else data.rfind(b"\n") + 1
-                data, carry = data[:cut], data[cut:]
-                rows = data.count(b"\n") + (1 if data and not data.endswith(b"\n") else 0)
-                if done + rows > out.shape[0]:  # more lines than guessed: grow, once the others are done
-                    if not all(f.result() for f in running):
-                        return None
-                    running = []
-                    grown = np.empty((max(2 * out.shape[0], done + rows), len(cols)), dtype=np.float64)
-                    grown[:done] = out[:done]
-                    out = grown
-                if rows:
-                    running.append(
-                        pool.submit(parse_into, data, layout.delimiter, list(cols), out[done : done + rows])
-                    )
-                    done += rows
-                if len(running) > 2 and not running.pop(0).result():
-                    return None
-            if not all(f.result() for f in running):
-                return None
-    except OSError:
+        with pa.memory_map(str(path)) as source:
+            source.seek(body_at)
+            table = pa_csv.read_csv(
+                source,
+                read_options=pa_csv.ReadOptions(autogenerate_column_names=True, block_size=_BLOCK),
+                parse_options=pa_csv.ParseOptions(delimiter=layout.delimiter, ignore_empty_lines=False),
+                convert_options=pa_csv.ConvertOptions(
+                    include_columns=names,
+                    column_types=dict.fromkeys(names, pa.float64()),
+                    null_values=[],
+                    strings_can_be_null=False,
+                    quoted_strings_can_be_null=False,
+                ),
+            )
+    except (pa.ArrowException, OSError):
         return None
-    data_out = out[:done]
-    if done == 0 or not np.isfinite(data_out).all():
+    n = table.num_rows
+    if n == 0:
+        return None
+    out = np.empty((n, len(cols)), dtype=np.float64)
+    for j, name in enumerate(names):
+        column, k = table.column(name), 0
+        if column.null_count:
+            return None
+        for chunk in column.chunks:
+            out[k : k + len(chunk), j] = chunk.to_numpy(zero_copy_only=True)
+            k += len(chunk)
+    if not np.isfinite(out).all():
         return None
     first_line = layout.header_line + 1
-    return data_out, np.arange(first_line, first_line + done, dtype=np.int64)
+    return out, np.arange(first_line, first_line + n, dtype=np.int64)
 
 
 def _parse_numbers(
@@ -236,6 +250,8 @@ def _parse_numbers(
     numpy's parser does the work; when it objects, a plain pass finds the line and column.
     """
     body = lines[1:]
+    if not any(line.strip() for line in body):
+        raise InputError(f"{path}: header only, no samples")
     try:
         data = np.loadtxt(
             body, delimiter=layout.delimiter, usecols=cols, ndmin=2, dtype=np.float64, comments=None
@@ -310,6 +326,8 @@ class CsvLayout:
     position = "mm"
     [csv.scale]              # a factor per column after the units, e.g. a sign
     fz_N = -1
+
+    (and ``force_frame``, as in every reader's table)
     """
 
     delimiter: str = ","
@@ -317,6 +335,8 @@ class CsvLayout:
     columns: Mapping[str, str] = dataclasses.field(default_factory=dict)
     units: Mapping[str, str] = dataclasses.field(default_factory=dict)
     scale: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    force_frame: str | None = None
+    """"sensor" (the default with joint columns) or "base"; None: the default."""
 
     @classmethod
     def from_config(cls, cfg: Mapping[str, Any]) -> CsvLayout:  # noqa: C901 - one check per key
@@ -346,7 +366,12 @@ class CsvLayout:
             "force": _FORCE_UNITS,
         }
         for what, unit in units.items():
-            if what not in tables or unit not in tables[what]:
+            if what not in tables:
+                raise ParameterError(
+                    f"config [csv.units]: unknown key {what!r}; the keys are kinds of column "
+                    f'({", ".join(tables)}), such as position = "mm"'
+                )
+            if unit not in tables[what]:
                 choices = "; ".join(f"{k}: {' '.join(v)}" for k, v in tables.items())
                 raise ParameterError(f"config [csv.units] {what} = {unit!r}: use {choices}")
         scale = {}
@@ -356,7 +381,10 @@ class CsvLayout:
                     f"config [csv.scale] {ours} = {factor!r}: a number for one of {', '.join(OUR_COLUMNS)}"
                 )
             scale[ours] = float(factor)
-        return cls(delim, line, cols, units, scale)
+        frame = cfg.get("force_frame")
+        if frame is not None and frame not in ("sensor", "base"):
+            raise ParameterError(f'config [csv] force_frame = {frame!r}: use "sensor" or "base"')
+        return cls(delim, line, cols, units, scale, frame)
 
     def rename(self, header: Sequence[str]) -> list[str]:
         """The file's header with its names for impercept's columns replaced by impercept's."""
@@ -389,7 +417,7 @@ class CsvLayout:
         return out
 
     def describe(self) -> dict[str, Any]:
-        if self == CsvLayout():
+        if dataclasses.replace(self, force_frame=None) == CsvLayout():
             return {}
         return {
             "csv_layout": {
@@ -402,4 +430,4 @@ class CsvLayout:
         }
 
 
-register_reader(CsvReader())
+READER = CsvReader()
