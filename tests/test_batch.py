@@ -201,7 +201,7 @@ def test_corrupt_log_among_good_ones(tmp_path: Path, make_log: Callable[[Path, i
     assert len(bad) == 1 and bad[0]["status"] == "failed"
     assert "broken.csv" in bad[0]["error"] and bad[0]["error"] in err
     assert bad[0]["segment"] == "" and bad[0]["source"] == str(tmp_path / "in" / "broken.csv")
-    assert list(rows[0])[:5] == ["log", "source", "status", "error", "segment"]
+    assert list(rows[0])[:6] == ["log", "source", "status", "error", "warnings", "segment"]
     assert {r["log"] for r in rows} == {"broken", "good0", "good1", "good2"}
     assert hidden(out) == []  # no lock, no partial, no temporary summary left
 

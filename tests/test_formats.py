@@ -107,7 +107,7 @@ def test_truncated_mcap_is_analysed_up_to_the_damage_with_a_warning(tmp_path: Pa
     assert 0.3 * full.n_samples < part.n_samples < 0.7 * full.n_samples
     np.testing.assert_array_equal(part.f_N, full.f_N[: part.n_samples])
     report = json.loads((tmp_path / "out" / "cut" / "report.json").read_text())
-    assert report["input"]["warnings"] == [lines[0].removeprefix("impercept: warning: ")]
+    assert [w["message"] for w in report["warnings"]] == [lines[0].removeprefix("impercept: warning: ")]
     assert run("analyze", log, "-o", tmp_path / "q", "--no-figure", "--quiet").stderr == ""
 
 

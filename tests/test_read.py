@@ -56,7 +56,7 @@ def test_flat_lined_force_sensor_is_a_fault_not_a_result(shared_data: Path) -> N
 
 def test_long_repeated_force_is_warned_about(shared_data: Path) -> None:
     rec = read_log(shared_data / "real-demos" / "wiping-fender-1.csv")
-    (warning,) = rec.details["warnings"]
+    (warning,) = map(str, rec.details["warnings"])
     assert "repeats exactly for 5.06 s from t = 8.244 s" in warning
     # and it is stuck most of the time: live only in short bursts between long stretches
     same = np.all(rec.f_N[1:] == rec.f_N[:-1], axis=1)
@@ -67,7 +67,7 @@ def test_long_repeated_force_is_warned_about(shared_data: Path) -> None:
 def test_a_sensor_that_only_updates_now_and_then_is_warned_about(shared_data: Path) -> None:
     """wiping-rim-5: no stretch reaches 2 s, but the force is held over 90% of the log."""
     rec = read_log(shared_data / "real-demos" / "wiping-rim-5.csv")
-    (warning,) = rec.details["warnings"]
+    (warning,) = map(str, rec.details["warnings"])
     assert "only updating now and then" in warning and "91% of the log" in warning
 
 

@@ -322,7 +322,7 @@ def test_json_mcap_cut_inside_a_compressed_chunk_warns(tmp_path: Path) -> None:
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(path.read_bytes()[: path.stat().st_size * 2 // 3])
     rec = read_log(cut)
-    (warning,) = rec.details["warnings"]
+    (warning,) = map(str, rec.details["warnings"])
     assert "damaged at byte" in warning and "analysed up to t =" in warning
     assert 0.4 * 2000 < rec.n_samples < 0.8 * 2000
 

@@ -40,6 +40,7 @@ from impercept.batch.task import (
     is_up_to_date,
     provenance,
     read_segment_rows,
+    read_warnings,
 )
 from impercept.errors import ImperceptError, OutputError
 from impercept.params import Params
@@ -283,8 +284,9 @@ class _Batch:
             except (OSError, ValueError):
                 continue
             self.results[i] = LogResult(
-                job.name, job.source, OK if fresh else SKIPPED, folder=str(folder), segments=rows
-            )
+                job.name, job.source, OK if fresh else SKIPPED, folder=str(folder), segments=rows,
+                warnings=read_warnings(folder),
+            )  # fmt: skip
 
     def report(self) -> BatchReport:
         done = tuple(self.results[i] for i in sorted(self.results))

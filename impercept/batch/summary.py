@@ -11,16 +11,19 @@ from impercept.batch.task import LogResult
 from impercept.report.atomic import atomic_write_text
 from impercept.report.files import segment_columns
 
-__all__ = ["SUMMARY_LEAD", "summary_csv", "write_summary"]
+__all__ = ["SUMMARY_LEAD", "WARNING_SEP", "summary_csv", "write_summary"]
 
-SUMMARY_LEAD = ["log", "source", "status", "error"]
+SUMMARY_LEAD = ["log", "source", "status", "error", "warnings"]
 """Then the columns of segments.csv."""
+WARNING_SEP = " | "
+"""Between the warnings of one log in its ``warnings`` cell."""
 
 
 def summary_csv(results: Sequence[LogResult]) -> str:
     """``log`` (the result folder's name), ``source`` (the input path), ``status`` (ok, failed,
-    skipped: up to date), ``error`` (a failure's one-line reason), then each segment's row of
-    its segments.csv as written; one row per segment, and one row for a log without segments."""
+    skipped: up to date), ``error`` (a failure's one-line reason), ``warnings`` (the messages of
+    the log's warnings, joined by WARNING_SEP), then each segment's row of its segments.csv as
+    written; one row per segment, and one row for a log without segments."""
     columns = list(segment_columns())
     known = set(columns)
     for res in results:
@@ -32,7 +35,8 @@ def summary_csv(results: Sequence[LogResult]) -> str:
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow([*SUMMARY_LEAD, *columns])
     for res in results:
-        lead = [res.name, res.source, res.status, res.error]
+        warnings = WARNING_SEP.join(n.message for n in res.warnings)
+        lead = [res.name, res.source, res.status, res.error, warnings]
         for row in res.segments or ({},):
             writer.writerow([*lead, *(row.get(c, "") for c in columns)])
     return buf.getvalue()

@@ -18,10 +18,19 @@ from typing import Any
 
 from impercept.batch.executor import JobStoppedError
 from impercept.errors import ImperceptError
+from impercept.notes import Note, warnings_of
 from impercept.params import Params
 from impercept.pipeline import Progress, analyze_to_folder
 
-__all__ = ["LogJob", "LogResult", "analyze_one", "is_up_to_date", "provenance", "read_segment_rows"]
+__all__ = [
+    "LogJob",
+    "LogResult",
+    "analyze_one",
+    "is_up_to_date",
+    "provenance",
+    "read_segment_rows",
+    "read_warnings",
+]
 
 OK, FAILED, SKIPPED = "ok", "failed", "skipped"
 
@@ -58,7 +67,8 @@ class LogResult:
     folder: str | None = None
     segments: tuple[dict[str, str], ...] = ()
     """The rows of its segments.csv, by column."""
-    warnings: tuple[str, ...] = ()
+    warnings: tuple[Note, ...] = ()
+    """The log's warnings (impercept.notes), read back from report.json when skipped."""
     n_samples: int | None = None
     period_s: float | None = None
     n_detections: int | None = None
@@ -141,6 +151,15 @@ def read_segment_rows(folder: Path) -> tuple[dict[str, str], ...]:
     return tuple(dict(row) for row in csv.DictReader(io.StringIO(text)))
 
 
+def read_warnings(folder: Path) -> tuple[Note, ...]:
+    """The warnings folder/report.json keeps (none if it cannot be read)."""
+    try:
+        doc = json.loads((folder / "report.json").read_text(encoding="utf-8"))
+        return tuple(Note.of(w) for w in doc.get("warnings", []))
+    except (OSError, ValueError, AttributeError, KeyError, TypeError):
+        return ()
+
+
 def _one_line(text: str) -> str:
     return " ".join(text.split())
 
@@ -156,7 +175,8 @@ def analyze_one(job: LogJob, progress: Progress | None = None) -> LogResult:
         prov = provenance(job) if Path(job.path).exists() else None
         if prov is not None and not job.force and is_up_to_date(folder, prov, job.write):
             rows = read_segment_rows(folder)
-            return LogResult(name, source, status=SKIPPED, folder=str(folder), segments=rows)
+            notes = read_warnings(folder)
+            return LogResult(name, source, status=SKIPPED, folder=str(folder), segments=rows, warnings=notes)
         params = Params.from_mapping(job.params)
         analysis, folder = analyze_to_folder(
             job.path, Path(job.outdir), params, job.config, name=job.name, provenance=prov, progress=progress,
@@ -169,7 +189,7 @@ def analyze_one(job: LogJob, progress: Progress | None = None) -> LogResult:
             status=OK,
             folder=str(folder),
             segments=read_segment_rows(folder),
-            warnings=tuple(analysis.recording.details.get("warnings", [])),
+            warnings=warnings_of(analysis.recording.details),
             n_samples=res.n_samples,
             period_s=res.period_s,
             n_detections=len(res.detections),

@@ -59,7 +59,7 @@ class _View:
         if res.status == FAILED:
             Reporter.error(res.error)
         for warning in res.warnings:
-            self.rep.warning(warning)
+            self.rep.warning(warning.message)
         if self.single and res.status == SKIPPED:
             self.rep.info(f"{res.source}: up to date -> {res.folder} (--force redoes it)")
         elif self.single and res.status != FAILED and res.period_s is not None:

@@ -10,7 +10,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from impercept.errors import InputError
+from impercept.notes import Note, with_warnings
 from impercept.read.records import Streams
+from impercept.read.validate import Limits, check_values, stamp_order
 
 __all__ = ["StampedData", "align_streams", "streams_from_topics"]
 
@@ -59,20 +61,34 @@ def streams_from_topics(
     details: dict[str, Any],
     force_frame: str = "base",
     in_place: bool = False,
+    limits: Limits | None = None,
 ) -> Streams:
-    """Streams from two topics' (stamps ns, values) lists or arrays ((N,) int64, (N, 3)):
-    sorted, counted in seconds from the first sample (the origin kept in ns), aligned onto one
-    time axis. ``in_place``: the force values are an array the caller hands over, scaled by
-    ``force_sign`` where they are (no copy of an hour's samples)."""
+    """Streams from two topics' (stamps ns, values) lists or arrays ((N,) int64, (N, 3)), in
+    the order received: each checked (validate: values finite and within ``limits``, default
+    Limits(); stamps in order, or sorted with a warning, or refused), counted in seconds from
+    the first sample (the origin kept in ns), aligned onto one time axis. ``in_place``: the
+    force values are an array the caller hands over, scaled by ``force_sign`` where they are
+    (no copy of an hour's samples)."""
+    limits = limits or Limits()
+    pos_unit = q_unit or "m"
+    names = {
+        force_topic: ("N", ["fx", "fy", "fz"]),
+        pos_topic: (pos_unit, {"counts": ["enc1", "enc2", "enc3"], "rad": ["q1", "q2", "q3"]}.get(
+            pos_unit, ["x", "y", "z"])),
+    }  # fmt: skip
     arrays = {}
+    notes: list[Note] = []
     for topic, (stamps, values) in ((force_topic, force), (pos_topic, pos)):
         if len(values) < 2:
             raise InputError(f"{path}: topic {topic!r} has {len(values)} messages; need a stream of them")
         ns = np.asarray(stamps, dtype=np.int64)
         vals = np.asarray(values, dtype=np.float64)
-        if np.any(ns[1:] < ns[:-1]):  # sorted already, as nearly always: no copies
-            order = np.argsort(ns, kind="stable")
+        unit, components = names[topic]
+        check_values(str(path), f"topic {topic!r}", vals, components, unit, limits)  # receipt order
+        order, note = stamp_order(str(path), f"topic {topic!r}", ns, limits)
+        if order is not None:  # in order already, as nearly always: no copies
             ns, vals = ns[order], vals[order]
+        notes += [note] if note is not None else []
         arrays[topic] = (ns, vals)
     origin = int(min(arrays[force_topic][0][0], arrays[pos_topic][0][0]))
     times = {}
@@ -103,7 +119,7 @@ def streams_from_topics(
         q_unit=q_unit,
         force_frame=force_frame,
         details={
-            **details,
+            **with_warnings(details, notes),
             "force_sign": force_sign,
             "time_origin_ns": origin,
             "alignment": "slower stream linearly interpolated onto the faster one's times",

@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 from impercept.estimate.model import ELEMENT_NAMES, element_index
 from impercept.estimate.result import EstimationResult
+from impercept.notes import WARNINGS_KEY, warnings_of
 from impercept.read.levels import data_levels
 from impercept.segment.refine import Refinement
 from impercept.segment.table import Segment
@@ -223,8 +224,9 @@ def report_json(
     provenance: Mapping[str, Any] | None = None,
     refinement: Refinement | None = None,
 ) -> str:
-    """Parameters, sample period, counts and the paper's on-line detections; ``provenance``
-    (what produced the folder, for up-to-date checks) is kept as given under "provenance"."""
+    """Parameters, sample period, counts and the paper's on-line detections; ``warnings`` (the
+    reading's notes, impercept.notes: code, message, where); ``provenance`` (what produced the
+    folder, for up-to-date checks) is kept as given under "provenance"."""
     det = result.detections
     doc = {
         "source": str(source),
@@ -246,7 +248,8 @@ def report_json(
         ],
         "data": {"sample_period_s": result.period_s, **data_levels(result.p_r_m, result.f_N)},
         "segmentation": _segmentation_doc(result, refinement),
-        "input": details,
+        "warnings": [n.as_dict() for n in warnings_of(details)],
+        "input": {k: v for k, v in details.items() if k != WARNINGS_KEY},
     }
     if provenance is not None:
         doc["provenance"] = dict(provenance)
