@@ -8,6 +8,8 @@ import os
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
+from impercept.read.entry import safe_resolve
+
 __all__ = ["LOG_SUFFIXES", "Discovery", "LogInput", "discover_logs", "is_ros2_bag"]
 
 LOG_SUFFIXES = (".csv", ".mcap", ".bag", ".db3")
@@ -45,15 +47,19 @@ def _is_candidate(path: Path) -> bool:
 
 def _walk(top: Path, exclude: frozenset[Path]) -> Iterator[Path]:
     """Logs under ``top``, sorted; hidden entries, ``exclude`` (the output folder) and the files
-    inside ROS 2 bag folders are left out."""
-    if top.resolve() in exclude:
+    inside ROS 2 bag folders are left out. Entries with a log's name that are no log (a link
+    loop, a pipe, a folder without logs) are yielded too: reading them says what they are."""
+    if safe_resolve(top) in exclude:
         return
     for root, dirs, files in os.walk(top):
         here = Path(root)
-        dirs[:] = sorted(d for d in dirs if not d.startswith(".") and (here / d).resolve() not in exclude)
+        dirs[:] = sorted(d for d in dirs if not d.startswith(".") and safe_resolve(here / d) not in exclude)
         bags = [d for d in dirs if is_ros2_bag(here / d)]
         dirs[:] = [d for d in dirs if d not in bags]
-        found = [here / f for f in files if not f.startswith(".") and _is_candidate(here / f)]
+        # a folder named like a log, holding none: one entry that fails with its reason
+        empty = [d for d in dirs if _is_candidate(here / d) and not any(_walk(here / d, exclude))]
+        dirs[:] = [d for d in dirs if d not in empty]
+        found = [here / f for f in [*files, *empty] if not f.startswith(".") and _is_candidate(here / f)]
         yield from sorted([*found, *(here / b for b in bags)], key=lambda p: p.name)
 
 
@@ -64,12 +70,12 @@ def _in_bag(path: Path) -> Path | None:
 
 class _Collector:
     def __init__(self, exclude: Sequence[Path]) -> None:
-        self.skip = frozenset(p.resolve() for p in exclude)
+        self.skip = frozenset(safe_resolve(p) for p in exclude)
         self.logs: list[LogInput] = []
         self.seen: set[Path] = set()
 
     def add(self, path: Path) -> None:
-        key = path.resolve()
+        key = safe_resolve(path)
         if key not in self.seen:
             self.seen.add(key)
             self.logs.append(LogInput(path))
@@ -97,7 +103,7 @@ class _Collector:
             if bag is not None:
                 self.add(bag)
             elif m.is_dir():
-                if m.resolve() not in self.skip:
+                if safe_resolve(m) not in self.skip:
                     self.add_folder(m)
             elif _is_candidate(m):
                 self.add(m)

@@ -45,6 +45,7 @@ from impercept.batch.task import (
 from impercept.errors import ImperceptError, OutputError
 from impercept.params import Params
 from impercept.pipeline import Progress
+from impercept.read.entry import safe_resolve
 
 __all__ = ["LOCK_NAME", "SUMMARY_NAME", "BatchInterruptedError", "BatchReport", "run_batch", "sweep_stale"]
 
@@ -175,8 +176,8 @@ def sweep_stale(outdir: Path, before_ns: int | None = None) -> list[Path]:
 
 def _outside(outdir: Path, name: str) -> str | None:
     """Why OUTDIR/name is not a folder directly inside OUTDIR (a link elsewhere), or None."""
-    target = (outdir / name).resolve()
-    if target.parent != outdir.resolve() or target.name != name:
+    target = safe_resolve(outdir / name)
+    if target.parent != safe_resolve(outdir) or target.name != name:
         return f"{outdir / name}: not written, it would land outside {outdir} (at {target})"
     return None
 
@@ -240,7 +241,7 @@ def run_batch(
             job_list = [
                 LogJob(
                     source=str(log.path),
-                    path=str(log.path if local else log.path.resolve()),
+                    path=str(log.path if local else safe_resolve(log.path)),
                     outdir=str(outdir if local else outdir.resolve()),
                     name=name,
                     params=(params or Params()).as_dict(),

@@ -21,6 +21,7 @@ from impercept.errors import ImperceptError
 from impercept.notes import Note, warnings_of
 from impercept.params import Params
 from impercept.pipeline import Progress, analyze_to_folder
+from impercept.read.entry import check_entry, safe_resolve
 
 __all__ = [
     "LogJob",
@@ -106,7 +107,7 @@ def provenance(job: LogJob) -> dict[str, Any]:
     (absolute path, size, mtime_ns), the parameters, config and write options, the version."""
     from impercept import __version__  # noqa: PLC0415 - impercept imports nothing of batch
 
-    source = Path(job.path).resolve()
+    source = safe_resolve(Path(job.path))
     doc: dict[str, Any] = {"input": str(source), **_stat(source)}
     kinematics = job.config.get("kinematics")
     if kinematics and Path(kinematics).is_file():
@@ -172,6 +173,7 @@ def analyze_one(job: LogJob, progress: Progress | None = None) -> LogResult:
         return LogResult(name, source, status=FAILED, error=job.error)
     folder = Path(job.outdir) / job.name
     try:
+        check_entry(Path(job.path))  # a link loop, a pipe, an empty file...: its reason, at once
         prov = provenance(job) if Path(job.path).exists() else None
         if prov is not None and not job.force and is_up_to_date(folder, prov, job.write):
             rows = read_segment_rows(folder)

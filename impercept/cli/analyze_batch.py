@@ -13,7 +13,7 @@ from typing import Any
 import click
 
 from impercept.batch.run import BatchInterruptedError, run_batch
-from impercept.batch.task import FAILED, SKIPPED, LogResult
+from impercept.batch.task import FAILED, SKIPPED, LogResult, internal_error
 from impercept.cli.options import Reporter
 from impercept.errors import ImperceptError, ParameterError
 from impercept.params import Params
@@ -111,6 +111,10 @@ def run_analyze(
     except ImperceptError as exc:
         view.close()
         Reporter.error(str(exc))
+        return 1
+    except Exception as exc:  # never a traceback: one line, as a log's own internal error
+        view.close()
+        Reporter.error(internal_error("analyze", exc))
         return 1
     view.close()
     if report.summary_path is not None:

@@ -13,6 +13,7 @@ from typing import Any
 from impercept.errors import InputError
 from impercept.read import formats
 from impercept.read.base import LogReader
+from impercept.read.entry import check_entry
 
 __all__ = ["check_config", "find_reader", "register_reader", "registered_readers"]
 
@@ -54,9 +55,9 @@ def check_config(config: Mapping[str, Any]) -> None:
 
 
 def find_reader(path: Path) -> LogReader:
-    """The reader for ``path``, or InputError listing what is understood."""
-    if not path.exists():
-        raise InputError(f"{path}: no such file or folder")
+    """The reader for ``path``, or InputError listing what is understood (or saying why the
+    path cannot be a log: read.entry)."""
+    check_entry(path)
     readers = registered_readers()
     for reader in readers:
         if reader.can_read(path):
