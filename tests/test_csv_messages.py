@@ -51,11 +51,11 @@ def test_time_errors_print_plain_numbers(tmp_path: Path) -> None:
     log = tmp_path / "back.csv"
     log.write_text("\n".join([*LINES[:21], LINES[4]]) + "\n")
     assert _refusal(log) == (
-        f"{log}: column 'time_s', line 22: time goes backwards (0.003 s after 0.019 s on line 21); "
-        "sort the log by time"
+        f"{log}: column 'time_s', line 22: time stamp goes back 0.016 s from line 21 (16 periods of "
+        "0.001 s), far from both lines beside it: a corrupted stamp; fix or drop it"
     )
     log.write_text("\n".join([*LINES[:21], LINES[20]]) + "\n")
-    assert "time repeats (0.019 s after 0.019 s on line 21)" in _refusal(log)
+    assert "line 22: time stamp repeats (the same as line 21, 0.019 s)" in _refusal(log)
 
 
 def test_missing_columns_are_named_as_in_the_file_with_the_mapping_as_fix(tmp_path: Path) -> None:

@@ -182,6 +182,7 @@ def stamp_order(
         return int(rows[i]) if rows is not None else i + 1
 
     place = f"{where}: {stream}, {row_name}"
+    beside = "received beside" if row_name == "message" else "beside"
     if period > 0:
         far = limits.out_of_place_periods * period
         inf = np.array([np.inf])
@@ -201,7 +202,7 @@ def stamp_order(
             many = f"; {corrupt.size} such {row_name}s" if corrupt.size > 1 else ""
             raise InputError(
                 f"{place} {row(i)}: time stamp {how} ({off / period:.0f} periods of "
-                f"{period / per_s:.6g} s), far from both {row_name}s received beside it: a corrupted "
+                f"{period / per_s:.6g} s), far from both {row_name}s {beside} it: a corrupted "
                 f"stamp{many}; fix or drop it"
             )
     same = np.flatnonzero(ds == 0)

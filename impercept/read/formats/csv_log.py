@@ -15,8 +15,10 @@ from numpy.typing import NDArray
 from pyarrow import csv as pa_csv
 
 from impercept.errors import InputError, ParameterError
+from impercept.notes import with_warnings
 from impercept.read.base import StreamInfo
 from impercept.read.conventions import force_frame
+from impercept.read.validate import Limits, stamp_order
 from impercept.records import Streams
 
 __all__ = ["READER", "CsvLayout", "CsvReader"]
@@ -54,9 +56,8 @@ class CsvReader:
         if parsed is None:  # anything unusual: the line-by-line reading, which says what is wrong
             header, cols, q_unit, parsed = self._read_lines(path, layout)
         data, line_no = parsed
-        return self._streams(
-            path, layout, header, cols, q_unit, layout.to_si(data, q_unit, copy=False), line_no
-        )
+        data = layout.to_si(data, q_unit, copy=False)
+        return self._streams(path, layout, header, cols, q_unit, data, line_no, Limits.from_config(config))
 
     def _read_lines(
         self, path: Path, layout: CsvLayout
@@ -86,16 +87,17 @@ class CsvReader:
         q_unit: str,
         data: NDArray[np.float64],
         line_no: NDArray[np.int64],
+        limits: Limits,
     ) -> Streams:
+        # lines in time order, as every format's messages (read.validate): a few out of order
+        # sorted with a warning, a time far out of place or repeated refused
+        column = f"column {header[cols[0]]!r}"
+        order, note = stamp_order(
+            str(path), column, data[:, 0], limits, per_s=1.0, rows=line_no, row_name="line"
+        )
+        if order is not None:
+            data, line_no = data[order], line_no[order]
         t = data[:, 0]
-        back = np.flatnonzero(t[1:] <= t[:-1])
-        if back.size:
-            i = int(back[0])
-            verb = "repeats" if t[i + 1] == t[i] else "goes backwards"
-            raise InputError(
-                f"{path}: column {header[cols[0]]!r}, line {line_no[i + 1]}: time {verb} "
-                f"({float(t[i + 1])!r} s after {float(t[i])!r} s on line {line_no[i]}); sort the log by time"
-            )
         joints = data[:, 1:4] if q_unit else None
         return Streams(
             source=path,
@@ -104,7 +106,10 @@ class CsvReader:
             f_N=data[:, 4:7],
             rows=line_no,
             row_name="line",
-            details={"reader": self.name, "columns": [header[c] for c in cols], **layout.describe()},
+            details=with_warnings(
+                {"reader": self.name, "columns": [header[c] for c in cols], **layout.describe()},
+                [note] if note is not None else [],
+            ),
             q=joints,
             q_unit=q_unit,
             force_frame=force_frame(layout.force_frame, joints=bool(q_unit), path=path, table="csv"),

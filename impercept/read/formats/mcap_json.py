@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from impercept.errors import InputError
+from impercept.notes import add_warning
 from impercept.read.align import streams_from_topics
 from impercept.read.base import StreamInfo
 from impercept.read.conventions import force_frame
@@ -58,7 +59,7 @@ class McapJsonReader:
         return list_mcap_streams(path)
 
     def read(self, path: Path, config: Mapping[str, Any]) -> Streams:
-        cfg = TopicConfig.from_table("mcap", config.get("mcap"))
+        cfg = TopicConfig.from_table("mcap", config.get("mcap")).with_limits(config)
         force_frame(cfg.force_frame, joints=False, path=path, table="mcap")  # tip positions: base frame
         errors: dict[str, InputError] = {}
         result = _scan_json(path, cfg, errors)
@@ -79,6 +80,7 @@ class McapJsonReader:
             force_sign=cfg.force_sign,
             q_unit="",
             in_place=True,  # the scan's own arrays
+            limits=cfg.limits,
             details={
                 "reader": self.name,
                 "force_topic": force_topic,
@@ -88,7 +90,7 @@ class McapJsonReader:
         )
         warning = result.warning(path, float(streams.time_s[-1]))
         if warning:
-            streams.details["warnings"] = [warning]
+            add_warning(streams.details, "container-damaged", warning)
         return streams
 
     @staticmethod

@@ -42,7 +42,7 @@ class McapRos1Reader:
         return list_mcap_streams(path)
 
     def read(self, path: Path, config: Mapping[str, Any]) -> Streams:
-        cfg = TopicConfig.from_table(*table_for(path, config))
+        cfg = TopicConfig.from_table(*table_for(path, config)).with_limits(config)
         store = get_typestore(Stores.EMPTY)
         try:
             fh = path.open("rb")

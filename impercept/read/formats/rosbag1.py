@@ -43,7 +43,7 @@ class Rosbag1Reader:
         TopicConfig.from_table("ros", config.get("ros"))
 
     def read(self, path: Path, config: Mapping[str, Any]) -> Streams:
-        cfg = TopicConfig.from_table("ros", config.get("ros"))
+        cfg = TopicConfig.from_table("ros", config.get("ros")).with_limits(config)
         try:
             return read_bulk(path, cfg)
         except NeedsGenericError:

@@ -71,7 +71,7 @@ class Rosbag2Reader:
         TopicConfig.from_table("ros", config.get("ros"))
 
     def read(self, path: Path, config: Mapping[str, Any]) -> Streams:
-        cfg = TopicConfig.from_table(*table_for(path, config))
+        cfg = TopicConfig.from_table(*table_for(path, config)).with_limits(config)
         check_container(path)
         fast = read_fast(path, cfg)
         if fast is not None:

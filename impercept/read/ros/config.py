@@ -20,6 +20,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from impercept.errors import ParameterError
+from impercept.read.validate import Limits
 
 __all__ = ["TopicConfig"]
 
@@ -49,6 +50,12 @@ class TopicConfig:
     force_frame: str | None = None
     """None: the default for the log (sensor with joint positions, base otherwise)."""
     joints: tuple[str, ...] | None = None
+    limits: Limits = dataclasses.field(default_factory=Limits)
+    """The config's ``[limits]`` (read.validate), not part of this table: set by ``with_limits``."""
+
+    def with_limits(self, config: Mapping[str, Any]) -> TopicConfig:
+        """This table with the whole config's ``[limits]``."""
+        return dataclasses.replace(self, limits=Limits.from_config(config))
 
     @classmethod
     def from_table(cls, table: str, cfg: Any) -> TopicConfig:  # noqa: C901 - one check per key

@@ -128,6 +128,7 @@ def ros_streams(
         q_unit=q_unit,
         force_frame=force_frame(cfg.force_frame, joints=bool(q_unit), path=path, table=cfg.table),
         in_place=True,  # the arrays are the reader's own
+        limits=cfg.limits,
         details={
             "reader": reader,
             "force_topic": force,
