@@ -119,52 +119,52 @@ def _ros_messages(pos: Topic, force: Topic, ros1: bool) -> Iterator[tuple[int, s
         yield log_ns, topic, data
 
 
-def write_log(fmt: str, path: Path, pos: Topic, force: Topic) -> Path:
-    """The log at ``path`` (a file or a ROS 2 bag folder) in format ``fmt``; returns what to read."""
-    types = {POINT: "geometry_msgs/msg/PointStamped", WRENCH: "geometry_msgs/msg/WrenchStamped"}
-    if fmt == "csv":
-        lines = ["time_s,x_m,y_m,z_m,fx_N,fy_N,fz_N"]
-        for k in range(pos.values.shape[0]):  # one row holds both: the force topic's stamp
-            row = [(int(force.head_ns[k]) - T0_NS) / 1e9, *pos.values[k].tolist(), *force.values[k].tolist()]
-            lines.append(",".join(repr(float(v)) for v in row))
-        path.write_text("\n".join(lines) + "\n")
-        return path
-    if fmt == "json-mcap":
-        with path.open("wb") as fh:
-            w = McapWriter(fh)
-            w.start(profile="", library="test_fuzz")
-            ids = {}
-            for topic, ros in ((POINT, "geometry_msgs/PointStamped"), (WRENCH, "geometry_msgs/WrenchStamped")):
-                sid = w.register_schema(name=ros, encoding="jsonschema", data=json.dumps(json_schema(ros)).encode())
-                ids[topic] = w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
-            msgs = []
-            for topic, tp in ((POINT, pos), (WRENCH, force)):
-                for k in range(tp.values.shape[0]):
-                    ns = int(tp.head_ns[k])
-                    header = {"stamp": {"sec": ns // 10**9, "nanosec": ns % 10**9}, "frame_id": "base"}
-                    v = tp.values[k].tolist()
-                    if topic == POINT:
-                        body = {"header": header, "point": dict(zip("xyz", v, strict=True))}
-                    else:
-                        on_sensor = dict(zip("xyz", (-np.asarray(v)).tolist(), strict=True))
-                        zero = {"x": 0.0, "y": 0.0, "z": 0.0}
-                        body = {"header": header, "wrench": {"force": on_sensor, "torque": zero}}
-                    msgs.append((int(tp.log_ns[k]), topic == WRENCH, k, topic, json.dumps(body).encode()))
-            for log_ns, _o, k, topic, data in sorted(msgs, key=lambda m: m[:3]):
-                w.add_message(ids[topic], log_time=log_ns, publish_time=log_ns, data=data, sequence=k)
-            w.finish()  # type: ignore[no-untyped-call]
-        return path
+TYPES = {POINT: "geometry_msgs/msg/PointStamped", WRENCH: "geometry_msgs/msg/WrenchStamped"}
+
+
+def _write_csv(path: Path, pos: Topic, force: Topic) -> None:
+    lines = ["time_s,x_m,y_m,z_m,fx_N,fy_N,fz_N"]
+    for k in range(pos.values.shape[0]):  # one row holds both: the force topic's stamp
+        row = [(int(force.head_ns[k]) - T0_NS) / 1e9, *pos.values[k].tolist(), *force.values[k].tolist()]
+        lines.append(",".join(repr(float(v)) for v in row))
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _json_body(topic: str, ns: int, v: list[float]) -> bytes:
+    header = {"stamp": {"sec": ns // 10**9, "nanosec": ns % 10**9}, "frame_id": "base"}
+    if topic == POINT:
+        return json.dumps({"header": header, "point": dict(zip("xyz", v, strict=True))}).encode()
+    on_sensor = {a: -x for a, x in zip("xyz", v, strict=True)}
+    wrench = {"force": on_sensor, "torque": {"x": 0.0, "y": 0.0, "z": 0.0}}
+    return json.dumps({"header": header, "wrench": wrench}).encode()
+
+
+def _write_json_mcap(path: Path, pos: Topic, force: Topic) -> None:
+    with path.open("wb") as fh:
+        w = McapWriter(fh)
+        w.start(profile="", library="test_fuzz")
+        ids = {}
+        for topic, full in TYPES.items():
+            ros = full.replace("/msg/", "/")
+            schema = json.dumps(json_schema(ros)).encode()
+            sid = w.register_schema(name=ros, encoding="jsonschema", data=schema)
+            ids[topic] = w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
+        msgs = [
+            (int(tp.log_ns[k]), topic == WRENCH, k, topic, _json_body(topic, int(ns), tp.values[k].tolist()))
+            for topic, tp in ((POINT, pos), (WRENCH, force))
+            for k, ns in enumerate(tp.head_ns)
+        ]
+        for log_ns, _o, k, topic, data in sorted(msgs, key=lambda m: m[:3]):
+            w.add_message(ids[topic], log_time=log_ns, publish_time=log_ns, data=data, sequence=k)
+        w.finish()  # type: ignore[no-untyped-call]
+
+
+def _write_ros2(fmt: str, path: Path, pos: Topic, force: Topic) -> Path:
     store = typestore()
-    if fmt == "ros1":
-        with Writer1(path) as w1:
-            conns = {tp: w1.add_connection(tp, ty, typestore=store) for tp, ty in types.items()}
-            for log_ns, topic, data in _ros_messages(pos, force, ros1=True):
-                w1.write(conns[topic], log_ns, data)
-        return path
     folder = path if fmt != "cdr-mcap" else path.with_name(path.name + ".bag")
     plugin = StoragePlugin.SQLITE3 if fmt == "ros2-sqlite" else StoragePlugin.MCAP
     with Writer2(folder, version=9, storage_plugin=plugin) as w2:
-        conns = {tp: w2.add_connection(tp, ty, typestore=store) for tp, ty in types.items()}
+        conns = {tp: w2.add_connection(tp, ty, typestore=store) for tp, ty in TYPES.items()}
         for log_ns, topic, data in _ros_messages(pos, force, ros1=False):
             w2.write(conns[topic], log_ns, data)
     if fmt != "cdr-mcap":
@@ -172,6 +172,22 @@ def write_log(fmt: str, path: Path, pos: Topic, force: Topic) -> Path:
     (inner,) = folder.glob("*.mcap")
     inner.rename(path)
     shutil.rmtree(folder)
+    return path
+
+
+def write_log(fmt: str, path: Path, pos: Topic, force: Topic) -> Path:
+    """The log at ``path`` (a file or a ROS 2 bag folder) in format ``fmt``; returns what to read."""
+    if fmt == "csv":
+        _write_csv(path, pos, force)
+    elif fmt == "json-mcap":
+        _write_json_mcap(path, pos, force)
+    elif fmt == "ros1":
+        with Writer1(path) as w1:
+            conns = {tp: w1.add_connection(tp, ty, typestore=typestore()) for tp, ty in TYPES.items()}
+            for log_ns, topic, data in _ros_messages(pos, force, ros1=True):
+                w1.write(conns[topic], log_ns, data)
+    else:
+        return _write_ros2(fmt, path, pos, force)
     return path
 
 
@@ -313,6 +329,11 @@ def test_messages_received_out_of_stamp_order_are_sorted_with_a_warning(
     assert f"{where}: {len(pairs)} of {N}" in note.message, note.message
 
 
+def _where(fmt: str, topic: str) -> str:
+    """How a refusal names the stream and the row kind."""
+    return "column 'time_s', line" if fmt == "csv" else f"topic {topic!r}, message"
+
+
 @FUZZ
 @given(
     fmt=st.sampled_from(FORMATS),
@@ -329,7 +350,7 @@ def test_a_stamp_far_out_of_place_is_refused_as_corrupted(
     shift = periods * PERIOD_NS * (-1 if back else 1)
     topic.head_ns[k] += shift
     line = refused(write_log(fmt, fresh(tmp, fmt), pos, force))
-    where = "column 'time_s', line" if fmt == "csv" else f"topic {WRENCH if topic is force else POINT!r}, message"
+    where = _where(fmt, WRENCH if topic is force else POINT)
     row = k + 2 if fmt == "csv" else k + 1
     if back:
         s = (periods - 1) * PERIOD_NS / 1e9
@@ -346,7 +367,7 @@ def test_a_repeated_stamp_is_refused(tmp: Path, fmt: str, on_force: bool, k: int
     topic = force if (on_force or fmt == "csv") else pos
     topic.head_ns[k] = topic.head_ns[k - 1]
     line = refused(write_log(fmt, fresh(tmp, fmt), pos, force))
-    where = "column 'time_s', line" if fmt == "csv" else f"topic {WRENCH if topic is force else POINT!r}, message"
+    where = _where(fmt, WRENCH if topic is force else POINT)
     row = k + 2 if fmt == "csv" else k + 1
     assert f"{where} {row}: time stamp repeats" in line, line
 
@@ -420,7 +441,22 @@ def _mcap_records(data: bytes) -> list[tuple[int, int, int]]:
 
 
 MCAP_RECORDS = {"header": 0x01, "footer": 0x02, "chunk": 0x06, "message index": 0x07,
-                "chunk index": 0x08, "statistics": 0x0B, "summary offset": 0x0E, "data end": 0x0F}  # fmt: skip
+                "chunk index": 0x08, "statistics": 0x0B, "summary offset": 0x0E,
+                "data end": 0x0F}  # fmt: skip
+SUMMARY_RECORDS = ("footer", "chunk index", "statistics", "summary offset")
+
+
+def _crc_covers(data: bytes, record: str, start: int, offset: int) -> bool:
+    """Whether a CRC of the file covers byte ``offset`` of the record whose content is at ``start``
+    (rosbags writes MCAP files without any; mcap's own writer checks chunks and the summary)."""
+    recs = _mcap_records(data)
+    if record == "chunk":  # the CRC of the records, from the uncompressed size on
+        return struct.unpack_from("<I", data, start + 24)[0] != 0 and offset >= 16
+    if record in SUMMARY_RECORDS:
+        (footer,) = [s for op, s, _n in recs if op == 0x02]
+        return struct.unpack_from("<I", data, footer + 16)[0] != 0
+    (data_end,) = [s for op, s, _n in recs if op == 0x0F]
+    return struct.unpack_from("<I", data, data_end)[0] != 0
 
 
 @FUZZ
@@ -430,16 +466,29 @@ MCAP_RECORDS = {"header": 0x01, "footer": 0x02, "chunk": 0x06, "message index": 
     which=st.integers(0, 1000),
     at=st.floats(0.0, 0.999),
 )
-def test_a_byte_flipped_in_an_mcap_record_is_never_read_silently(
+def test_a_byte_flipped_in_an_mcap_record_is_never_read_silently_where_a_crc_covers_it(
     tmp: Path, kind: str, record: str, which: int, at: float
 ) -> None:
-    def flip(data: bytes) -> bytes:
-        hits = [(s, n) for op, s, n in _mcap_records(data) if op == MCAP_RECORDS[record] and n > 0]
-        start, length = hits[which % len(hits)]
-        i = start + int(at * length)
-        return data[:i] + bytes([data[i] ^ 0xFF]) + data[i + 1 :]
+    """Where a CRC covers the byte: refused, or salvaged with a warning. Where none does (the
+    header and message indexes of mcap's writer, all of rosbags'), as mcap's own reader: never a
+    crash; a record read silently changes nothing, except a message's own bytes in a chunk."""
+    src = (SAMPLES / SAMPLE_FILES[kind]).read_bytes()
+    hits = [(s, n) for op, s, n in _mcap_records(src) if op == MCAP_RECORDS[record] and n > 0]
+    start, length = hits[which % len(hits)]
+    offset = int(at * length)
+    i = start + offset
 
-    refused_or_salvaged(damaged_copy(tmp, kind, flip), sample_reading(kind))
+    path = damaged_copy(tmp, kind, lambda b: b[:i] + bytes([b[i] ^ 0xFF]) + b[i + 1 :])
+    full = sample_reading(kind)
+    if _crc_covers(src, record, start, offset):
+        refused_or_salvaged(path, full)
+        return
+    kind_, got = outcome(path)
+    if kind_ == "read" and isinstance(got, Recording) and not warnings_of(got.details):
+        same = got.n_samples == full.n_samples and np.array_equal(got.f_N, full.f_N)
+        assert same or record == "chunk", f"{record} byte {offset}: read silently, not as the intact file"
+    elif kind_ == "read":
+        refused_or_salvaged(path, full)
 
 
 def _btree_pages(data: bytes) -> list[int]:
@@ -479,16 +528,27 @@ def _ros1_record_headers(data: bytes) -> list[tuple[int, int]]:
 
 @FUZZ
 @given(kind=st.sampled_from(["ros1", "ros1-encoders"]), which=st.integers(0, 10**6), at=st.floats(0, 0.999))
-def test_a_byte_flipped_in_a_ros1_record_header_is_never_read_silently(
+def test_a_byte_flipped_in_a_ros1_record_header_never_changes_what_is_read_silently(
     tmp: Path, kind: str, which: int, at: float
 ) -> None:
+    """ROS 1 bags have no CRC: a flip that leaves every message as it was may pass unseen (as
+    in rosbags); one that loses or moves messages is refused or warned about."""
+
     def flip(data: bytes) -> bytes:
         heads = _ros1_record_headers(data)
         start, length = heads[which % len(heads)]
         i = start + int(at * length)
         return data[:i] + bytes([data[i] ^ 0xFF]) + data[i + 1 :]
 
-    refused_or_salvaged(damaged_copy(tmp, kind, flip), sample_reading(kind))
+    path = damaged_copy(tmp, kind, flip)
+    full = sample_reading(kind)
+    kind_, got = outcome(path)
+    if kind_ == "read" and isinstance(got, Recording) and not warnings_of(got.details):
+        assert got.n_samples == full.n_samples
+        np.testing.assert_array_equal(got.f_N, full.f_N)
+        np.testing.assert_array_equal(got.p_r_m, full.p_r_m)
+    elif kind_ == "read":
+        refused_or_salvaged(path, full)
 
 
 # --- entries that are no log ------------------------------------------------------------

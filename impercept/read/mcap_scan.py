@@ -574,6 +574,8 @@ def scan(
     decoders: dict[int, Decoder | None] = {}
     total = 0
     damage = None
+    # a damaged summary may count anything: a hint no larger than the messages the file could hold
+    most = path.stat().st_size // 16
     try:
         for batch in iter_batches(path):
             for cid, ch in batch.channels.items():
@@ -596,7 +598,7 @@ def scan(
                 if cid not in decoders:
                     decoders[cid] = decoder_for(info)
                 sel = np.flatnonzero(batch.channel == cid) if ids.shape[0] > 1 else np.arange(count)
-                _take(info, batch, sel, decoders[cid], (expected or {}).get(cid, 0))
+                _take(info, batch, sel, decoders[cid], min((expected or {}).get(cid, 0), most))
     except DamagedMcapError as exc:
         damage = exc
     return McapScan(found, total, damage)

@@ -6,10 +6,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from rosbags.highlevel import AnyReader
 
 from impercept.errors import InputError
+from impercept.notes import add_warning
 from impercept.read.base import StreamInfo
 from impercept.read.ros.config import TopicConfig
 from impercept.read.ros.topics import choose_topic, ros_streams, value_of
@@ -46,11 +48,34 @@ def read_generic(path: Path, cfg: TopicConfig) -> Streams:
                 )
                 head = message_stamp_ns(msg) if cfg.time == "header" else None
                 stamps.append(head if head is not None else log_ns)
+            counts = {t: _listed(reader, conns[t]) for t in (force, pos)}
     except InputError:
         raise
     except Exception as exc:  # rosbags raises many kinds; each is a file it cannot read
         raise InputError(f"{path}: cannot read it as a ROS bag: {exc}") from None
-    return ros_streams(path, cfg, force, data[force], pos, data[pos], types[pos])
+    streams = ros_streams(path, cfg, force, data[force], pos, data[pos], types[pos])
+    for topic, listed in counts.items():
+        got = len(data[topic][1])
+        if got < listed:  # an index that lost entries: rosbags reads what it still points to
+            add_warning(
+                streams.details,
+                "container-damaged",
+                f"{path}: topic {topic!r}: {got} of the {listed} messages the bag's own records count "
+                f"could be read: the bag is damaged; analysed up to t = {float(streams.time_s[-1]):.6f} s",
+                where=f"topic {topic!r}",
+            )
+    return streams
+
+
+def _listed(reader: AnyReader, con: Any) -> int:
+    """How many messages of a connection the bag's own records count: the metadata's (or the
+    index's) count, and for a ROS 1 bag the sum over its chunk-info records, whichever is larger
+    (a damaged index under-counts)."""
+    count = int(con.msgcount)
+    for r in reader.readers:
+        infos = getattr(r, "chunk_infos", None) or ()
+        count = max(count, sum(int(ci.connection_counts.get(con.id, 0)) for ci in infos))
+    return count
 
 
 def list_streams(path: Path, encoding: str) -> tuple[StreamInfo, ...]:

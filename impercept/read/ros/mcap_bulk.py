@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 from rosbags.typesys.store import Typestore
 
 from impercept.errors import InputError
+from impercept.notes import add_warning
 from impercept.read.mcap_scan import ChannelScan, Decoder, scan
 from impercept.read.ros.cdr_fast import decode_messages
 from impercept.read.ros.config import TopicConfig
@@ -119,5 +120,5 @@ def read_mcap_bulk(
     streams = ros_streams(path, cfg, force, data[force], pos, data[pos], types[pos], reader=reader)
     warning = result.warning(path, float(streams.time_s[-1]))
     if warning:
-        streams.details["warnings"] = [warning]
+        add_warning(streams.details, "container-damaged", warning)
     return streams
