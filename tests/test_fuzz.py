@@ -22,7 +22,7 @@ import socket
 import sqlite3
 import struct
 import warnings
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from functools import cache
 from pathlib import Path
 
@@ -669,3 +669,104 @@ def test_sqlite_damage_is_found_by_sqlite_itself() -> None:
     assert verdict != "ok"
     con.deserialize(data)
     assert con.execute("PRAGMA quick_check").fetchone()[0] == "ok"
+
+
+# --- the issue's table, case by case ------------------------------------------------------
+
+
+@pytest.mark.parametrize("fmt", ["ros2-sqlite", "ros1", "json-mcap", "cdr-mcap"])
+@pytest.mark.parametrize("value", [float("nan"), float("inf")])
+def test_table_one_nan_or_inf_force_in_a_ros_or_mcap_log_is_refused(
+    tmp: Path, fmt: str, value: float
+) -> None:
+    pos, force = intact()
+    force.values[120, 0] = value
+    line = refused(write_log(fmt, fresh(tmp, fmt), pos, force))
+    assert f"topic '{WRENCH}', message 121, fx: {-value}" in line and "not a finite number" in line
+
+
+def test_table_1e308_in_one_csv_cell_is_refused_in_one_line(tmp: Path) -> None:
+    path = fresh(tmp, "csv")
+    write_log("csv", path, *intact())
+    lines = path.read_text().splitlines()
+    lines[30] = ",".join([*lines[30].split(",")[:3], "1e308", *lines[30].split(",")[4:]])
+    path.write_text("\n".join(lines) + "\n")
+    assert refused(path) == (
+        f"{path}: column 'z_m', line 31: 1e+308 m is beyond any physically possible position "
+        "(|position| <= 1000 m; 1 such line): a logging or decoding fault; fix or drop those samples, "
+        "or raise [limits] position_m in the config if it is real"
+    )
+
+
+def test_table_a_sqlite_bag_with_a_damaged_page_is_refused(tmp: Path) -> None:
+    def damage(data: bytes) -> bytes:
+        at = _btree_pages(data)[3]
+        return data[:at] + b"\xff" + data[at + 1 :]
+
+    line = refused(damaged_copy(tmp, "ros2-sqlite", damage))
+    assert "database disk image is malformed" in line and ".recover" in line
+
+
+def _flip_record(opcode: int, at: int | None = None, nth: int = 0) -> Callable[[bytes], bytes]:
+    """Flip the middle byte (or byte ``at``) of the ``nth`` record of an opcode."""
+
+    def flip(data: bytes) -> bytes:
+        start, length = [(s, n) for op, s, n in _mcap_records(data) if op == opcode][nth]
+        i = start + (length // 2 if at is None else at)
+        return data[:i] + bytes([data[i] ^ 0xFF]) + data[i + 1 :]
+
+    return flip
+
+
+@pytest.mark.parametrize("record", ["statistics", "chunk index", "summary offset", "footer"])
+def test_table_a_damaged_mcap_summary_index_or_footer_is_read_whole_with_a_warning(
+    tmp: Path, record: str
+) -> None:
+    path = damaged_copy(tmp, "json-mcap", _flip_record(MCAP_RECORDS[record]))
+    assert refused_or_salvaged(path, sample_reading("json-mcap")) == "salvaged"
+    rec = read_log(path)
+    assert rec.n_samples == sample_reading("json-mcap").n_samples
+    (note,) = warnings_of(rec.details)
+    assert "the file is damaged at byte" in note.message and "read to the end, 14402 messages" in note.message
+
+
+def test_table_a_bad_chunk_crc_is_read_up_to_that_chunk_with_a_warning(tmp: Path) -> None:
+    path = damaged_copy(tmp, "json-mcap", _flip_record(0x06, at=24, nth=1))  # the second chunk's CRC
+    assert refused_or_salvaged(path, sample_reading("json-mcap")) == "salvaged"
+    rec = read_log(path)
+    (note,) = warnings_of(rec.details)
+    assert "crc validation failed in Chunk" in note.message and rec.time_s[-1] < 2.4
+    first = damaged_copy(tmp, "json-mcap", _flip_record(0x06, at=24))  # nothing before the damage
+    assert "damaged" in refused(first)
+
+
+def test_table_a_position_stamp_moved_back_in_a_ros2_bag_is_refused_saying_so(tmp: Path) -> None:
+    pos, force = intact()
+    pos.head_ns[150] -= 581 * PERIOD_NS  # 2.9 s before the message received before it
+    line = refused(write_log("ros2-sqlite", fresh(tmp, "ros2-sqlite"), pos, force))
+    assert f"topic '{POINT}', message 151: time stamp goes back 2.9 s from message 150" in line
+
+
+def test_table_small_files_and_metadata(tmp: Path) -> None:
+    """8-byte MCAP, empty metadata.yaml, header-only and semicolon CSVs: one line each, with the fix."""
+    eight = damaged_copy(tmp, "json-mcap", lambda b: b[:8])
+    assert "it holds no records" in refused(eight)
+    bag = damaged_copy(tmp, "ros2-sqlite", lambda b: b)
+    (bag / "metadata.yaml").write_text("")
+    assert "metadata.yaml: empty" in refused_in_one_line(bag)
+    header = tmp / "header-only.csv"
+    header.write_text("time_s,x_m,y_m,z_m,fx_N,fy_N,fz_N\n")
+    assert refused(header) == f"{header}: header only, no samples"
+    semi = tmp / "semicolon.csv"
+    semi.write_text((SAMPLES / "weighing-machine.csv").read_text().replace(",", ";"))
+    assert "[csv] delimiter" in refused(semi)
+
+
+def refused_in_one_line(path: Path) -> str:
+    """A refusal whose line may name a file inside ``path`` (a bag folder's metadata.yaml)."""
+    try:
+        read_log(path)
+    except InputError as exc:
+        assert "\n" not in str(exc) and str(exc).startswith(str(path))
+        return str(exc)
+    raise AssertionError(f"{path} was read")
