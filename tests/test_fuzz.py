@@ -39,7 +39,7 @@ from rosbags.rosbag2 import Writer as Writer2
 from test_cli import run
 
 from impercept.batch import run_batch
-from impercept.errors import InputError
+from impercept.errors import InputError, ParameterError
 from impercept.notes import warnings_of
 from impercept.read import Recording, read_log
 from impercept.read.ros.types import typestore
@@ -294,6 +294,10 @@ def test_the_limits_are_the_configs(tmp: Path) -> None:
         assert "raise [limits] force_N" in refused(path)
         rec = read_log(path, {"limits": {"force_N": 1e6}})
         assert rec.f_N[50, 2] == 3e5
+    with pytest.raises(ParameterError, match=r"\[limits\]: unknown key 'force'; keys are force_N"):
+        read_log(path, {"limits": {"force": 1e6}})
+    with pytest.raises(ParameterError, match=r"\[limits\] force_N = 0.0: a positive number"):
+        read_log(path, {"limits": {"force_N": 0}})
 
 
 # --- stamps -----------------------------------------------------------------------------

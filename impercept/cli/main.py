@@ -16,6 +16,7 @@ from impercept.estimate.model import ELEMENT_NAMES
 from impercept.params import load_config
 from impercept.pipeline import output_every
 from impercept.read.inspect import inspect_log
+from impercept.read.validate import Limits
 from impercept.report.figure import DEFAULT_ELEMENTS, draw_figure, save_figure
 from impercept.report.load import load_figure_data
 
@@ -141,6 +142,7 @@ def analyze(
         config = {**config, "output": {**config.get("output", {}), "every": every}}
     try:
         output_every(config)
+        Limits.from_config(config)  # [limits]: a bad value is a usage error, before any log
     except ImperceptError as exc:
         rep.error(str(exc))
         sys.exit(2)

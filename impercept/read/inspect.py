@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from impercept.errors import ImperceptError, InputError
+from impercept.notes import WARNINGS_KEY, warnings_of
 from impercept.read import read_log
 from impercept.read.base import StreamInfo
 from impercept.read.registry import find_reader
@@ -53,7 +54,9 @@ def inspect_log(path: Path, config: Mapping[str, Any] | None = None) -> Inspecti
         rec = read_log(path, config)
     except ImperceptError as exc:
         return Inspection(path, reader.name, streams, None, str(exc))
-    mapping = {k: v for k, v in rec.details.items() if k != "reader"}
+    mapping = {k: v for k, v in rec.details.items() if k not in ("reader", WARNINGS_KEY)}
+    if warnings_of(rec.details):
+        mapping["warnings"] = " | ".join(n.message for n in warnings_of(rec.details))
     mapping["samples"] = rec.n_samples
     mapping["period_s"] = rec.period_s
     mapping["time_span_s"] = f"{rec.time_s[0]:.6f} .. {rec.time_s[-1]:.6f}"
