@@ -17,6 +17,7 @@ import csv
 import dataclasses
 import json
 import os
+import re
 import shutil
 import socket
 import sqlite3
@@ -48,14 +49,15 @@ from impercept.simulate.weighing_machine import simulate_weighing_machine
 
 SAMPLES = ROOT / "sample_logs"
 FUZZ = settings(
-    max_examples=6,
+    max_examples=int(os.environ.get("IMPERCEPT_FUZZ_EXAMPLES", "6")),
     deadline=None,
     derandomize=True,
+    database=None,
     phases=[Phase.explicit, Phase.generate],
     suppress_health_check=[HealthCheck.too_slow],
 )
 """Few examples per property, the same ones every run, no shrinking (a failure shows the case
-as generated): the suite stays well under a minute."""
+as generated): the suite stays well under a minute. IMPERCEPT_FUZZ_EXAMPLES=200 digs deeper."""
 
 POINT, WRENCH = "/tip/point", "/ft_sensor/wrench"
 FORMATS = ("csv", "json-mcap", "ros1", "ros2-sqlite", "ros2-mcap", "cdr-mcap")
@@ -356,11 +358,10 @@ def test_a_stamp_far_out_of_place_is_refused_as_corrupted(
     line = refused(write_log(fmt, fresh(tmp, fmt), pos, force))
     where = _where(fmt, WRENCH if topic is force else POINT)
     row = k + 2 if fmt == "csv" else k + 1
-    if back:
-        s = (periods - 1) * PERIOD_NS / 1e9
-        assert f"{where} {row}: time stamp goes back {s:.3g} s" in line, line
-    else:
-        assert f"{where} {row}: time stamp is {(periods - 1) * PERIOD_NS / 1e9:.3g} s ahead" in line, line
+    how = r"goes back (\S+) s from" if back else r"is (\S+) s ahead of"
+    m = re.search(rf"{re.escape(where)} {row}: time stamp {how}", line)
+    assert m is not None, line
+    assert float(m[1]) == pytest.approx((periods - 1) * PERIOD_NS / 1e9, rel=5e-3), line
     assert "corrupted" in line
 
 

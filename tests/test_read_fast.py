@@ -247,10 +247,17 @@ def test_sqlite_log_times_out_of_order_under_rising_header_stamps(tmp_path: Path
             con.execute(
                 "UPDATE messages SET data = ? WHERE id = ?", (bytes(store.serialize_cdr(msg, msgtype)), rid)
             )
-        con.execute("UPDATE messages SET timestamp = (id * 7919) % 10007 + 5")
-    _fast_equals_generic(bag)
-    with pytest.raises(AssertionError):  # with the log times, the disorder shows
-        _fast_equals_generic(bag, {"time": "log"})
+        # each topic's messages received in pairs swapped (the topics alternate row by row):
+        # rosbags takes them in log-time order, then sorted by stamp (read.validate), as the rows
+        con.execute("UPDATE messages SET timestamp = timestamp + 1500000 WHERE id % 4 IN (1, 2)")
+    fast, generic = read_fast(bag, {}), RosbagReader().read_generic(bag, {})
+    assert fast is not None
+    notes = generic.details.pop("warnings")  # rosbags handed them over in log-time order
+    assert [n.code for n in notes] == ["stamps-reordered"] * 2
+    assert all("of 7201 messages arrived after a later-stamped one" in n.message for n in notes)
+    _same(fast, generic)
+    header, log = read_log_streams(bag), RosbagReader().read(bag, {"ros": {"time": "log"}})
+    assert not np.array_equal(header.f_N, log.f_N)  # with the log times, the disorder shows
 
 
 def read_log_streams(path: Path) -> Streams:

@@ -111,9 +111,9 @@ def check_values(
     """
     limit, key, what = limits.of_unit(unit)
     v = values.reshape(values.shape[0], -1)
-    ok = (v <= limit) & (v >= -limit)  # False for NaN too; no arithmetic, so no overflow
-    if ok.all():
+    if v.size == 0 or (float(v.max()) <= limit and float(v.min()) >= -limit):  # NaN fails both
         return
+    ok = (v <= limit) & (v >= -limit)  # False for NaN too; no arithmetic, so no overflow
     bad_rows = np.flatnonzero(~ok.all(axis=1))
     i = int(bad_rows[0])
     c = int(np.flatnonzero(~ok[i])[0])

@@ -11,7 +11,6 @@ from typing import Any
 from rosbags.highlevel import AnyReader
 
 from impercept.errors import InputError
-from impercept.notes import add_warning
 from impercept.read.base import StreamInfo
 from impercept.read.ros.config import TopicConfig
 from impercept.read.ros.topics import choose_topic, ros_streams, value_of
@@ -53,18 +52,15 @@ def read_generic(path: Path, cfg: TopicConfig) -> Streams:
         raise
     except Exception as exc:  # rosbags raises many kinds; each is a file it cannot read
         raise InputError(f"{path}: cannot read it as a ROS bag: {exc}") from None
-    streams = ros_streams(path, cfg, force, data[force], pos, data[pos], types[pos])
     for topic, listed in counts.items():
         got = len(data[topic][1])
         if got < listed:  # an index that lost entries: rosbags reads what it still points to
-            add_warning(
-                streams.details,
-                "container-damaged",
+            raise InputError(
                 f"{path}: topic {topic!r}: {got} of the {listed} messages the bag's own records count "
-                f"could be read: the bag is damaged; analysed up to t = {float(streams.time_s[-1]):.6f} s",
-                where=f"topic {topic!r}",
+                "can be read: its index is damaged, and which are missing cannot be told; rebuild "
+                "the index (rosbag reindex) or re-record"
             )
-    return streams
+    return ros_streams(path, cfg, force, data[force], pos, data[pos], types[pos])
 
 
 def _listed(reader: AnyReader, con: Any) -> int:
