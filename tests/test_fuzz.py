@@ -653,9 +653,14 @@ def test_a_warning_reaches_report_json_summary_csv_and_stderr_with_exit_0(tmp_pa
         {"code": "stamps-reordered", "message": line.removeprefix("impercept: warning: "),
          "where": "topic '/ft_sensor/wrench'"}
     ]  # fmt: skip
-    rows = list(csv.DictReader((tmp_path / "out" / "summary.csv").open()))
-    assert {r["log"]: r["warnings"] for r in rows}["reordered"] == report["warnings"][0]["message"]
-    assert {r["log"]: r["warnings"] for r in rows}["weighing-machine"] == ""
+    for again in (False, True):  # and when up to date, from report.json
+        if again:
+            out = run("analyze", log, SAMPLES / "weighing-machine.csv", "-o", tmp_path / "out", "--no-figure")
+            assert out.returncode == 0 and out.stderr.strip() == line, out.stderr
+        rows = list(csv.DictReader((tmp_path / "out" / "summary.csv").open()))
+        assert {r["log"]: r["status"] for r in rows}["reordered"] == ("skipped" if again else "ok")
+        assert {r["log"]: r["warnings"] for r in rows}["reordered"] == report["warnings"][0]["message"]
+        assert {r["log"]: r["warnings"] for r in rows}["weighing-machine"] == ""
 
 
 def test_sqlite_damage_is_found_by_sqlite_itself() -> None:
