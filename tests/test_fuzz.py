@@ -344,15 +344,19 @@ def _where(fmt: str, topic: str) -> str:
 @given(
     fmt=st.sampled_from(FORMATS),
     on_force=st.booleans(),
-    k=st.integers(1, N - 2),
-    periods=st.integers(5, 1000),
+    k=st.integers(0, N - 1),
+    periods=st.integers(6, 1000),
     back=st.booleans(),
 )
 def test_a_stamp_far_out_of_place_is_refused_as_corrupted(
     tmp: Path, fmt: str, on_force: bool, k: int, periods: int, back: bool
 ) -> None:
+    """Message k's stamp moved ``periods`` back or ahead (the first and last too: the one beyond
+    their only neighbour stands in for the missing one)."""
     pos, force = intact()
     topic = force if (on_force or fmt == "csv") else pos
+    if (k == 0 and back) or (k == N - 1 and not back):
+        return  # in order still: a gap, refused by the resampling (test_cli)
     shift = periods * PERIOD_NS * (-1 if back else 1)
     topic.head_ns[k] += shift
     line = refused(write_log(fmt, fresh(tmp, fmt), pos, force))

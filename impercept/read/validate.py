@@ -12,7 +12,8 @@ physically possible, messages in header-stamp order.
   periods from both its receipt-order neighbours, and out of order with one of them: a corrupted
   stamp) and a repeated stamp are refused, saying which ("goes back 2.9 s", "repeats").
 
-The period used for "far" is the median interval between consecutive stamps once sorted.
+The period used for "far" is the median interval between consecutive stamps once sorted. The
+first and last samples have one neighbour; the one beyond it stands in for the missing one.
 """
 
 from __future__ import annotations
@@ -185,9 +186,12 @@ def stamp_order(
     beside = "received beside" if row_name == "message" else "beside"
     if period > 0:
         far = limits.out_of_place_periods * period
-        inf = np.array([np.inf])
-        far_prev = np.concatenate((inf, gap)) > far  # sample i from sample i - 1
-        far_next = np.concatenate((gap, inf)) > far  # sample i from sample i + 1
+        # the first and last samples have one neighbour: the next one over stands in for the other
+        ends = np.full(2, np.inf)
+        if n > 2:
+            ends = np.abs(np.array([stamps[0] - stamps[2], stamps[-1] - stamps[-3]], dtype=np.float64))
+        far_prev = np.concatenate((ends[:1], gap)) > far  # sample i from sample i - 1
+        far_next = np.concatenate((gap, ends[1:])) > far  # sample i from sample i + 1
         back = np.concatenate(([False], d < 0))  # stamped before the one received before it
         ahead = np.concatenate((d < 0, [False]))  # stamped after the one received after it
         corrupt = np.flatnonzero(far_prev & far_next & (back | ahead))
