@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from impercept.errors import InputError
+from impercept.notes import add_warning
 from impercept.read.base import StreamInfo
 from impercept.read.ros.bag1_scan import Bag1Scan, Connection1, Decoder1, NotABagError, scan_bag1
 from impercept.read.ros.cdr_fast import decode_messages, definition_matches, fast_kind
@@ -152,7 +153,7 @@ def read_bulk(path: Path, cfg: TopicConfig) -> Streams:
     streams = ros_streams(path, cfg, force, data[force], pos, data[pos], types[pos])
     warning = result.warning(path, float(streams.time_s[-1]))
     if warning:
-        streams.details["warnings"] = [warning]
+        add_warning(streams.details, "container-damaged", warning)
     return streams
 
 
