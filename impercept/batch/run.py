@@ -41,10 +41,12 @@ from impercept.batch.task import (
     is_up_to_date,
     provenance,
     read_segment_rows,
+    read_warnings,
 )
 from impercept.errors import ImperceptError, OutputError
 from impercept.params import Params
 from impercept.pipeline import Progress
+from impercept.read.entry import safe_resolve
 
 __all__ = ["LOCK_NAME", "SUMMARY_NAME", "BatchInterruptedError", "BatchReport", "run_batch", "sweep_stale"]
 
@@ -175,8 +177,8 @@ def sweep_stale(outdir: Path, before_ns: int | None = None) -> list[Path]:
 
 def _outside(outdir: Path, name: str) -> str | None:
     """Why OUTDIR/name is not a folder directly inside OUTDIR (a link elsewhere), or None."""
-    target = (outdir / name).resolve()
-    if target.parent != outdir.resolve() or target.name != name:
+    target = safe_resolve(outdir / name)
+    if target.parent != safe_resolve(outdir) or target.name != name:
         return f"{outdir / name}: not written, it would land outside {outdir} (at {target})"
     return None
 
@@ -241,7 +243,7 @@ def run_batch(
             job_list = [
                 LogJob(
                     source=str(log.path),
-                    path=str(log.path if local else log.path.resolve()),
+                    path=str(log.path if local else safe_resolve(log.path)),
                     outdir=str(outdir if local else outdir.resolve()),
                     name=name,
                     params=(params or Params()).as_dict(),
@@ -285,8 +287,9 @@ class _Batch:
             except (OSError, ValueError):
                 continue
             self.results[i] = LogResult(
-                job.name, job.source, OK if fresh else SKIPPED, folder=str(folder), segments=rows
-            )
+                job.name, job.source, OK if fresh else SKIPPED, folder=str(folder), segments=rows,
+                warnings=read_warnings(folder),
+            )  # fmt: skip
 
     def report(self) -> BatchReport:
         done = tuple(self.results[i] for i in sorted(self.results))

@@ -20,11 +20,21 @@ from typing import Any
 
 from impercept.batch.executor import JobStoppedError
 from impercept.errors import ImperceptError
+from impercept.notes import Note, warnings_of
 from impercept.params import Params
 from impercept.pipeline import Progress, analyze_to_folder
+from impercept.read.entry import check_entry, safe_resolve
 from impercept.version import __version__
 
-__all__ = ["LogJob", "LogResult", "analyze_one", "is_up_to_date", "provenance", "read_segment_rows"]
+__all__ = [
+    "LogJob",
+    "LogResult",
+    "analyze_one",
+    "is_up_to_date",
+    "provenance",
+    "read_segment_rows",
+    "read_warnings",
+]
 
 OK, FAILED, SKIPPED = "ok", "failed", "skipped"
 
@@ -61,7 +71,8 @@ class LogResult:
     folder: str | None = None
     segments: tuple[dict[str, str], ...] = ()
     """The rows of its segments.csv, by column."""
-    warnings: tuple[str, ...] = ()
+    warnings: tuple[Note, ...] = ()
+    """The log's warnings (impercept.notes), read back from report.json when skipped."""
     n_samples: int | None = None
     period_s: float | None = None
     n_detections: int | None = None
@@ -99,7 +110,7 @@ def _stat(path: Path) -> dict[str, Any]:
 def provenance(job: LogJob) -> dict[str, Any]:
     """What produced a result folder, as report.json keeps it under "provenance": the input
     (absolute path, size, mtime_ns), the parameters, config and write options, the version."""
-    source = Path(job.path).resolve()
+    source = safe_resolve(Path(job.path))
     doc: dict[str, Any] = {"input": str(source), **_stat(source)}
     kinematics = job.config.get("kinematics")
     if kinematics and Path(kinematics).is_file():
@@ -144,6 +155,15 @@ def read_segment_rows(folder: Path) -> tuple[dict[str, str], ...]:
     return tuple(dict(row) for row in csv.DictReader(io.StringIO(text)))
 
 
+def read_warnings(folder: Path) -> tuple[Note, ...]:
+    """The warnings folder/report.json keeps (none if it cannot be read)."""
+    try:
+        doc = json.loads((folder / "report.json").read_text(encoding="utf-8"))
+        return tuple(Note.of(w) for w in doc.get("warnings", []))
+    except (OSError, ValueError, AttributeError, KeyError, TypeError):
+        return ()
+
+
 def _one_line(text: str) -> str:
     return " ".join(text.split())
 
@@ -172,10 +192,12 @@ def analyze_one(job: LogJob, progress: Progress | None = None) -> LogResult:
         return LogResult(name, source, status=FAILED, error=job.error)
     folder = Path(job.outdir) / job.name
     try:
+        check_entry(Path(job.path))  # a link loop, a pipe, an empty file...: its reason, at once
         prov = provenance(job) if Path(job.path).exists() else None
         if prov is not None and not job.force and is_up_to_date(folder, prov, job.write):
             rows = read_segment_rows(folder)
-            return LogResult(name, source, status=SKIPPED, folder=str(folder), segments=rows)
+            notes = read_warnings(folder)
+            return LogResult(name, source, status=SKIPPED, folder=str(folder), segments=rows, warnings=notes)
         params = Params.from_mapping(job.params)
         existed = folder.exists()
         _test_crash(job.name)
@@ -190,7 +212,7 @@ def analyze_one(job: LogJob, progress: Progress | None = None) -> LogResult:
             status=OK,
             folder=str(folder),
             segments=read_segment_rows(folder),
-            warnings=tuple(analysis.recording.details.get("warnings", [])),
+            warnings=warnings_of(analysis.recording.details),
             n_samples=res.n_samples,
             period_s=res.period_s,
             n_detections=len(res.detections),

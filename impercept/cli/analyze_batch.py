@@ -15,7 +15,7 @@ from typing import Any
 import click
 
 from impercept.batch.run import BatchInterruptedError, BatchReport, run_batch
-from impercept.batch.task import FAILED, SKIPPED, LogResult
+from impercept.batch.task import FAILED, SKIPPED, LogResult, internal_error
 from impercept.cli.options import Reporter
 from impercept.errors import ImperceptError, ParameterError
 from impercept.params import Params
@@ -87,7 +87,7 @@ class _View:
             self.bar = None
         self._clear_line()
         for warning in res.warnings:
-            self.rep.warning(warning)
+            self.rep.warning(warning.message)
         if res.status == FAILED:
             Reporter.error(res.error)
         else:
@@ -136,6 +136,10 @@ def run_analyze(
     except ImperceptError as exc:
         view.close()
         Reporter.error(str(exc))
+        return 1
+    except Exception as exc:  # never a traceback: one line, as a log's own internal error
+        view.close()
+        Reporter.error(internal_error("analyze", exc))
         return 1
     view.close()
     if report.summary_path is not None:

@@ -90,7 +90,7 @@ _FIXED: Mapping[str, str | None] = {
     "warnings": TEXT,
 }
 
-SUMMARY_LEAD = ("log", "source", "status", "error")
+SUMMARY_LEAD = ("log", "source", "status", "error", "warnings")
 """summary.csv's first columns, before those of segments.csv (impercept.batch.summary)."""
 
 _AXES = ("x", "y", "z")
