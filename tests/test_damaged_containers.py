@@ -69,7 +69,7 @@ def _equal(part: Recording, full: Recording) -> None:
 
 
 def _one_warning(rec: Recording) -> str:
-    (warning,) = rec.details["warnings"]
+    (warning,) = map(str, rec.details["warnings"])
     assert "\n" not in warning
     return str(warning)
 
@@ -208,12 +208,12 @@ def test_chunk_index_without_crc_is_checked_against_the_chunks(tmp_path: Path) -
 @pytest.mark.parametrize(
     ("size", "why"),
     [
-        (0, "the file is 0 bytes, shorter than the 8-byte MCAP magic"),
         (5, "the file is 5 bytes, shorter than the 8-byte MCAP magic"),
         (8, "the file ends after its 8-byte magic: it holds no records"),
     ],
 )
 def test_tiny_mcap_is_refused_in_one_line(size: int, why: str, tmp_path: Path) -> None:
+    """(A 0-byte file is refused before any reader, as an empty entry: tests/test_fuzz.py.)"""
     log = tmp_path / "tiny.mcap"
     log.write_bytes(JSON_MCAP.read_bytes()[:size])
     out = run("analyze", log, "-o", tmp_path / "out")
@@ -230,10 +230,10 @@ def test_salvaged_cdr_mcap_warning_reaches_report_json(tmp_path: Path) -> None:
     log.write_bytes(CDR_MCAP.read_bytes()[: chunks[1][0] + chunks[1][1] // 2])
     out = run("analyze", log, "-o", tmp_path / "out", "--no-figure")
     assert out.returncode == 0, out.stderr
-    (line,) = out.stderr.strip().splitlines()
-    assert line.startswith("impercept: warning: ") and "damaged at byte" in line
+    (line,) = [ln for ln in out.stderr.strip().splitlines() if ln.startswith("impercept: warning: ")]
+    assert "damaged at byte" in line
     report = json.loads((tmp_path / "out" / "cut" / "report.json").read_text())
-    assert report["input"]["warnings"] == [line.removeprefix("impercept: warning: ")]
+    assert [n["message"] for n in report["warnings"]] == [line.removeprefix("impercept: warning: ")]
 
 
 def _damaged_bag(tmp_path: Path, page: int) -> Path:

@@ -618,8 +618,8 @@ def test_the_cli_reports_each_bad_entry_in_one_line_and_analyses_the_good_one(tm
     (logs / "vanishes.csv").unlink()
     out = run("analyze", logs, "-o", tmp_path / "out", "--no-figure")
     assert out.returncode == 1 and "Traceback" not in out.stderr
-    lines = out.stderr.strip().splitlines()
-    assert len(lines) == len(expected) - 1 and all(line.startswith("impercept: error: ") for line in lines)
+    errors = [ln for ln in out.stderr.strip().splitlines() if ln.startswith("impercept: error: ")]
+    assert len(errors) == len(expected) - 1, out.stderr  # the others: the good log's line and the tally
     assert (tmp_path / "out" / "good" / "report.json").is_file()
 
 
@@ -650,8 +650,8 @@ def test_a_warning_reaches_report_json_summary_csv_and_stderr_with_exit_0(tmp_pa
     log = write_log("ros2-sqlite", tmp_path / "reordered", pos, force)
     out = run("analyze", log, SAMPLES / "weighing-machine.csv", "-o", tmp_path / "out", "--no-figure")
     assert out.returncode == 0, out.stderr
-    (line,) = out.stderr.strip().splitlines()
-    assert line.startswith("impercept: warning: ") and "1 of 240 messages arrived after" in line
+    (line,) = [ln for ln in out.stderr.strip().splitlines() if ln.startswith("impercept: warning: ")]
+    assert "1 of 240 messages arrived after" in line
     report = json.loads((tmp_path / "out" / "reordered" / "report.json").read_text())
     assert report["warnings"] == [
         {"code": "stamps-reordered", "message": line.removeprefix("impercept: warning: "),
@@ -660,7 +660,8 @@ def test_a_warning_reaches_report_json_summary_csv_and_stderr_with_exit_0(tmp_pa
     for again in (False, True):  # and when up to date, from report.json
         if again:
             out = run("analyze", log, SAMPLES / "weighing-machine.csv", "-o", tmp_path / "out", "--no-figure")
-            assert out.returncode == 0 and out.stderr.strip() == line, out.stderr
+            warned = [ln for ln in out.stderr.strip().splitlines() if ln.startswith("impercept: warning: ")]
+            assert out.returncode == 0 and warned == [line], out.stderr
         rows = list(csv.DictReader((tmp_path / "out" / "summary.csv").open()))
         assert {r["log"]: r["status"] for r in rows}["reordered"] == ("skipped" if again else "ok")
         assert {r["log"]: r["warnings"] for r in rows}["reordered"] == report["warnings"][0]["message"]

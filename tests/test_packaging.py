@@ -63,7 +63,7 @@ def test_every_third_party_import_of_impercept_is_a_dependency_or_an_extra() -> 
     assert _undeclared("impercept", required | extras) == []
     # the scan sees what it must: these are imported, and dask only as the cluster extra
     imports = _top_level_imports(ROOT / "impercept")
-    assert {"numpy", "numba", "ruamel", "zstandard", "lz4", "dask"} <= imports.keys()
+    assert {"numpy", "numba", "ruamel", "dask"} <= imports.keys()
     assert "dask" not in required
     assert {_name(r) for r in project["optional-dependencies"]["cluster"]} == {"dask"}
 

@@ -26,7 +26,7 @@ LETTER = {"c": "N", "K": "N/m", "B": "N s/m", "M": "kg"}
 
 def _expected_from_name(column: str) -> str | None:
     """What a reader of the column name alone would say its unit is (INTERFACE.md's names)."""
-    if column in {"segment", "log", "source", "status", "error"} or column.endswith("_label"):
+    if column in {"segment", "log", "source", "status", "error", "warnings"} or column.endswith("_label"):
         return None
     if column == "motion":
         return "half-lives"

@@ -24,6 +24,7 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 from impercept.batch.discover import LOG_SUFFIXES
+from impercept.read.entry import safe_resolve
 
 __all__ = ["JOIN", "MAX_NAME_BYTES", "apart_from_existing", "assign_names", "folder_input", "safe_name"]
 
@@ -158,7 +159,7 @@ def folder_input(folder: Path) -> str | None:
     if isinstance(prov, dict) and isinstance(prov.get("input"), str):
         return str(prov["input"])
     source = report.get("source")
-    return str(Path(source).resolve()) if isinstance(source, str) else None
+    return str(safe_resolve(Path(source))) if isinstance(source, str) else None
 
 
 def apart_from_existing(outdir: Path, paths: Sequence[Path], names: Sequence[str]) -> list[str]:
@@ -168,7 +169,7 @@ def apart_from_existing(outdir: Path, paths: Sequence[Path], names: Sequence[str
     out = list(names)
     used = {n.casefold() for n in names}
     for i, (path, name) in enumerate(zip(paths, names, strict=True)):
-        mine = str(Path(path).resolve())
+        mine = str(safe_resolve(Path(path)))
         if (Path(outdir) / name).is_symlink():
             continue  # refused as it is (run.py: a link is never followed out of OUTDIR)
         held = folder_input(Path(outdir) / name)
