@@ -1,0 +1,392 @@
+"""Phases: the segments grouped into free motion and contact, with the contact's kind and edges.
+
+A segment is in contact when the tip's force and its stiffness both say so: its median force
+stands off the free-motion level by more than ``PhaseParams.contact_fraction`` of the log's force
+scale (and ``contact_sigmas`` of its noise), and its stiffness along that force (the contact
+normal) is not indistinguishable from zero with a narrow band. Consecutive contact segments form
+one contact phase, so the cuts a contact gets at friction reversals, stick/slip switches or a
+soft-to-rigid transition stay inside it. Each contact's onset and release are then refined to
+the samples where the normal force leaves and regains its free-motion level: the median of the
+neighbouring free phase, within ``edge_sigmas`` of the log's force noise (report.json ``data``)
+or ``edge_spread`` robust spreads of that free phase's own force, whichever is wider.
+
+Stiffness along a unit direction n: k_n = n^T K n with band sqrt(A (n^T S n)(n^T G_KK n)) (as
+segment/directions.py for principal directions). Through the virtual effector of stiffness Kv
+the apparent k_n = k_env Kv / (k_env + Kv), so k_env = k_n Kv / (Kv - k_n), and a rigid
+contact appears as k_n = Kv.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from impercept.segment.batch import BatchEstimate
+from impercept.segment.table import Segment
+
+__all__ = [
+    "CONTACT_KINDS",
+    "Phase",
+    "PhaseParams",
+    "apparent_to_env",
+    "find_phases",
+    "free_level",
+    "normal_stiffness",
+    "stiffness_kind",
+]
+
+CONTACT_KINDS = ("rigid", "soft", "mixed", "unknown")
+"""A contact phase's kind; "unknown" where no segment's normal stiffness is determined."""
+
+
+@dataclasses.dataclass(frozen=True)
+class PhaseParams:
+    """The constants of phase grouping (tuned on the scenario suite's first half only)."""
+
+    contact_fraction: float = 0.05
+    """A segment is in contact when its median normal force exceeds this fraction of the log's
+    force scale (98th percentile of |f - free level|) ..."""
+    contact_sigmas: float = 10.0
+    """... and this many force-noise standard deviations along the normal."""
+    edge_sigmas: float = 5.0
+    """An edge is where the normal force comes within this many noise sigma of the free level ..."""
+    edge_spread: float = 4.0
+    """... or within this many robust spreads (1.4826 MAD) of the free phase's own normal force."""
+    edge_window_s: float = 1.0
+    """An edge is searched this far [s] outside the contact's first/last segment boundary."""
+    level_skip_s: float = 0.3
+    """The free level is taken from the free phase without its last/first this many seconds
+    next to the contact (where a late boundary leaves part of the ramp)."""
+    kind_share: float = 0.1
+    """A stiffness kind counts for a phase's kind when its segments hold this share of the
+    phase's determined samples."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Phase:
+    """A run of consecutive samples k_start .. k_end (inclusive) of one kind."""
+
+    index: int
+    kind: str
+    """free, or a contact: rigid, soft, mixed, unknown (CONTACT_KINDS)."""
+    k_start: int
+    k_end: int
+    t_start_s: float
+    t_end_s: float
+    segments: tuple[str, ...]
+    """Labels of the segments it overlaps."""
+    mean_normal_force_N: float
+    """Mean of (f - free level) . normal over its samples [N] (force applied by the tip)."""
+    normal: tuple[float, float, float]
+    """Unit direction of its mean force above the free level (base frame); for free phases that
+    of the whole log's contacts, or (0, 0, 0)."""
+    k_normal_N_per_m: float
+    """Apparent stiffness along the normal of its most certain determined segment [N/m]."""
+    k_normal_band_N_per_m: float
+    k_env_N_per_m: float
+    """Environment stiffness along the normal, k Kv / (Kv - k) [N/m]; inf where rigid."""
+    k_env_band_N_per_m: float
+    k_env_segment: str
+    """The segment k_normal and k_env come from ('' where none is determined)."""
+
+    @property
+    def duration_s(self) -> float:
+        return self.t_end_s - self.t_start_s
+
+    @property
+    def is_contact(self) -> bool:
+        return self.kind != "free"
+
+    def as_dict(self) -> dict[str, object]:
+        """As written to report.json and results.mcap (non-finite floats as json_safe makes them)."""
+        return {
+            "phase": self.index,
+            "kind": self.kind,
+            "t_start_s": self.t_start_s,
+            "t_end_s": self.t_end_s,
+            "duration_s": self.duration_s,
+            "k_start": self.k_start,
+            "k_end": self.k_end,
+            "mean_normal_force_N": self.mean_normal_force_N,
+            "normal": list(self.normal),
+            "k_normal_N_per_m": self.k_normal_N_per_m,
+            "k_normal_band_N_per_m": self.k_normal_band_N_per_m,
+            "k_env_N_per_m": self.k_env_N_per_m,
+            "k_env_band_N_per_m": self.k_env_band_N_per_m,
+            "k_env_segment": self.k_env_segment,
+            "segments": list(self.segments),
+        }
+
+
+def normal_stiffness(batch: BatchEstimate, n: NDArray[np.float64], a_param: float) -> tuple[float, float]:
+    """(n^T K n, its band sqrt(A (n^T S n)(n^T G_KK n))) for a unit n (3,); K[a, b] = theta_I[1+b, a]."""
+    k = batch.theta_I[1:4, :].T
+    stiff = float(n @ k @ n)
+    band = math.sqrt(max(0.0, a_param * float(n @ batch.s_eff @ n) * float(n @ batch.g[1:4, 1:4] @ n)))
+    return stiff, band
+
+
+def apparent_to_env(k: float, band: float, kv: float) -> tuple[float, float]:
+    """(k_env, band) from the apparent k = k_env Kv / (k_env + Kv): k_env = k Kv / (Kv - k),
+    dk_env/dk = Kv^2 / (Kv - k)^2; inf at or beyond Kv; k itself without a virtual effector."""
+    if not math.isfinite(kv):
+        return k, band
+    if k >= kv:
+        return math.inf, math.inf
+    return k * kv / (kv - k), band * kv**2 / (kv - k) ** 2
+
+
+def stiffness_kind(k: float, band: float, kv: float) -> str:
+    """free (0 within the band), rigid (Kv within it), soft (between), non-passive (negative
+    beyond it), unknown (band wider than Kv/2, or not finite)."""
+    scale = kv if math.isfinite(kv) else max(abs(k), 1.0)
+    if not (math.isfinite(k) and math.isfinite(band)) or band > 0.5 * scale:
+        return "unknown"
+    if abs(k) <= band:
+        return "free"
+    if k < 0:
+        return "non-passive"
+    if math.isfinite(kv) and k >= kv - band:
+        return "rigid"
+    return "soft"
+
+
+def _seg_kind(seg: Segment, n: NDArray[np.float64], a_param: float, kv: float) -> tuple[str, float, float]:
+    if seg.batch is None or not np.all(np.isfinite(seg.batch.theta_I)):
+        return "unknown", math.nan, math.nan
+    k, band = normal_stiffness(seg.batch, n, a_param)
+    return stiffness_kind(k, band, kv), k, band
+
+
+def free_level(f_N: NDArray[np.float64], segments: Sequence[Segment]) -> NDArray[np.float64]:
+    """The tip's force in free motion (3,) [N]: the median force of the segment whose median
+    force is smallest (nothing touches a tip in free motion; what remains is the sensor's bias)."""
+    medians = [np.median(f_N[s.k_start : s.k_end + 1], axis=0) for s in segments]
+    best: NDArray[np.float64] = medians[int(np.argmin([float(np.linalg.norm(m)) for m in medians]))]
+    return best
+
+
+def _unit(v: NDArray[np.float64]) -> NDArray[np.float64] | None:
+    norm = float(np.linalg.norm(v))
+    return None if not math.isfinite(norm) or norm == 0.0 else v / norm
+
+
+def _segment_contact(
+    f_N: NDArray[np.float64],
+    segments: Sequence[Segment],
+    f0: NDArray[np.float64],
+    noise: NDArray[np.float64],
+    kv: float,
+    a_param: float,
+    prm: PhaseParams,
+) -> list[bool]:
+    """Whether each segment is in contact: its median force stands off the free level, AND its
+    stiffness along that force (its contact normal) is not free."""
+    dev_all = np.linalg.norm(f_N - f0, axis=1)
+    scale = float(np.percentile(dev_all, 98)) if dev_all.size else 0.0
+    out = []
+    for s in segments:
+        m = np.median(f_N[s.k_start : s.k_end + 1], axis=0) - f0
+        n = _unit(m)
+        if n is None:
+            out.append(False)
+            continue
+        sigma_n = float(np.sqrt(np.sum((n * noise) ** 2)))
+        force = float(np.linalg.norm(m)) > max(prm.contact_fraction * scale, prm.contact_sigmas * sigma_n)
+        kind, _, _ = _seg_kind(s, n, a_param, kv)
+        out.append(force and kind != "free")
+    return out
+
+
+def _runs(flags: Sequence[bool]) -> list[tuple[int, int, bool]]:
+    """(first, last, flag) of each run of equal flags."""
+    runs: list[tuple[int, int, bool]] = []
+    for i, f in enumerate(flags):
+        if runs and runs[-1][2] == f:
+            runs[-1] = (runs[-1][0], i, f)
+        else:
+            runs.append((i, i, f))
+    return runs
+
+
+def _level(
+    dev: NDArray[np.float64], sigma_n: float, prm: PhaseParams
+) -> tuple[float, float]:
+    """(median, tolerance) of a free phase's normal force: edge_sigmas sigma or edge_spread MADs."""
+    med = float(np.median(dev))
+    mad = 1.4826 * float(np.median(np.abs(dev - med)))
+    return med, max(prm.edge_sigmas * sigma_n, prm.edge_spread * mad)
+
+
+def _edges(
+    f_N: NDArray[np.float64],
+    period_s: float,
+    lo: int,
+    hi: int,
+    free_before: tuple[int, int] | None,
+    free_after: tuple[int, int] | None,
+    n: NDArray[np.float64],
+    f0: NDArray[np.float64],
+    sigma_n: float,
+    crit_N: float,
+    prm: PhaseParams,
+) -> tuple[int, int]:
+    """Onset and release (first and last contact sample) of a contact spanning segments' samples
+    lo .. hi, refined within edge_window_s to where the normal force leaves the free level."""
+    n_samples = f_N.shape[0]
+    win = max(1, round(prm.edge_window_s / period_s))
+    skip = max(0, round(prm.level_skip_s / period_s))
+    dev = (f_N - f0) @ n
+    onset, release = lo, hi
+    if free_before is not None:
+        a, b = free_before
+        ref = dev[a : max(a + 1, b + 1 - skip)] if b - a > skip else dev[a : b + 1]
+        med, tol = _level(ref, sigma_n, prm)
+        start = max(a, lo - win)
+        region = dev[start : hi + 1] - med
+        above = np.flatnonzero(region > crit_N)
+        k1 = start + int(above[0]) if above.size else lo
+        quiet = np.flatnonzero(dev[start:k1] - med <= tol)
+        onset = start + int(quiet[-1]) + 1 if quiet.size else start
+    if free_after is not None:
+        a, b = free_after
+        ref = dev[min(b, a + skip) : b + 1] if b - a > skip else dev[a : b + 1]
+        med, tol = _level(ref, sigma_n, prm)
+        stop = min(b, hi + win, n_samples - 1)
+        region = dev[lo : stop + 1] - med
+        above = np.flatnonzero(region > crit_N)
+        k2 = lo + int(above[-1]) if above.size else hi
+        quiet = np.flatnonzero(dev[k2 + 1 : stop + 1] - med <= tol)
+        release = k2 + int(quiet[0]) if quiet.size else stop
+    return onset, max(onset, release)
+
+
+def find_phases(
+    time_s: NDArray[np.float64],
+    f_N: NDArray[np.float64],
+    segments: Sequence[Segment],
+    force_noise_N: NDArray[np.float64],
+    *,
+    kv: float,
+    a_param: float,
+    params: PhaseParams | None = None,
+) -> tuple[Phase, ...]:
+    """The log's phases in time order, tiling samples 0 .. N-1: free, then contact, ... .
+
+    time_s (N,), f_N (N, 3) the force applied by the tip, segments the final segment table,
+    force_noise_N (3,) the log's per-axis noise (NaN taken as 0).
+    """
+    prm = params or PhaseParams()
+    n_samples = f_N.shape[0]
+    if n_samples == 0 or not segments:
+        return ()
+    period_s = float((time_s[-1] - time_s[0]) / max(1, n_samples - 1)) or 1.0
+    noise = np.nan_to_num(np.asarray(force_noise_N, dtype=np.float64))
+    f0 = free_level(f_N, segments)
+    contact = _segment_contact(f_N, segments, f0, noise, kv, a_param, prm)
+    runs = _runs(contact)
+    # contact spans (sample ranges) with their refined edges
+    spans: list[tuple[int, int, int, int]] = []  # (onset, release, first seg, last seg)
+    for r, (i0, i1, is_c) in enumerate(runs):
+        if not is_c:
+            continue
+        lo, hi = segments[i0].k_start, segments[i1].k_end
+        before = runs[r - 1] if r > 0 else None
+        after = runs[r + 1] if r + 1 < len(runs) else None
+        fb = None if before is None else (segments[before[0]].k_start, segments[before[1]].k_end)
+        fa = None if after is None else (segments[after[0]].k_start, segments[after[1]].k_end)
+        seg_f = f_N[lo : hi + 1] - f0
+        n = _unit(np.mean(seg_f, axis=0))
+        if n is None:
+            continue
+        sigma_n = float(np.sqrt(np.sum((n * noise) ** 2)))
+        mean_n = float(np.mean(seg_f @ n))
+        crit = max(prm.edge_sigmas * sigma_n, 0.5 * mean_n)
+        on, off = _edges(f_N, period_s, lo, hi, fb, fa, n, f0, sigma_n, crit, prm)
+        if fb is None:
+            on = 0
+        if fa is None:
+            off = n_samples - 1
+        if spans and on <= spans[-1][1] + 1:  # refined edges met: one contact
+            spans[-1] = (spans[-1][0], max(off, spans[-1][1]), spans[-1][2], i1)
+        else:
+            spans.append((on, off, i0, i1))
+    # tile: free gaps between contacts
+    pieces: list[tuple[int, int, bool]] = []
+    k = 0
+    for on, off, _, _ in spans:
+        if on > k:
+            pieces.append((k, on - 1, False))
+        pieces.append((on, off, True))
+        k = off + 1
+    if k <= n_samples - 1:
+        pieces.append((k, n_samples - 1, False))
+    contact_f = [f_N[a : b + 1] - f0 for a, b, c in pieces if c]
+    overall = _unit(np.mean(np.concatenate(contact_f), axis=0)) if contact_f else None
+    return tuple(
+        _phase(i, a, b, c, time_s, f_N, f0, segments, overall, kv, a_param, prm)
+        for i, (a, b, c) in enumerate(pieces)
+    )
+
+
+def _phase(
+    index: int,
+    a: int,
+    b: int,
+    is_contact: bool,
+    time_s: NDArray[np.float64],
+    f_N: NDArray[np.float64],
+    f0: NDArray[np.float64],
+    segments: Sequence[Segment],
+    overall: NDArray[np.float64] | None,
+    kv: float,
+    a_param: float,
+    prm: PhaseParams,
+) -> Phase:
+    inside = [s for s in segments if s.k_end >= a and s.k_start <= b]
+    rel = f_N[a : b + 1] - f0
+    n = _unit(np.mean(rel, axis=0)) if is_contact else overall
+    if n is None:
+        n = overall if overall is not None else np.zeros(3)
+    mean_n = float(np.mean(rel @ n))
+    kind = "free"
+    k_n = band_n = k_env = band_env = math.nan
+    source = ""
+    if is_contact and np.any(n):
+        share: dict[str, int] = {}
+        best_rel = math.inf
+        for s in inside:
+            overlap = min(s.k_end, b) - max(s.k_start, a) + 1
+            sk, k, band = _seg_kind(s, n, a_param, kv)
+            if sk in {"soft", "rigid"}:
+                share[sk] = share.get(sk, 0) + overlap
+                if band / max(abs(k), 1e-12) < best_rel:
+                    best_rel = band / max(abs(k), 1e-12)
+                    k_n, band_n, source = k, band, s.label
+        total = sum(share.values())
+        kinds = [kk for kk, v in share.items() if v >= prm.kind_share * total]
+        kind = "mixed" if len(kinds) > 1 else (kinds[0] if kinds else "unknown")
+        if source:
+            k_env, band_env = apparent_to_env(k_n, band_n, kv)
+            if stiffness_kind(k_n, band_n, kv) == "rigid":
+                k_env, band_env = math.inf, math.inf
+    return Phase(
+        index=index,
+        kind=kind,
+        k_start=a,
+        k_end=b,
+        t_start_s=float(time_s[a]),
+        t_end_s=float(time_s[b]),
+        segments=tuple(s.label for s in inside),
+        mean_normal_force_N=mean_n,
+        normal=(float(n[0]), float(n[1]), float(n[2])),
+        k_normal_N_per_m=k_n,
+        k_normal_band_N_per_m=band_n,
+        k_env_N_per_m=k_env,
+        k_env_band_N_per_m=band_env,
+        k_env_segment=source,
+    )
