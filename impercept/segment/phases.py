@@ -1,9 +1,11 @@
 """Phases: the segments grouped into free motion and contact, with the contact's kind and edges.
 
-A segment is in contact when the tip's force and its stiffness both say so: its median force
+A contact phase begins and ends where the tip's force and its stiffness both say so: the
+segments are cut where the stiffness changes, and a segment is in contact when its median force
 stands off the free-motion level by more than ``PhaseParams.contact_fraction`` of the log's force
-scale (and ``contact_sigmas`` of its noise), and its stiffness along that force (the contact
-normal) is not indistinguishable from zero with a narrow band. Consecutive contact segments form
+scale, ``contact_sigmas`` of its noise and ``contact_spread`` of the free-motion force's own
+spread. (A stiffness veto, "not free along the normal", was tried and dropped: a tool pressed at
+constant force while it slides shows no normal stiffness.) Consecutive contact segments form
 one contact phase, so the cuts a contact gets at friction reversals, stick/slip switches or a
 soft-to-rigid transition stay inside it. Each contact's onset and release are then refined to
 the samples where the normal force leaves and regains its free-motion level: the median of the
@@ -51,7 +53,9 @@ class PhaseParams:
     """A segment is in contact when its median normal force exceeds this fraction of the log's
     force scale (98th percentile of |f - free level|) ..."""
     contact_sigmas: float = 10.0
-    """... and this many force-noise standard deviations along the normal."""
+    """... and this many force-noise standard deviations along the normal ..."""
+    contact_spread: float = 4.0
+    """... and this many robust spreads (1.4826 MAD) of the force in the free-level segment."""
     edge_sigmas: float = 5.0
     """An edge is where the normal force comes within this many noise sigma of the free level ..."""
     edge_spread: float = 4.0
@@ -61,6 +65,8 @@ class PhaseParams:
     level_skip_s: float = 0.3
     """The free level is taken from the free phase without its last/first this many seconds
     next to the contact (where a late boundary leaves part of the ramp)."""
+    min_lift_s: float = 0.5
+    """A contact is cut in two where its normal force stays at the free level this long [s]."""
     kind_share: float = 0.1
     """A stiffness kind counts for a phase's kind when its segments hold this share of the
     phase's determined samples."""
@@ -162,12 +168,14 @@ def _seg_kind(seg: Segment, n: NDArray[np.float64], a_param: float, kv: float) -
     return stiffness_kind(k, band, kv), k, band
 
 
-def free_level(f_N: NDArray[np.float64], segments: Sequence[Segment]) -> NDArray[np.float64]:
-    """The tip's force in free motion (3,) [N]: the median force of the segment whose median
-    force is smallest (nothing touches a tip in free motion; what remains is the sensor's bias)."""
+def free_level(f_N: NDArray[np.float64], segments: Sequence[Segment]) -> tuple[NDArray[np.float64], int]:
+    """The tip's force in free motion (3,) [N] and the segment it comes from: the median force of
+    the segment whose median force is smallest (nothing touches a tip in free motion; what
+    remains is the sensor's bias)."""
     medians = [np.median(f_N[s.k_start : s.k_end + 1], axis=0) for s in segments]
-    best: NDArray[np.float64] = medians[int(np.argmin([float(np.linalg.norm(m)) for m in medians]))]
-    return best
+    i = int(np.argmin([float(np.linalg.norm(m)) for m in medians]))
+    best: NDArray[np.float64] = medians[i]
+    return best, i
 
 
 def _unit(v: NDArray[np.float64]) -> NDArray[np.float64] | None:
@@ -179,26 +187,31 @@ def _segment_contact(
     f_N: NDArray[np.float64],
     segments: Sequence[Segment],
     f0: NDArray[np.float64],
+    free_index: int,
     noise: NDArray[np.float64],
-    kv: float,
-    a_param: float,
     prm: PhaseParams,
 ) -> list[bool]:
-    """Whether each segment is in contact: its median force stands off the free level, AND its
-    stiffness along that force (its contact normal) is not free."""
-    dev_all = np.linalg.norm(f_N - f0, axis=1)
+    """Whether each segment is in contact: its median force stands off the free level by more
+    than contact_fraction of the log's force scale, contact_sigmas of the noise along it and
+    contact_spread of the free-motion force's own spread (a hand carrying a tool moves it about
+    by several newtons). Where the stiffness changes the segments are already cut; the force
+    says which side of the cut is the contact."""
+    rel = f_N - f0
+    dev_all = np.linalg.norm(rel, axis=1)
     scale = float(np.percentile(dev_all, 98)) if dev_all.size else 0.0
+    base = segments[free_index]
+    free_dev = dev_all[base.k_start : base.k_end + 1]
+    spread = 1.4826 * float(np.median(np.abs(free_dev - np.median(free_dev))))
     out = []
     for s in segments:
-        m = np.median(f_N[s.k_start : s.k_end + 1], axis=0) - f0
+        m = np.median(rel[s.k_start : s.k_end + 1], axis=0)
         n = _unit(m)
         if n is None:
             out.append(False)
             continue
         sigma_n = float(np.sqrt(np.sum((n * noise) ** 2)))
-        force = float(np.linalg.norm(m)) > max(prm.contact_fraction * scale, prm.contact_sigmas * sigma_n)
-        kind, _, _ = _seg_kind(s, n, a_param, kv)
-        out.append(force and kind != "free")
+        threshold = max(prm.contact_fraction * scale, prm.contact_sigmas * sigma_n, prm.contact_spread * spread)
+        out.append(float(np.linalg.norm(m)) > threshold)
     return out
 
 
@@ -222,47 +235,87 @@ def _level(
     return med, max(prm.edge_sigmas * sigma_n, prm.edge_spread * mad)
 
 
+def _side(
+    f_N: NDArray[np.float64],
+    segments: Sequence[Segment],
+    run: tuple[int, int, bool] | None,
+    free_index: int,
+    prm: PhaseParams,
+    period_s: float,
+    is_before: bool,
+) -> tuple[int, int, NDArray[np.float64]]:
+    """(first, last) sample of the free run beside a contact and the force samples that give its
+    level: the run without level_skip_s next to the contact; without a run on that side, the
+    log up to (from) the contact and the free-level segment's samples."""
+    if run is None:
+        base = segments[free_index]
+        ref = f_N[base.k_start : base.k_end + 1]
+        return (0, 0, ref) if is_before else (f_N.shape[0] - 1, f_N.shape[0] - 1, ref)
+    a, b = segments[run[0]].k_start, segments[run[1]].k_end
+    skip = max(0, round(prm.level_skip_s / period_s))
+    if b - a > 2 * skip:
+        ref = f_N[a : b + 1 - skip] if is_before else f_N[a + skip : b + 1]
+    else:
+        ref = f_N[a : b + 1]
+    return a, b, ref
+
+
 def _edges(
     f_N: NDArray[np.float64],
     period_s: float,
     lo: int,
     hi: int,
-    free_before: tuple[int, int] | None,
-    free_after: tuple[int, int] | None,
+    before: tuple[int, int, NDArray[np.float64]],
+    after: tuple[int, int, NDArray[np.float64]],
     n: NDArray[np.float64],
     f0: NDArray[np.float64],
     sigma_n: float,
     crit_N: float,
     prm: PhaseParams,
 ) -> tuple[int, int]:
-    """Onset and release (first and last contact sample) of a contact spanning segments' samples
-    lo .. hi, refined within edge_window_s to where the normal force leaves the free level."""
-    n_samples = f_N.shape[0]
+    """Onset and release (first and last contact sample) of a contact spanning the segments'
+    samples lo .. hi: from the first (last) sample whose normal force exceeds the free level by
+    crit_N, back (on) to the last (first) sample within the level's tolerance. ``before`` and
+    ``after``: (first, last) sample the search may reach, and the samples whose normal force is
+    the free level there (the neighbouring free phase, or the free-level segment where the
+    contact has none on that side); the search reaches at most edge_window_s past lo (hi)."""
     win = max(1, round(prm.edge_window_s / period_s))
-    skip = max(0, round(prm.level_skip_s / period_s))
     dev = (f_N - f0) @ n
-    onset, release = lo, hi
-    if free_before is not None:
-        a, b = free_before
-        ref = dev[a : max(a + 1, b + 1 - skip)] if b - a > skip else dev[a : b + 1]
-        med, tol = _level(ref, sigma_n, prm)
-        start = max(a, lo - win)
-        region = dev[start : hi + 1] - med
-        above = np.flatnonzero(region > crit_N)
-        k1 = start + int(above[0]) if above.size else lo
-        quiet = np.flatnonzero(dev[start:k1] - med <= tol)
-        onset = start + int(quiet[-1]) + 1 if quiet.size else start
-    if free_after is not None:
-        a, b = free_after
-        ref = dev[min(b, a + skip) : b + 1] if b - a > skip else dev[a : b + 1]
-        med, tol = _level(ref, sigma_n, prm)
-        stop = min(b, hi + win, n_samples - 1)
-        region = dev[lo : stop + 1] - med
-        above = np.flatnonzero(region > crit_N)
-        k2 = lo + int(above[-1]) if above.size else hi
-        quiet = np.flatnonzero(dev[k2 + 1 : stop + 1] - med <= tol)
-        release = k2 + int(quiet[0]) if quiet.size else stop
+    a, _, ref = before
+    med, tol = _level((ref - f0) @ n, sigma_n, prm)
+    start = max(a, lo - win)
+    above = np.flatnonzero(dev[start : hi + 1] - med > crit_N)
+    k1 = start + int(above[0]) if above.size else lo
+    quiet = np.flatnonzero(dev[start:k1] - med <= tol)
+    onset = start + int(quiet[-1]) + 1 if quiet.size else start
+    _, b, ref = after
+    med, tol = _level((ref - f0) @ n, sigma_n, prm)
+    stop = min(b, hi + win)
+    above = np.flatnonzero(dev[lo : stop + 1] - med > crit_N)
+    k2 = lo + int(above[-1]) if above.size else hi
+    quiet = np.flatnonzero(dev[k2 + 1 : stop + 1] - med <= tol)
+    release = k2 + int(quiet[0]) if quiet.size else stop
     return onset, max(onset, release)
+
+
+def _split_lifts(
+    dev: NDArray[np.float64], on: int, off: int, tol: float, min_len: int
+) -> list[tuple[int, int]]:
+    """on .. off cut where the normal force above the free level ``dev`` stays within ``tol``
+    for at least ``min_len`` samples (the tool lifted off between two contacts that no segment
+    boundary separates); the pieces, each trimmed to its first and last sample beyond tol."""
+    quiet = np.concatenate([[False], dev[on : off + 1] <= tol, [False]])
+    d = np.diff(quiet.astype(np.int8))
+    starts, stops = np.flatnonzero(d == 1), np.flatnonzero(d == -1)  # quiet runs [s, e)
+    cuts = [(on + int(a), on + int(b) - 1) for a, b in zip(starts, stops, strict=True) if b - a >= min_len]
+    pieces, k = [], on
+    for a, b in cuts:
+        if a > k:
+            pieces.append((k, a - 1))
+        k = b + 1
+    if k <= off:
+        pieces.append((k, off))
+    return pieces or [(on, off)]
 
 
 def find_phases(
@@ -286,8 +339,8 @@ def find_phases(
         return ()
     period_s = float((time_s[-1] - time_s[0]) / max(1, n_samples - 1)) or 1.0
     noise = np.nan_to_num(np.asarray(force_noise_N, dtype=np.float64))
-    f0 = free_level(f_N, segments)
-    contact = _segment_contact(f_N, segments, f0, noise, kv, a_param, prm)
+    f0, free_index = free_level(f_N, segments)
+    contact = _segment_contact(f_N, segments, f0, free_index, noise, prm)
     runs = _runs(contact)
     # contact spans (sample ranges) with their refined edges
     spans: list[tuple[int, int, int, int]] = []  # (onset, release, first seg, last seg)
@@ -297,8 +350,6 @@ def find_phases(
         lo, hi = segments[i0].k_start, segments[i1].k_end
         before = runs[r - 1] if r > 0 else None
         after = runs[r + 1] if r + 1 < len(runs) else None
-        fb = None if before is None else (segments[before[0]].k_start, segments[before[1]].k_end)
-        fa = None if after is None else (segments[after[0]].k_start, segments[after[1]].k_end)
         seg_f = f_N[lo : hi + 1] - f0
         n = _unit(np.mean(seg_f, axis=0))
         if n is None:
@@ -306,15 +357,17 @@ def find_phases(
         sigma_n = float(np.sqrt(np.sum((n * noise) ** 2)))
         mean_n = float(np.mean(seg_f @ n))
         crit = max(prm.edge_sigmas * sigma_n, 0.5 * mean_n)
-        on, off = _edges(f_N, period_s, lo, hi, fb, fa, n, f0, sigma_n, crit, prm)
-        if fb is None:
-            on = 0
-        if fa is None:
-            off = n_samples - 1
-        if spans and on <= spans[-1][1] + 1:  # refined edges met: one contact
-            spans[-1] = (spans[-1][0], max(off, spans[-1][1]), spans[-1][2], i1)
-        else:
-            spans.append((on, off, i0, i1))
+        on, off = _edges(f_N, period_s, lo, hi, _side(f_N, segments, before, free_index, prm, period_s, True),
+                         _side(f_N, segments, after, free_index, prm, period_s, False), n, f0, sigma_n, crit,
+                         prm)  # fmt: skip
+        base = segments[free_index]
+        med, tol = _level((f_N[base.k_start : base.k_end + 1] - f0) @ n, sigma_n, prm)
+        min_len = max(1, round(prm.min_lift_s / period_s))
+        for a, b in _split_lifts((f_N - f0) @ n - med, on, off, tol, min_len):
+            if spans and a <= spans[-1][1] + 1:  # refined edges met: one contact
+                spans[-1] = (spans[-1][0], max(b, spans[-1][1]), spans[-1][2], i1)
+            else:
+                spans.append((a, b, i0, i1))
     # tile: free gaps between contacts
     pieces: list[tuple[int, int, bool]] = []
     k = 0
