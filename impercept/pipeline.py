@@ -11,6 +11,7 @@ Usable from a notebook::
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -25,8 +26,11 @@ from impercept.report.atomic import atomic_directory
 from impercept.report.figure import MAX_POINTS, FigureData, draw_figure, save_figure
 from impercept.report.files import report_json, segments_csv, write_estimates_csv
 from impercept.report.mcap_out import write_results_mcap
+from impercept.read.levels import force_noise
 from impercept.report.parquet_out import write_estimates_parquet
+from impercept.report.phases_out import phases_csv, phases_doc
 from impercept.segment import Refinement, Segment, segment_log
+from impercept.segment.phases import Phase, find_phases
 
 __all__ = ["Analysis", "Progress", "analyze_log", "analyze_recording", "analyze_to_folder", "write_results"]
 
@@ -44,6 +48,13 @@ class Analysis:
     """The final segments (refined from the on-line detections unless params.refine is false)."""
     refinement: Refinement | None = None
     """Candidates, boundaries and contrasts of the offline refinement."""
+
+    @functools.cached_property
+    def phases(self) -> tuple[Phase, ...]:
+        """The segments grouped into free motion and contact phases (segment/phases.py)."""
+        res = self.result
+        return find_phases(res.time_s, res.f_N, self.segments, force_noise(res.f_N),
+                           kv=res.params.Kv, a_param=res.params.A)  # fmt: skip
 
     def figure_data(self, max_points: int = MAX_POINTS) -> FigureData:
         """What the figure draws: the kept rows, thinned to at most ``max_points`` per line."""
@@ -204,8 +215,10 @@ def _write_rest(
     """Every file but estimates.csv into the folder being written."""
     rec = analysis.recording
     (tmp / "segments.csv").write_text(segments_csv(analysis.segments), encoding="utf-8")
+    (tmp / "phases.csv").write_text(phases_csv(analysis.phases), encoding="utf-8")
     doc = report_json(analysis.result, analysis.segments, source=rec.source, details=rec.details,
-                      provenance=provenance, refinement=analysis.refinement)  # fmt: skip
+                      provenance=provenance, refinement=analysis.refinement,
+                      extra=phases_doc(analysis.phases, rec.time_s, rec.f_N))  # fmt: skip
     (tmp / "report.json").write_text(doc, encoding="utf-8")
     if figure:
         save_figure(draw_figure(analysis.figure_data()), tmp / "impedance.png")

@@ -253,9 +253,11 @@ def report_json(
     details: dict[str, Any],
     provenance: Mapping[str, Any] | None = None,
     refinement: Refinement | None = None,
+    extra: Mapping[str, Any] | None = None,
 ) -> str:
     """Parameters, sample period, counts and the paper's on-line detections; ``provenance``
-    (what produced the folder, for up-to-date checks) is kept as given under "provenance"."""
+    (what produced the folder, for up-to-date checks) is kept as given under "provenance";
+    ``extra``'s keys are added as they are (the phases, report/phases_out.py)."""
     det = result.detections
     doc = {
         "source": str(source),
@@ -281,6 +283,7 @@ def report_json(
     }
     if provenance is not None:
         doc["provenance"] = dict(provenance)
+    doc.update(extra or {})
     # indented for reading; a long log's thousands of segments compactly (the C encoder: 10x faster)
     indent = 2 if len(segments) <= COMPACT_JSON_SEGMENTS else None
     # segments and detections hold finite numbers or None already: only the rest is walked

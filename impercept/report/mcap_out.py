@@ -4,6 +4,7 @@ Channels (JSON messages, each with a JSON schema):
   /impercept/estimate   one message per sample: e, valid, every element of Theta_I and its band
   /impercept/detection  one per on-line detection, at the detection instant
   /impercept/segment    one per segment, at its start: its span and labelled principal directions
+  /impercept/phase      one per phase (free motion or contact), at its start (report/phases_out.py)
 Log and publish times are the sample times in nanoseconds (plus the recording's time origin
 when it has one), so the channels overlay the original recording.
 """
@@ -18,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 from mcap.writer import Writer
 
 from impercept.estimate.model import ELEMENT_NAMES
+from impercept.report.phases_out import PHASE_SCHEMA, write_phase_messages
 
 if TYPE_CHECKING:
     from impercept.pipeline import Analysis
@@ -75,6 +77,7 @@ def write_results_mcap(analysis: Analysis, path: Path) -> Path:
             ("/impercept/estimate", "impercept.Estimate", ESTIMATE_SCHEMA),
             ("/impercept/detection", "impercept.Detection", DETECTION_SCHEMA),
             ("/impercept/segment", "impercept.Segment", SEGMENT_SCHEMA),
+            ("/impercept/phase", "impercept.Phase", PHASE_SCHEMA),
         ):
             sid = w.register_schema(name=title, encoding="jsonschema", data=schema)
             ids[topic] = w.register_channel(topic=topic, message_encoding="json", schema_id=sid)
@@ -113,5 +116,6 @@ def write_results_mcap(analysis: Analysis, path: Path) -> Path:
                 data=json.dumps(doc).encode(),
                 sequence=i,
             )
+        write_phase_messages(w, ids["/impercept/phase"], analysis.phases, ns)
         w.finish()  # type: ignore[no-untyped-call]
     return path

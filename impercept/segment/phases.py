@@ -91,7 +91,9 @@ class Phase:
     """Unit direction of its mean force above the free level (base frame); for free phases that
     of the whole log's contacts, or (0, 0, 0)."""
     k_normal_N_per_m: float
-    """Apparent stiffness along the normal of its most certain determined segment [N/m]."""
+    """Apparent stiffness of its most certain soft segment (of its most certain segment of its
+    kind where none is soft) along that segment's own contact normal, the direction of the
+    segment's mean force above the free level [N/m]."""
     k_normal_band_N_per_m: float
     k_env_N_per_m: float
     """Environment stiffness along the normal, k Kv / (Kv - k) [N/m]; inf where rigid."""
@@ -210,7 +212,9 @@ def _segment_contact(
             out.append(False)
             continue
         sigma_n = float(np.sqrt(np.sum((n * noise) ** 2)))
-        threshold = max(prm.contact_fraction * scale, prm.contact_sigmas * sigma_n, prm.contact_spread * spread)
+        threshold = max(
+            prm.contact_fraction * scale, prm.contact_sigmas * sigma_n, prm.contact_spread * spread
+        )
         out.append(float(np.linalg.norm(m)) > threshold)
     return out
 
@@ -226,9 +230,7 @@ def _runs(flags: Sequence[bool]) -> list[tuple[int, int, bool]]:
     return runs
 
 
-def _level(
-    dev: NDArray[np.float64], sigma_n: float, prm: PhaseParams
-) -> tuple[float, float]:
+def _level(dev: NDArray[np.float64], sigma_n: float, prm: PhaseParams) -> tuple[float, float]:
     """(median, tolerance) of a free phase's normal force: edge_sigmas sigma or edge_spread MADs."""
     med = float(np.median(dev))
     mad = 1.4826 * float(np.median(np.abs(dev - med)))
@@ -253,11 +255,9 @@ def _side(
         return (0, 0, ref) if is_before else (f_N.shape[0] - 1, f_N.shape[0] - 1, ref)
     a, b = segments[run[0]].k_start, segments[run[1]].k_end
     skip = max(0, round(prm.level_skip_s / period_s))
-    if b - a > 2 * skip:
-        ref = f_N[a : b + 1 - skip] if is_before else f_N[a + skip : b + 1]
-    else:
-        ref = f_N[a : b + 1]
-    return a, b, ref
+    if b - a <= 2 * skip:
+        return a, b, f_N[a : b + 1]
+    return a, b, (f_N[a : b + 1 - skip] if is_before else f_N[a + skip : b + 1])
 
 
 def _edges(
@@ -386,6 +386,11 @@ def find_phases(
     )
 
 
+def _overlap(s: Segment, a: int, b: int) -> int:
+    """Samples segment ``s`` shares with a .. b."""
+    return max(0, min(s.k_end, b) - max(s.k_start, a) + 1)
+
+
 def _phase(
     index: int,
     a: int,
@@ -400,7 +405,7 @@ def _phase(
     a_param: float,
     prm: PhaseParams,
 ) -> Phase:
-    inside = [s for s in segments if s.k_end >= a and s.k_start <= b]
+    inside = [s for s in segments if _overlap(s, a, b) >= 0.25 * min(s.n_samples, b - a + 1)]
     rel = f_N[a : b + 1] - f0
     n = _unit(np.mean(rel, axis=0)) if is_contact else overall
     if n is None:
@@ -411,19 +416,21 @@ def _phase(
     source = ""
     if is_contact and np.any(n):
         share: dict[str, int] = {}
-        best_rel = math.inf
-        for s in inside:
-            overlap = min(s.k_end, b) - max(s.k_start, a) + 1
-            sk, k, band = _seg_kind(s, n, a_param, kv)
+        best: dict[str, tuple[float, float, float, str]] = {}  # kind -> (relative band, k, band, label)
+        for s in inside:  # each along its own contact normal: the direction of its mean force
+            n_s = _unit(np.mean(f_N[s.k_start : s.k_end + 1] - f0, axis=0))
+            sk, k, band = _seg_kind(s, n if n_s is None else n_s, a_param, kv)
             if sk in {"soft", "rigid"}:
-                share[sk] = share.get(sk, 0) + overlap
-                if band / max(abs(k), 1e-12) < best_rel:
-                    best_rel = band / max(abs(k), 1e-12)
-                    k_n, band_n, source = k, band, s.label
+                share[sk] = share.get(sk, 0) + _overlap(s, a, b)
+                if band / abs(k) < best.get(sk, (math.inf,))[0]:
+                    best[sk] = (band / abs(k), k, band, s.label)
         total = sum(share.values())
         kinds = [kk for kk, v in share.items() if v >= prm.kind_share * total]
         kind = "mixed" if len(kinds) > 1 else (kinds[0] if kinds else "unknown")
-        if source:
+        # the environment's own stiffness: of the most certain soft segment, where there is one
+        pick = best.get("soft") if "soft" in kinds else best.get(kind)
+        if pick is not None:
+            _, k_n, band_n, source = pick
             k_env, band_env = apparent_to_env(k_n, band_n, kv)
             if stiffness_kind(k_n, band_n, kv) == "rigid":
                 k_env, band_env = math.inf, math.inf

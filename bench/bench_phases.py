@@ -1,0 +1,260 @@
+"""Contact phases (phases.csv) against the truth: simulated onsets and releases within 0.15 s,
+tuned-on and held-out seeds side by side, and the real wiping demonstrations within 0.5 s.
+
+python -m bench.bench_phases [--held-out full|small] [--no-real] [--out docs/generated/phases.md]
+
+Simulated truth: an onset is a constraint change from a free phase (true stiffness 0) to a
+contact, a release the reverse; an edge is found when a contact phase starts (ends) within
+0.15 s of it, each phase edge matched to one true edge at most. The PhaseParams defaults were
+chosen on the tuned-on seeds only: the first 12 scenarios of each family of the small suite.
+Held out: every scenario of the full suite (100 per family) whose seed is not among those.
+Simulator family B (issue 11) is scored when its module is present.
+
+Real demonstrations (../shared/data/real-demos): contacts from the force alone
+(bench/real_edges.py, as tests/test_real_demos.py), 0.5 s tolerance, next to the final
+segments' boundaries (any boundary within 0.5 s of the edge); "one phase per contact": every
+force-derived contact overlaps exactly one contact phase and no contact phase two contacts.
+Never tuned on.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import importlib
+import math
+import time
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from bench.real_edges import contacts_s, edges_s, is_live
+from impercept import Params, estimate
+from impercept.errors import ImperceptError
+from impercept.read import read_log
+from impercept.read.levels import force_noise
+from impercept.segment import segment_log
+from impercept.segment.phases import Phase, PhaseParams, find_phases
+from impercept.simulate.log import SimulatedLog
+from impercept.simulate.scenarios import FAMILIES, Scenario, suite
+
+SIM_TOL_S = 0.15
+REAL_TOL_S = 0.5
+TUNED = 12
+ROOT = Path(__file__).resolve().parent.parent
+REAL = ROOT.parent / "shared" / "data" / "real-demos"
+
+
+@dataclasses.dataclass
+class Tally:
+    found: int = 0
+    edges: int = 0
+    false: int = 0
+    logs: int = 0
+
+    def add(self, other: Tally) -> None:
+        self.found += other.found
+        self.edges += other.edges
+        self.false += other.false
+        self.logs += other.logs
+
+    @property
+    def rate(self) -> float:
+        return self.found / self.edges if self.edges else math.nan
+
+    def cell(self) -> str:
+        return f"{self.rate:.3f} ({self.found}/{self.edges}, {self.false} false, {self.logs} logs)"
+
+
+def match(true_s: Iterable[float], found_s: Iterable[float], tol_s: float) -> tuple[int, int]:
+    """(true edges matched, found edges left over): nearest first, each found edge used once."""
+    pairs = sorted(
+        (abs(f - t), i, j) for i, t in enumerate(true_s) for j, f in enumerate(found_s) if abs(f - t) <= tol_s
+    )
+    used_t: set[int] = set()
+    used_f: set[int] = set()
+    for _, i, j in pairs:
+        if i not in used_t and j not in used_f:
+            used_t.add(i)
+            used_f.add(j)
+    return len(used_t), len(list(found_s)) - len(used_f)
+
+
+def true_edges(sim: SimulatedLog) -> tuple[list[float], list[float]]:
+    """(onsets, releases) [s]: constraint changes from free (stiffness 0) to contact and back."""
+    k = sim.phase_stiffness_N_per_m
+    onsets, releases = [], []
+    for c in sim.constraint_changes:
+        free_from, free_to = k[c.from_phase] == 0.0, k[c.to_phase] == 0.0
+        if free_from and not free_to:
+            onsets.append(c.t_s)
+        elif free_to and not free_from:
+            releases.append(c.t_s)
+    return onsets, releases
+
+
+def phases_of(time_s: np.ndarray, p_r_m: np.ndarray, f_N: np.ndarray, prm: PhaseParams) -> tuple[Phase, ...]:
+    """Estimate, segment and group, as analyze does (parameters derived for the sample period)."""
+    used, _ = Params().for_period(float(time_s[1] - time_s[0]))
+    res = estimate(time_s, p_r_m, f_N, used)
+    segments, _ = segment_log(res)
+    return find_phases(time_s, f_N, segments, force_noise(f_N), kv=used.Kv, a_param=used.A, params=prm)
+
+
+def score_sim(sim: SimulatedLog, prm: PhaseParams) -> Tally:
+    phases = phases_of(sim.time_s, sim.p_r_m, sim.f_N, prm)
+    contact = [p for p in phases if p.is_contact]
+    on, off = true_edges(sim)
+    n1, f1 = match(on, [p.t_start_s for p in contact if p.k_start > 0], SIM_TOL_S)
+    n2, f2 = match(off, [p.t_end_s for p in contact if p.k_end < sim.time_s.shape[0] - 1], SIM_TOL_S)
+    return Tally(n1 + n2, len(on) + len(off), f1 + f2, 1)
+
+
+def family_b() -> Callable[[str, str], Sequence[Scenario]] | None:
+    """Simulator family B's suite function, where issue 11's branch has added one."""
+    for module, name in (("impercept.simulate.scenarios_b", "suite"), ("impercept.simulate.family_b", "suite")):
+        try:
+            mod = importlib.import_module(module)
+        except ImportError:
+            continue
+        fn = getattr(mod, name, None)
+        if callable(fn):
+            return fn  # type: ignore[no-any-return]
+    return None
+
+
+def sim_table(held_out: str, prm: PhaseParams) -> list[tuple[str, str, Tally, Tally]]:
+    """(simulator, experiment, tuned-on tally, held-out tally) rows."""
+    rows = []
+    for fam in FAMILIES:
+        tuned_sc = suite(fam, "small")[:TUNED]
+        seeds = {s.seed for s in tuned_sc}
+        held_sc = [s for s in suite(fam, held_out) if s.seed not in seeds]
+        tuned, held = Tally(), Tally()
+        for sc in tuned_sc:
+            tuned.add(score_sim(sc.simulate(), prm))
+        for sc in held_sc:
+            held.add(score_sim(sc.simulate(), prm))
+        rows.append(("A", fam, tuned, held))
+    suite_b = family_b()
+    if suite_b is not None:
+        for fam in FAMILIES:
+            held = Tally()
+            for sc in suite_b(fam, "small"):
+                held.add(score_sim(sc.simulate(), prm))
+            rows.append(("B", fam, Tally(), held))
+    return rows
+
+
+@dataclasses.dataclass
+class RealRow:
+    name: str
+    contacts: int
+    phases: int
+    edges: int
+    found_phases: int
+    found_segments: int
+    false_phase_edges: int
+    one_per_contact: bool
+
+
+def score_real(path: Path, prm: PhaseParams) -> RealRow | None:
+    """One live demonstration's row; None where the reader refuses it or the sensor is not live."""
+    try:
+        rec = read_log(path)
+    except ImperceptError:
+        return None
+    if not is_live(rec):
+        return None
+    used, _ = Params().for_period(rec.period_s)
+    res = estimate(rec.time_s, rec.p_r_m, rec.f_N, used)
+    segments, _ = segment_log(res)
+    phases = find_phases(rec.time_s, rec.f_N, segments, force_noise(rec.f_N), kv=used.Kv, a_param=used.A,
+                         params=prm)  # fmt: skip
+    contact = [p for p in phases if p.is_contact]
+    on, off = edges_s(rec)
+    last = rec.time_s.shape[0] - 1
+    n1, f1 = match(on.tolist(), [p.t_start_s for p in contact if p.k_start > 0], REAL_TOL_S)
+    n2, f2 = match(off.tolist(), [p.t_end_s for p in contact if p.k_end < last], REAL_TOL_S)
+    bounds = np.array([s.t_start_s for s in segments[1:]])
+    seg_found = sum(
+        int(bounds.size > 0 and float(np.min(np.abs(bounds - e))) <= REAL_TOL_S) for e in [*on, *off]
+    )
+    truth = contacts_s(rec)
+
+    def overlaps(a0: float, a1: float, b0: float, b1: float) -> bool:
+        return min(a1, b1) > max(a0, b0)
+
+    per_contact = [sum(overlaps(a, b, p.t_start_s, p.t_end_s) for p in contact) for a, b in truth]
+    per_phase = [sum(overlaps(a, b, p.t_start_s, p.t_end_s) for a, b in truth) for p in contact]
+    one = all(c == 1 for c in per_contact) and all(c <= 1 for c in per_phase)
+    return RealRow(path.stem, len(truth), len(contact), on.size + off.size, n1 + n2, seg_found, f1 + f2, one)
+
+
+def markdown(rows: list[tuple[str, str, Tally, Tally]], real: list[RealRow], held_out: str, secs: float) -> str:
+    lines = [
+        "# Contact phases against the truth",
+        "",
+        "Written by `python -m bench.bench_phases` (bench/bench_phases.py says how edges are counted).",
+        f"Simulated: onsets and releases within {SIM_TOL_S} s; tuned on the first {TUNED} scenarios",
+        f"of each family of the small suite, held out: the {held_out} suite without those seeds.",
+        "",
+        "| simulator | experiment | tuned-on | held-out |",
+        "| --- | --- | --- | --- |",
+    ]
+    for sim, fam, tuned, held in rows:
+        lines.append(f"| {sim} | {fam} | {tuned.cell() if tuned.logs else '-'} | {held.cell()} |")
+    if not any(r[0] == "B" for r in rows):
+        lines += ["", "Simulator family B (issue 11) was not present in this tree: not scored."]
+    if real:
+        tot_e = sum(r.edges for r in real)
+        tot_p = sum(r.found_phases for r in real)
+        tot_s = sum(r.found_segments for r in real)
+        ones = sum(r.one_per_contact for r in real)
+        lines += [
+            "",
+            f"Real wiping demonstrations (live sensor), force-derived contact edges within {REAL_TOL_S} s",
+            "(bench/real_edges.py); never tuned on:",
+            "",
+            "| demonstration | contacts | contact phases | edges | found by phases | false phase edges "
+            "| found by segment boundaries | one phase per contact |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- |",
+        ]
+        for r in real:
+            lines.append(
+                f"| {r.name} | {r.contacts} | {r.phases} | {r.edges} | {r.found_phases} | {r.false_phase_edges} "
+                f"| {r.found_segments} | {'yes' if r.one_per_contact else 'no'} |"
+            )
+        lines += [
+            f"| all | {sum(r.contacts for r in real)} | {sum(r.phases for r in real)} | {tot_e} "
+            f"| {tot_p} ({tot_p / tot_e:.0%}) | {sum(r.false_phase_edges for r in real)} "
+            f"| {tot_s} ({tot_s / tot_e:.0%}) | {ones} of {len(real)} |",
+        ]
+    lines += ["", f"Run time {secs:.0f} s.", ""]
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--held-out", choices=("small", "full"), default="full")
+    ap.add_argument("--no-real", action="store_true")
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "generated" / "phases.md")
+    args = ap.parse_args(argv)
+    prm = PhaseParams()
+    t0 = time.perf_counter()
+    rows = sim_table(args.held_out, prm)
+    real: list[RealRow] = []
+    if not args.no_real and REAL.is_dir():
+        for path in sorted(REAL.glob("*.csv")):
+            row = score_real(path, prm)
+            if row is not None:
+                real.append(row)
+    text = markdown(rows, real, args.held_out, time.perf_counter() - t0)
+    print(text)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(text, encoding="utf-8")
+
+
+if __name__ == "__main__":
+    main()
