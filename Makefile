@@ -3,7 +3,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 
-.PHONY: setup demo test lint bench bench-read bench-long bench-batch bench-segmentation clean
+.PHONY: setup demo test test-browser lint bench bench-read bench-long bench-batch bench-segmentation bench-phases clean
 
 $(BIN)/impercept: pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -18,6 +18,10 @@ demo: setup
 
 test: setup
 	$(BIN)/python -m pytest -q
+
+# the overview page (index.html) in headless Chromium (Debian: apt-get install -y chromium)
+test-browser: setup
+	$(BIN)/python tests/browser/check_overview.py
 
 lint: setup
 	$(BIN)/ruff check impercept tests bench
@@ -38,6 +42,9 @@ bench-batch: setup
 bench-segmentation: setup
 	$(BIN)/pip install -q -e '.[test,bench]'
 	$(BIN)/python -m bench.bench_segmentation
+
+bench-phases: setup
+	$(BIN)/python -m bench.bench_phases
 
 clean:
 	rm -rf $(VENV) results .pytest_cache .mypy_cache .ruff_cache

@@ -113,7 +113,10 @@ def score_sim(sim: SimulatedLog, prm: PhaseParams) -> Tally:
 
 def family_b() -> Callable[[str, str], Sequence[Scenario]] | None:
     """Simulator family B's suite function, where issue 11's branch has added one."""
-    for module, name in (("impercept.simulate.scenarios_b", "suite"), ("impercept.simulate.family_b", "suite")):
+    for module, name in (
+        ("impercept.simulate.scenarios_b", "suite"),
+        ("impercept.simulate.family_b", "suite"),
+    ):
         try:
             mod = importlib.import_module(module)
         except ImportError:
@@ -192,7 +195,9 @@ def score_real(path: Path, prm: PhaseParams) -> RealRow | None:
     return RealRow(path.stem, len(truth), len(contact), on.size + off.size, n1 + n2, seg_found, f1 + f2, one)
 
 
-def markdown(rows: list[tuple[str, str, Tally, Tally]], real: list[RealRow], held_out: str, secs: float) -> str:
+def markdown(
+    rows: list[tuple[str, str, Tally, Tally]], real: list[RealRow], held_out: str, secs: float
+) -> str:
     lines = [
         "# Contact phases against the truth",
         "",
@@ -223,8 +228,8 @@ def markdown(rows: list[tuple[str, str, Tally, Tally]], real: list[RealRow], hel
         ]
         for r in real:
             lines.append(
-                f"| {r.name} | {r.contacts} | {r.phases} | {r.edges} | {r.found_phases} | {r.false_phase_edges} "
-                f"| {r.found_segments} | {'yes' if r.one_per_contact else 'no'} |"
+                f"| {r.name} | {r.contacts} | {r.phases} | {r.edges} | {r.found_phases} "
+                f"| {r.false_phase_edges} | {r.found_segments} | {'yes' if r.one_per_contact else 'no'} |"
             )
         lines += [
             f"| all | {sum(r.contacts for r in real)} | {sum(r.phases for r in real)} | {tot_e} "

@@ -22,11 +22,11 @@ from impercept.estimate import EstimationResult, estimate
 from impercept.estimate.model import ELEMENT_NAMES
 from impercept.params import Params
 from impercept.read import Recording, read_log
+from impercept.read.levels import force_noise
 from impercept.report.atomic import atomic_directory
 from impercept.report.figure import MAX_POINTS, FigureData, draw_figure, save_figure
 from impercept.report.files import report_json, segments_csv, write_estimates_csv
 from impercept.report.mcap_out import write_results_mcap
-from impercept.read.levels import force_noise
 from impercept.report.parquet_out import write_estimates_parquet
 from impercept.report.phases_out import phases_csv, phases_doc
 from impercept.segment import Refinement, Segment, segment_log

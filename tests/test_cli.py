@@ -32,6 +32,7 @@ def test_analyze_writes_interface_files(tmp_path: Path) -> None:
     assert sorted(p.name for p in folder.iterdir()) == [
         "estimates.csv",
         "impedance.png",
+        "phases.csv",
         "report.json",
         "segments.csv",
     ]

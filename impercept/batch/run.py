@@ -44,6 +44,7 @@ from impercept.batch.task import (
 from impercept.errors import ImperceptError, OutputError
 from impercept.params import Params
 from impercept.pipeline import Progress
+from impercept.report.overview import write_overview
 
 __all__ = ["LOCK_NAME", "SUMMARY_NAME", "BatchInterruptedError", "BatchReport", "run_batch", "sweep_stale"]
 
@@ -291,6 +292,7 @@ class _Batch:
         path = self.outdir / SUMMARY_NAME if self.write_summary_csv else None
         if path is not None:
             write_summary(path, done)
+            write_overview(self.outdir)  # index.html beside summary.csv (report/overview.py)
         return BatchReport(self.outdir, done, path, len(self.jobs))
 
     def collect(

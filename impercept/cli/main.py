@@ -10,6 +10,7 @@ import click
 
 from impercept.cli.analyze_batch import run_analyze
 from impercept.cli.options import Reporter, config_options, params_from_options, quiet_option
+from impercept.cli.report_cmd import report_command
 from impercept.cli.tune import tune_command
 from impercept.errors import ImperceptError
 from impercept.estimate.model import ELEMENT_NAMES
@@ -17,7 +18,8 @@ from impercept.params import load_config
 from impercept.pipeline import output_every
 from impercept.read.inspect import inspect_log
 from impercept.report.figure import DEFAULT_ELEMENTS, draw_figure, save_figure
-from impercept.report.load import load_figure_data
+from impercept.report.figure_phases import shade_phases
+from impercept.report.load import load_figure_data, load_phases
 
 __all__ = ["cli"]
 
@@ -183,6 +185,7 @@ def _size(_ctx: click.Context, _param: click.Parameter, value: str) -> tuple[flo
 @click.option(
     "--dpi", type=click.IntRange(20, 1200), default=120, show_default=True, help="Resolution of PNGs."
 )
+@click.option("--phases", "with_phases", is_flag=True, help="Shade the contact phases (phases.csv) by kind.")
 @quiet_option
 def plot(
     resultdir: Path,
@@ -192,6 +195,7 @@ def plot(
     t_to: float | None,
     size: tuple[float, float],
     dpi: int,
+    with_phases: bool,
     quiet: bool,
 ) -> None:
     """Redraw the Fig. 4/5-style figure from a results folder, without re-analysing.
@@ -201,6 +205,7 @@ def plot(
     \b
     Example:
       impercept plot results/weighing-machine --elements K_zz,B_zz --from 2 --to 5 -o zoom.pdf
+      impercept plot results/mousepad-sponge --phases -o phases.png
     """
     rep = Reporter(quiet)
     names = [e.strip() for e in elements.split(",") if e.strip()]
@@ -215,6 +220,8 @@ def plot(
         if t_from is not None or t_to is not None:
             window = (t_from if t_from is not None else -math.inf, t_to if t_to is not None else math.inf)
         fig = draw_figure(data, elements=names, size_in=size, window_s=window)
+        if with_phases:
+            shade_phases(fig, load_phases(resultdir))
         path = save_figure(fig, out or resultdir / "impedance.png", dpi=dpi)
     except ImperceptError as exc:
         rep.error(str(exc))
@@ -308,3 +315,4 @@ def simulate(scenario: str, out: Path, fmt: str | None, seed: int, rate_hz: floa
 
 
 cli.add_command(tune_command)
+cli.add_command(report_command)

@@ -14,7 +14,7 @@ from impercept.errors import InputError
 from impercept.estimate.model import ELEMENT_NAMES
 from impercept.report.figure import FigureData
 
-__all__ = ["load_figure_data"]
+__all__ = ["load_figure_data", "load_phases"]
 
 REQUIRED = ("estimates.csv", "report.json")
 
@@ -87,3 +87,17 @@ def load_figure_data(folder: Path) -> FigureData:
         kv=kv,
         title=Path(str(report.get("source", folder.name))).name,
     )
+
+
+def load_phases(folder: Path) -> list[dict[str, Any]]:
+    """The phases report.json lists (analyze writes them; see segment/phases.py)."""
+    try:
+        report: dict[str, Any] = json.loads((folder / "report.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{folder / 'report.json'}: cannot read the results: {exc}") from None
+    if "phases" not in report:
+        raise InputError(
+            f"{folder / 'report.json'}: no phases in it (written by an older impercept); "
+            "re-run impercept analyze --force"
+        )
+    return [p for p in report["phases"] if isinstance(p, dict)]

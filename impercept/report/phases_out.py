@@ -135,7 +135,9 @@ PHASE_SCHEMA = json.dumps(
 ).encode()
 
 
-def write_phase_messages(writer: Any, channel_id: int, phases: Sequence[Phase], ns: Callable[[float], int]) -> None:
+def write_phase_messages(
+    writer: Any, channel_id: int, phases: Sequence[Phase], ns: Callable[[float], int]
+) -> None:
     """One /impercept/phase message per phase, at its start (``ns``: seconds -> log time)."""
     for i, p in enumerate(phases):
         t0 = ns(p.t_start_s)

@@ -53,7 +53,9 @@ def strip_svg(
     each contact phase ({"kind", "t_start_s", "t_end_s"}) a shaded band, every phase start but
     the first a tick at the top. Coordinates in whole pixels of a width x height box."""
     t, f = _decimate(
-        [float(x) for x in time_s], [float(x) if math.isfinite(float(x)) else 0.0 for x in force_N], MAX_POINTS
+        [float(x) for x in time_s],
+        [float(x) if math.isfinite(float(x)) else 0.0 for x in force_N],
+        MAX_POINTS,
     )
     t0, t1 = span_s if span_s is not None else ((t[0], t[-1]) if t else (0.0, 1.0))
     dt = (t1 - t0) or 1.0

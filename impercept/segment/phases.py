@@ -164,10 +164,20 @@ def stiffness_kind(k: float, band: float, kv: float) -> str:
 
 
 def _seg_kind(seg: Segment, n: NDArray[np.float64], a_param: float, kv: float) -> tuple[str, float, float]:
+    """(kind, apparent k, band) of a segment along the unit direction n; where n leaves it
+    undetermined (a tip pressed on a pad and pushed sideways into a sponge: its mean force is
+    oblique to both), along its softest constrained principal direction instead (soft before rigid)."""
     if seg.batch is None or not np.all(np.isfinite(seg.batch.theta_I)):
         return "unknown", math.nan, math.nan
     k, band = normal_stiffness(seg.batch, n, a_param)
-    return stiffness_kind(k, band, kv), k, band
+    kind = stiffness_kind(k, band, kv)
+    if kind in {"soft", "rigid"}:
+        return kind, k, band
+    for label in ("soft", "rigid"):
+        for d in seg.directions:
+            if d.label == label:
+                return label, d.k_N_per_m, d.band_N_per_m
+    return kind, k, band
 
 
 def free_level(f_N: NDArray[np.float64], segments: Sequence[Segment]) -> tuple[NDArray[np.float64], int]:
