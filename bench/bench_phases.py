@@ -8,7 +8,9 @@ contact, a release the reverse; an edge is found when a contact phase starts (en
 0.15 s of it, each phase edge matched to one true edge at most. The PhaseParams defaults were
 chosen on the tuned-on seeds only: the first 12 scenarios of each family of the small suite.
 Held out: every scenario of the full suite (100 per family) whose seed is not among those.
-Simulator family B (issue 11) is scored when its module is present.
+Simulator family B (impercept/simulate/family_b, written independently for issue 11: penalty
+contact, LuGre friction, a hysteretic sponge, an impedance hand, a drifting quantised sensor):
+24 takes per experiment, all held out.
 
 Real demonstrations (../shared/data/real-demos): contacts from the force alone
 (bench/real_edges.py, as tests/test_real_demos.py), 0.5 s tolerance, next to the final
@@ -21,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib
 import math
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -29,19 +30,23 @@ from pathlib import Path
 
 import numpy as np
 
+from bench import bench_real_demos as seg_bench
 from bench.real_edges import contacts_s, edges_s, is_live
 from impercept import Params, estimate
 from impercept.errors import ImperceptError
 from impercept.read import read_log
 from impercept.read.levels import force_noise
+from impercept.read.records import Recording
 from impercept.segment import segment_log
 from impercept.segment.phases import Phase, PhaseParams, find_phases
+from impercept.simulate.family_b.experiments import B_FAMILIES, suite_b
 from impercept.simulate.log import SimulatedLog
-from impercept.simulate.scenarios import FAMILIES, Scenario, suite
+from impercept.simulate.scenarios import FAMILIES, suite
 
 SIM_TOL_S = 0.15
 REAL_TOL_S = 0.5
 TUNED = 12
+B_TAKES = 24
 ROOT = Path(__file__).resolve().parent.parent
 REAL = ROOT.parent / "shared" / "data" / "real-demos"
 
@@ -111,22 +116,6 @@ def score_sim(sim: SimulatedLog, prm: PhaseParams) -> Tally:
     return Tally(n1 + n2, len(on) + len(off), f1 + f2, 1)
 
 
-def family_b() -> Callable[[str, str], Sequence[Scenario]] | None:
-    """Simulator family B's suite function, where issue 11's branch has added one."""
-    for module, name in (
-        ("impercept.simulate.scenarios_b", "suite"),
-        ("impercept.simulate.family_b", "suite"),
-    ):
-        try:
-            mod = importlib.import_module(module)
-        except ImportError:
-            continue
-        fn = getattr(mod, name, None)
-        if callable(fn):
-            return fn  # type: ignore[no-any-return]
-    return None
-
-
 def sim_table(held_out: str, prm: PhaseParams) -> list[tuple[str, str, Tally, Tally]]:
     """(simulator, experiment, tuned-on tally, held-out tally) rows."""
     rows = []
@@ -140,13 +129,11 @@ def sim_table(held_out: str, prm: PhaseParams) -> list[tuple[str, str, Tally, Ta
         for sc in held_sc:
             held.add(score_sim(sc.simulate(), prm))
         rows.append(("A", fam, tuned, held))
-    suite_b = family_b()
-    if suite_b is not None:
-        for fam in FAMILIES:
-            held = Tally()
-            for sc in suite_b(fam, "small"):
-                held.add(score_sim(sc.simulate(), prm))
-            rows.append(("B", fam, Tally(), held))
+    for fam in B_FAMILIES:  # never tuned on: all held out
+        held = Tally()
+        for scb in suite_b(fam, B_TAKES):
+            held.add(score_sim(scb.simulate(), prm))
+        rows.append(("B", fam, Tally(), held))
     return rows
 
 
@@ -162,8 +149,29 @@ class RealRow:
     one_per_contact: bool
 
 
-def score_real(path: Path, prm: PhaseParams) -> RealRow | None:
-    """One live demonstration's row; None where the reader refuses it or the sensor is not live."""
+Contacts = Callable[[Recording], list[tuple[float, float]]]
+
+
+def _seg_bench_edges(rec: Recording) -> tuple[list[float], list[float]]:
+    """Onsets and releases of the segmentation benchmark's contacts, as its measure counts them
+    (an edge before the sensor comes alive is not counted; nor, here, one at the log's end)."""
+    live, end = seg_bench.live_from_s(rec), float(rec.time_s[-1]) - rec.period_s
+    cs = seg_bench.contacts(rec)
+    return [a for a, _ in cs if a > live], [b for _, b in cs if live < b < end]
+
+
+RULES: dict[str, tuple[Contacts, Callable[[Recording], tuple[list[float], list[float]]]]] = {
+    "this bench (bench/real_edges.py)": (contacts_s, lambda rec: tuple(e.tolist() for e in edges_s(rec))),  # type: ignore[dict-item]
+    "the segmentation bench (bench/bench_real_demos.py)": (seg_bench.contacts, _seg_bench_edges),
+}
+"""Two force-derived rules: the lifted-off level from the log's end only (the segmentation
+bench: wiping-rim-6 ends in contact, so its 'contacts' are where the push exceeds 20 N) or the
+larger of its first and last 0.5 s with a live sensor (this bench)."""
+
+
+def score_real(path: Path, prm: PhaseParams) -> dict[str, RealRow] | None:
+    """One live demonstration's row per rule; None where the reader refuses it or the sensor is
+    not live."""
     try:
         rec = read_log(path)
     except ImperceptError:
@@ -176,27 +184,31 @@ def score_real(path: Path, prm: PhaseParams) -> RealRow | None:
     phases = find_phases(rec.time_s, rec.f_N, segments, force_noise(rec.f_N), kv=used.Kv, a_param=used.A,
                          params=prm)  # fmt: skip
     contact = [p for p in phases if p.is_contact]
-    on, off = edges_s(rec)
     last = rec.time_s.shape[0] - 1
-    n1, f1 = match(on.tolist(), [p.t_start_s for p in contact if p.k_start > 0], REAL_TOL_S)
-    n2, f2 = match(off.tolist(), [p.t_end_s for p in contact if p.k_end < last], REAL_TOL_S)
     bounds = np.array([s.t_start_s for s in segments[1:]])
-    seg_found = sum(
-        int(bounds.size > 0 and float(np.min(np.abs(bounds - e))) <= REAL_TOL_S) for e in [*on, *off]
-    )
-    truth = contacts_s(rec)
+    out = {}
+    for rule, (contacts_of, edges_of) in RULES.items():
+        on, off = edges_of(rec)
+        n1, f1 = match(on, [p.t_start_s for p in contact if p.k_start > 0], REAL_TOL_S)
+        n2, f2 = match(off, [p.t_end_s for p in contact if p.k_end < last], REAL_TOL_S)
+        seg_found = sum(
+            int(bounds.size > 0 and float(np.min(np.abs(bounds - e))) <= REAL_TOL_S) for e in [*on, *off]
+        )
+        truth = contacts_of(rec)
+        per_contact = [sum(_overlaps(a, b, p.t_start_s, p.t_end_s) for p in contact) for a, b in truth]
+        per_phase = [sum(_overlaps(a, b, p.t_start_s, p.t_end_s) for a, b in truth) for p in contact]
+        one = all(c == 1 for c in per_contact) and all(c <= 1 for c in per_phase)
+        out[rule] = RealRow(path.stem, len(truth), len(contact), len(on) + len(off), n1 + n2, seg_found,
+                            f1 + f2, one)  # fmt: skip
+    return out
 
-    def overlaps(a0: float, a1: float, b0: float, b1: float) -> bool:
-        return min(a1, b1) > max(a0, b0)
 
-    per_contact = [sum(overlaps(a, b, p.t_start_s, p.t_end_s) for p in contact) for a, b in truth]
-    per_phase = [sum(overlaps(a, b, p.t_start_s, p.t_end_s) for a, b in truth) for p in contact]
-    one = all(c == 1 for c in per_contact) and all(c <= 1 for c in per_phase)
-    return RealRow(path.stem, len(truth), len(contact), on.size + off.size, n1 + n2, seg_found, f1 + f2, one)
+def _overlaps(a0: float, a1: float, b0: float, b1: float) -> bool:
+    return min(a1, b1) > max(a0, b0)
 
 
 def markdown(
-    rows: list[tuple[str, str, Tally, Tally]], real: list[RealRow], held_out: str, secs: float
+    rows: list[tuple[str, str, Tally, Tally]], real: list[dict[str, RealRow]], held_out: str, secs: float
 ) -> str:
     lines = [
         "# Contact phases against the truth",
@@ -210,31 +222,32 @@ def markdown(
     ]
     for sim, fam, tuned, held in rows:
         lines.append(f"| {sim} | {fam} | {tuned.cell() if tuned.logs else '-'} | {held.cell()} |")
-    if not any(r[0] == "B" for r in rows):
-        lines += ["", "Simulator family B (issue 11) was not present in this tree: not scored."]
-    if real:
-        tot_e = sum(r.edges for r in real)
-        tot_p = sum(r.found_phases for r in real)
-        tot_s = sum(r.found_segments for r in real)
-        ones = sum(r.one_per_contact for r in real)
+    for rule in RULES:
+        rr = [r[rule] for r in real]
+        if not rr:
+            continue
+        tot_e = sum(r.edges for r in rr)
+        tot_p = sum(r.found_phases for r in rr)
+        tot_s = sum(r.found_segments for r in rr)
+        ones = sum(r.one_per_contact for r in rr)
         lines += [
             "",
-            f"Real wiping demonstrations (live sensor), force-derived contact edges within {REAL_TOL_S} s",
-            "(bench/real_edges.py); never tuned on:",
+            f"Real wiping demonstrations (live sensor), contact edges from the force by {rule},",
+            f"within {REAL_TOL_S} s; never tuned on:",
             "",
             "| demonstration | contacts | contact phases | edges | found by phases | false phase edges "
             "| found by segment boundaries | one phase per contact |",
             "| --- | --- | --- | --- | --- | --- | --- | --- |",
         ]
-        for r in real:
+        for r in rr:
             lines.append(
                 f"| {r.name} | {r.contacts} | {r.phases} | {r.edges} | {r.found_phases} "
                 f"| {r.false_phase_edges} | {r.found_segments} | {'yes' if r.one_per_contact else 'no'} |"
             )
         lines += [
-            f"| all | {sum(r.contacts for r in real)} | {sum(r.phases for r in real)} | {tot_e} "
-            f"| {tot_p} ({tot_p / tot_e:.0%}) | {sum(r.false_phase_edges for r in real)} "
-            f"| {tot_s} ({tot_s / tot_e:.0%}) | {ones} of {len(real)} |",
+            f"| all | {sum(r.contacts for r in rr)} | {sum(r.phases for r in rr)} | {tot_e} "
+            f"| {tot_p} ({tot_p / max(tot_e, 1):.0%}) | {sum(r.false_phase_edges for r in rr)} "
+            f"| {tot_s} ({tot_s / max(tot_e, 1):.0%}) | {ones} of {len(rr)} |",
         ]
     lines += ["", f"Run time {secs:.0f} s.", ""]
     return "\n".join(lines)
@@ -249,7 +262,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     prm = PhaseParams()
     t0 = time.perf_counter()
     rows = sim_table(args.held_out, prm)
-    real: list[RealRow] = []
+    real: list[dict[str, RealRow]] = []
     if not args.no_real and REAL.is_dir():
         for path in sorted(REAL.glob("*.csv")):
             row = score_real(path, prm)
