@@ -12,12 +12,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import ROOT
+from matplotlib.patches import Rectangle
 from mcap.reader import make_reader
 
 from bench.bench_phases import match, true_edges
 from impercept import Params, estimate
 from impercept.pipeline import analyze_to_folder
 from impercept.read.levels import force_noise
+from impercept.report.figure import draw_figure
+from impercept.report.figure_phases import shade_phases
+from impercept.report.load import load_figure_data, load_phases
 from impercept.report.phases_out import PHASE_COLUMNS, force_strip
 from impercept.segment import segment_log
 from impercept.segment.batch import BatchEstimate
@@ -175,3 +179,17 @@ def test_analyze_writes_phases_csv_report_and_mcap(tmp_path: Path) -> None:
         ]
     assert [m["kind"] for m in msgs] == ["free", "mixed", "free"]
     assert msgs[1]["k_env_N_per_m"] == pytest.approx(float(rows[1]["k_env_N_per_m"]))
+
+
+def test_plot_shades_each_contact_phase_on_every_panel(tmp_path: Path) -> None:
+    _, folder = analyze_to_folder(ROOT / "sample_logs" / "weighing-machine.csv", tmp_path, figure=False)
+    phases = load_phases(folder)
+    fig = draw_figure(load_figure_data(folder))
+    before = [len(ax.patches) for ax in fig.axes]
+    shade_phases(fig, phases)
+    contact = [p for p in phases if p["kind"] != "free"]
+    for ax, n0 in zip(fig.axes, before, strict=True):
+        spans = [p for p in ax.patches[n0:] if isinstance(p, Rectangle)]
+        assert len(spans) == len(contact)
+        x0, width = spans[0].get_x(), spans[0].get_width()
+        assert (x0, x0 + width) == pytest.approx((contact[0]["t_start_s"], contact[0]["t_end_s"]))

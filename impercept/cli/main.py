@@ -120,7 +120,9 @@ def analyze(
     into place whole. Names are the file names without extension, with parent folders or the
     format added where two would collide. With several logs (or a folder or glob),
     OUTDIR/summary.csv has every segment of every log, one row each (log, source, status, error,
-    then the columns of segments.csv), and the failures with their reason. A log whose folder
+    then the columns of segments.csv), and the failures with their reason, and OUTDIR/index.html
+    shows every log on one page (see impercept report). Each folder also holds phases.csv: the
+    segments grouped into free motion and contact phases. A log whose folder
     is up to date (same input size and time, parameters, options and version) is skipped;
     --force redoes it. Exit status 1 if any log could not be analysed, 2 on bad usage.
 
