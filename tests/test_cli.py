@@ -194,7 +194,7 @@ def test_simulate_writes_log_and_truth(tmp_path: Path) -> None:
 
 
 def test_help_ends_with_an_example() -> None:
-    for cmd in ("analyze", "simulate"):
+    for cmd in ("analyze", "simulate", "report"):
         out = run(cmd, "--help")
         assert out.returncode == 0
         assert "Example:" in out.stdout and "impercept " + cmd in out.stdout.split("Example:")[1]
