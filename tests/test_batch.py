@@ -29,7 +29,7 @@ from impercept.simulate.weighing_machine import simulate_weighing_machine
 
 CLI = [sys.executable, "-m", "impercept.cli"]
 ENV = {**os.environ, "PYTHONPATH": str(ROOT)}
-FILES = {"estimates.csv", "segments.csv", "report.json"}  # with --no-figure
+FILES = {"estimates.csv", "segments.csv", "phases.csv", "report.json"}  # with --no-figure
 
 
 @pytest.fixture(scope="module")

@@ -162,4 +162,11 @@ def test_strip_svg_decimates_and_maps_time_to_pixels() -> None:
     xs = [int(p.split(",")[0]) for p in page.polylines[0].split()]
     assert min(xs) == 0 and max(xs) == 200 and xs == sorted(xs)
     assert '<rect x="50" y="0" width="100"' in svg  # 25 .. 75 s of 0 .. 100 s on 200 px
+    pieces = [["soft", 25.0, 50.0], ["rigid", 50.0, 75.0]]
+    mixed = strip_svg(
+        t, f, [{"kind": "mixed", "t_start_s": 25.0, "t_end_s": 75.0, "pieces": pieces}], width=200
+    )
+    assert '<rect x="50" y="0" width="100" height="5"' in mixed  # the mixed band on top
+    assert '<rect x="50" y="5" width="50" height="35" fill="#9fd49f"/>' in mixed  # soft, then rigid
+    assert '<rect x="100" y="5" width="50" height="35" fill="#e8a0a0"/>' in mixed
     assert overview_html([]).count("<tr") == 1  # the header row only

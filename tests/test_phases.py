@@ -190,6 +190,8 @@ def test_plot_shades_each_contact_phase_on_every_panel(tmp_path: Path) -> None:
     contact = [p for p in phases if p["kind"] != "free"]
     for ax, n0 in zip(fig.axes, before, strict=True):
         spans = [p for p in ax.patches[n0:] if isinstance(p, Rectangle)]
-        assert len(spans) == len(contact)
-        x0, width = spans[0].get_x(), spans[0].get_width()
-        assert (x0, x0 + width) == pytest.approx((contact[0]["t_start_s"], contact[0]["t_end_s"]))
+        # the mixed contact of the weighing machine: spring, frame, spring, each its own band
+        assert [k for k, _, _ in contact[0]["pieces"]] == ["soft", "rigid", "soft"]
+        assert len(spans) == 3
+        x0, x1 = spans[0].get_x(), spans[-1].get_x() + spans[-1].get_width()
+        assert (x0, x1) == pytest.approx((contact[0]["t_start_s"], contact[0]["t_end_s"]))

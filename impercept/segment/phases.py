@@ -100,6 +100,9 @@ class Phase:
     k_env_band_N_per_m: float
     k_env_segment: str
     """The segment k_normal and k_env come from ('' where none is determined)."""
+    pieces: tuple[tuple[str, float, float], ...] = ()
+    """For a contact: (kind, t_start_s, t_end_s) of each segment inside it (rigid, soft,
+    unknown, ...), clipped to the phase: where a mixed contact is soft and where rigid."""
 
     @property
     def duration_s(self) -> float:
@@ -126,6 +129,7 @@ class Phase:
             "k_env_N_per_m": self.k_env_N_per_m,
             "k_env_band_N_per_m": self.k_env_band_N_per_m,
             "k_env_segment": self.k_env_segment,
+            "pieces": [list(p) for p in self.pieces],
             "segments": list(self.segments),
         }
 
@@ -424,16 +428,25 @@ def _phase(
     kind = "free"
     k_n = band_n = k_env = band_env = math.nan
     source = ""
+    pieces: list[tuple[str, float, float]] = []
     if is_contact and np.any(n):
         share: dict[str, int] = {}
         best: dict[str, tuple[float, float, float, str]] = {}  # kind -> (relative band, k, band, label)
         for s in inside:  # each along its own contact normal: the direction of its mean force
             n_s = _unit(np.mean(f_N[s.k_start : s.k_end + 1] - f0, axis=0))
             sk, k, band = _seg_kind(s, n if n_s is None else n_s, a_param, kv)
+            lo, hi = max(s.k_start, a), min(s.k_end, b)
+            if pieces and pieces[-1][0] == sk:
+                pieces[-1] = (sk, pieces[-1][1], float(time_s[hi]))
+            else:
+                pieces.append((sk, float(time_s[lo]), float(time_s[hi])))
             if sk in {"soft", "rigid"}:
                 share[sk] = share.get(sk, 0) + _overlap(s, a, b)
                 if band / abs(k) < best.get(sk, (math.inf,))[0]:
                     best[sk] = (band / abs(k), k, band, s.label)
+        if pieces:  # tile the phase: its edges were refined past its segments' boundaries
+            pieces[0] = (pieces[0][0], float(time_s[a]), pieces[0][2])
+            pieces[-1] = (pieces[-1][0], pieces[-1][1], float(time_s[b]))
         total = sum(share.values())
         kinds = [kk for kk, v in share.items() if v >= prm.kind_share * total]
         kind = "mixed" if len(kinds) > 1 else (kinds[0] if kinds else "unknown")
@@ -459,4 +472,5 @@ def _phase(
         k_env_N_per_m=k_env,
         k_env_band_N_per_m=band_env,
         k_env_segment=source,
+        pieces=tuple(pieces),
     )
