@@ -148,6 +148,7 @@ def test_mcap_results_read_back_with_schemas_and_times(tmp_path: Path) -> None:
             "/impercept/estimate": res.n_samples,
             "/impercept/detection": 4,
             "/impercept/segment": 5,
+            "/impercept/phase": 3,  # free, the contact, free
         }
         times = []
         k_zz = []
