@@ -199,7 +199,8 @@ def _tr(row: OverviewRow, lazy: bool = False) -> str:
                 f'<span class="st {html.escape(row.status)}" title="{status_title}">'
                 f"{html.escape(row.status)}</span>",
             ),
-            _cell(len(row.warnings), html.escape(warn) if warn else "", "warn"),
+            _cell(len(row.warnings), f'<span title="{html.escape(warn)}">{html.escape(warn)}</span>' if warn else "",
+                  "warn"),  # fmt: skip
             _cell(row.duration_s),
             _cell(row.samples),
             _cell(row.segments),

@@ -106,7 +106,7 @@ def main() -> int:
     ap.add_argument(
         "--out", type=Path, help="A results folder (default: analyse the sample logs into a temporary one)."
     )
-    ap.add_argument("--screenshot", type=Path, default=ROOT / "docs" / "generated" / "overview.png")
+    ap.add_argument("--screenshot", type=Path, default=Path(tempfile.gettempdir()) / "impercept-overview.png")
     ap.add_argument("--rows", type=int, default=1000, help="Rows of the synthetic page that is timed.")
     args = ap.parse_args()
     failures: list[str] = []
