@@ -187,6 +187,7 @@ def _tr(row: OverviewRow, lazy: bool = False) -> str:
     name = html.escape(row.name)
     name_html = f'<a href="{html.escape(name_link)}">{name}</a>' if name_link else name
     status_title = html.escape(row.error or warn)
+    warn_html = f'<span title="{html.escape(warn)}">{html.escape(warn)}</span>' if warn else ""
     return "".join(
         [
             f'<tr data-q="{html.escape(query)}" data-status="{html.escape(row.status)}">',
@@ -199,8 +200,7 @@ def _tr(row: OverviewRow, lazy: bool = False) -> str:
                 f'<span class="st {html.escape(row.status)}" title="{status_title}">'
                 f"{html.escape(row.status)}</span>",
             ),
-            _cell(len(row.warnings), f'<span title="{html.escape(warn)}">{html.escape(warn)}</span>' if warn else "",
-                  "warn"),  # fmt: skip
+            _cell(len(row.warnings), warn_html, "warn"),
             _cell(row.duration_s),
             _cell(row.samples),
             _cell(row.segments),
