@@ -10,6 +10,7 @@ import click
 
 from impercept.cli.analyze_batch import run_analyze
 from impercept.cli.options import Reporter, config_options, params_from_options, quiet_option
+from impercept.cli.report_cmd import report_command
 from impercept.cli.tune import tune_command
 from impercept.errors import ImperceptError
 from impercept.estimate.model import ELEMENT_NAMES
@@ -18,7 +19,8 @@ from impercept.pipeline import output_every
 from impercept.read.inspect import inspect_log
 from impercept.read.validate import Limits
 from impercept.report.figure import DEFAULT_ELEMENTS, draw_figure, save_figure
-from impercept.report.load import load_figure_data
+from impercept.report.figure_phases import shade_phases
+from impercept.report.load import load_figure_data, load_phases
 
 __all__ = ["cli"]
 
@@ -119,7 +121,9 @@ def analyze(
     into place whole. Names are the file names without extension, with parent folders or the
     format added where two would collide. With several logs (or a folder or glob),
     OUTDIR/summary.csv has every segment of every log, one row each (log, source, status, error,
-    then the columns of segments.csv), and the failures with their reason. A log whose folder
+    then the columns of segments.csv), and the failures with their reason, and OUTDIR/index.html
+    shows every log on one page (see impercept report). Each folder also holds phases.csv: the
+    segments grouped into free motion and contact phases. A log whose folder
     is up to date (same input size and time, parameters, options and version) is skipped;
     --force redoes it. Exit status 1 if any log could not be analysed, 2 on bad usage.
 
@@ -185,6 +189,7 @@ def _size(_ctx: click.Context, _param: click.Parameter, value: str) -> tuple[flo
 @click.option(
     "--dpi", type=click.IntRange(20, 1200), default=120, show_default=True, help="Resolution of PNGs."
 )
+@click.option("--phases", "with_phases", is_flag=True, help="Shade the contact phases (phases.csv) by kind.")
 @quiet_option
 def plot(
     resultdir: Path,
@@ -194,6 +199,7 @@ def plot(
     t_to: float | None,
     size: tuple[float, float],
     dpi: int,
+    with_phases: bool,
     quiet: bool,
 ) -> None:
     """Redraw the Fig. 4/5-style figure from a results folder, without re-analysing.
@@ -203,6 +209,7 @@ def plot(
     \b
     Example:
       impercept plot results/weighing-machine --elements K_zz,B_zz --from 2 --to 5 -o zoom.pdf
+      impercept plot results/mousepad-sponge --phases -o phases.png
     """
     rep = Reporter(quiet)
     names = [e.strip() for e in elements.split(",") if e.strip()]
@@ -217,6 +224,8 @@ def plot(
         if t_from is not None or t_to is not None:
             window = (t_from if t_from is not None else -math.inf, t_to if t_to is not None else math.inf)
         fig = draw_figure(data, elements=names, size_in=size, window_s=window, dpi=dpi)
+        if with_phases:
+            shade_phases(fig, load_phases(resultdir))
         path = save_figure(fig, out or resultdir / "impedance.png", dpi=dpi)
     except ImperceptError as exc:
         rep.error(str(exc))
@@ -314,3 +323,4 @@ def simulate(scenario: str, out: Path, fmt: str | None, seed: int, rate_hz: floa
 
 
 cli.add_command(tune_command)
+cli.add_command(report_command)

@@ -1,0 +1,476 @@
+"""Phases: the segments grouped into free motion and contact, with the contact's kind and edges.
+
+A contact phase begins and ends where the tip's force and its stiffness both say so: the
+segments are cut where the stiffness changes, and a segment is in contact when its median force
+stands off the free-motion level by more than ``PhaseParams.contact_fraction`` of the log's force
+scale, ``contact_sigmas`` of its noise and ``contact_spread`` of the free-motion force's own
+spread. (A stiffness veto, "not free along the normal", was tried and dropped: a tool pressed at
+constant force while it slides shows no normal stiffness.) Consecutive contact segments form
+one contact phase, so the cuts a contact gets at friction reversals, stick/slip switches or a
+soft-to-rigid transition stay inside it. Each contact's onset and release are then refined to
+the samples where the normal force leaves and regains its free-motion level: the median of the
+neighbouring free phase, within ``edge_sigmas`` of the log's force noise (report.json ``data``)
+or ``edge_spread`` robust spreads of that free phase's own force, whichever is wider.
+
+Stiffness along a unit direction n: k_n = n^T K n with band sqrt(A (n^T S n)(n^T G_KK n)) (as
+segment/directions.py for principal directions). Through the virtual effector of stiffness Kv
+the apparent k_n = k_env Kv / (k_env + Kv), so k_env = k_n Kv / (Kv - k_n), and a rigid
+contact appears as k_n = Kv.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from impercept.segment.batch import BatchEstimate
+from impercept.segment.table import Segment
+
+__all__ = [
+    "CONTACT_KINDS",
+    "Phase",
+    "PhaseParams",
+    "apparent_to_env",
+    "find_phases",
+    "free_level",
+    "normal_stiffness",
+    "stiffness_kind",
+]
+
+CONTACT_KINDS = ("rigid", "soft", "mixed", "unknown")
+"""A contact phase's kind; "unknown" where no segment's normal stiffness is determined."""
+
+
+@dataclasses.dataclass(frozen=True)
+class PhaseParams:
+    """The constants of phase grouping (tuned on the scenario suite's first half only)."""
+
+    contact_fraction: float = 0.05
+    """A segment is in contact when its median normal force exceeds this fraction of the log's
+    force scale (98th percentile of |f - free level|) ..."""
+    contact_sigmas: float = 10.0
+    """... and this many force-noise standard deviations along the normal ..."""
+    contact_spread: float = 4.0
+    """... and this many robust spreads (1.4826 MAD) of the force in the free-level segment."""
+    edge_sigmas: float = 5.0
+    """An edge is where the normal force comes within this many noise sigma of the free level ..."""
+    edge_spread: float = 4.0
+    """... or within this many robust spreads (1.4826 MAD) of the free phase's own normal force."""
+    edge_window_s: float = 1.0
+    """An edge is searched this far [s] outside the contact's first/last segment boundary."""
+    level_skip_s: float = 0.3
+    """The free level is taken from the free phase without its last/first this many seconds
+    next to the contact (where a late boundary leaves part of the ramp)."""
+    min_lift_s: float = 0.5
+    """A contact is cut in two where its normal force stays at the free level this long [s]."""
+    kind_share: float = 0.1
+    """A stiffness kind counts for a phase's kind when its segments hold this share of the
+    phase's determined samples."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Phase:
+    """A run of consecutive samples k_start .. k_end (inclusive) of one kind."""
+
+    index: int
+    kind: str
+    """free, or a contact: rigid, soft, mixed, unknown (CONTACT_KINDS)."""
+    k_start: int
+    k_end: int
+    t_start_s: float
+    t_end_s: float
+    segments: tuple[str, ...]
+    """Labels of the segments it overlaps."""
+    mean_normal_force_N: float
+    """Mean of (f - free level) . normal over its samples [N] (force applied by the tip)."""
+    normal: tuple[float, float, float]
+    """Unit direction of its mean force above the free level (base frame); for free phases that
+    of the whole log's contacts, or (0, 0, 0)."""
+    k_normal_N_per_m: float
+    """Apparent stiffness of its most certain soft segment (of its most certain segment of its
+    kind where none is soft) along that segment's own contact normal, the direction of the
+    segment's mean force above the free level [N/m]."""
+    k_normal_band_N_per_m: float
+    k_env_N_per_m: float
+    """Environment stiffness along the normal, k Kv / (Kv - k) [N/m]; inf where rigid."""
+    k_env_band_N_per_m: float
+    k_env_segment: str
+    """The segment k_normal and k_env come from ('' where none is determined)."""
+    pieces: tuple[tuple[str, float, float], ...] = ()
+    """For a contact: (kind, t_start_s, t_end_s) of each segment inside it (rigid, soft,
+    unknown, ...), clipped to the phase: where a mixed contact is soft and where rigid."""
+
+    @property
+    def duration_s(self) -> float:
+        return self.t_end_s - self.t_start_s
+
+    @property
+    def is_contact(self) -> bool:
+        return self.kind != "free"
+
+    def as_dict(self) -> dict[str, object]:
+        """As written to report.json and results.mcap (non-finite floats as json_safe makes them)."""
+        return {
+            "phase": self.index,
+            "kind": self.kind,
+            "t_start_s": self.t_start_s,
+            "t_end_s": self.t_end_s,
+            "duration_s": self.duration_s,
+            "k_start": self.k_start,
+            "k_end": self.k_end,
+            "mean_normal_force_N": self.mean_normal_force_N,
+            "normal": list(self.normal),
+            "k_normal_N_per_m": self.k_normal_N_per_m,
+            "k_normal_band_N_per_m": self.k_normal_band_N_per_m,
+            "k_env_N_per_m": self.k_env_N_per_m,
+            "k_env_band_N_per_m": self.k_env_band_N_per_m,
+            "k_env_segment": self.k_env_segment,
+            "pieces": [list(p) for p in self.pieces],
+            "segments": list(self.segments),
+        }
+
+
+def normal_stiffness(batch: BatchEstimate, n: NDArray[np.float64], a_param: float) -> tuple[float, float]:
+    """(n^T K n, its band sqrt(A (n^T S n)(n^T G_KK n))) for a unit n (3,); K[a, b] = theta_I[1+b, a]."""
+    k = batch.theta_I[1:4, :].T
+    stiff = float(n @ k @ n)
+    band = math.sqrt(max(0.0, a_param * float(n @ batch.s_eff @ n) * float(n @ batch.g[1:4, 1:4] @ n)))
+    return stiff, band
+
+
+def apparent_to_env(k: float, band: float, kv: float) -> tuple[float, float]:
+    """(k_env, band) from the apparent k = k_env Kv / (k_env + Kv): k_env = k Kv / (Kv - k),
+    dk_env/dk = Kv^2 / (Kv - k)^2; inf at or beyond Kv; k itself without a virtual effector."""
+    if not math.isfinite(kv):
+        return k, band
+    if k >= kv:
+        return math.inf, math.inf
+    return k * kv / (kv - k), band * kv**2 / (kv - k) ** 2
+
+
+def stiffness_kind(k: float, band: float, kv: float) -> str:
+    """free (0 within the band), rigid (Kv within it), soft (between), non-passive (negative
+    beyond it), unknown (band wider than Kv/2, or not finite)."""
+    scale = kv if math.isfinite(kv) else max(abs(k), 1.0)
+    if not (math.isfinite(k) and math.isfinite(band)) or band > 0.5 * scale:
+        return "unknown"
+    if abs(k) <= band:
+        return "free"
+    if k < 0:
+        return "non-passive"
+    if math.isfinite(kv) and k >= kv - band:
+        return "rigid"
+    return "soft"
+
+
+def _seg_kind(seg: Segment, n: NDArray[np.float64], a_param: float, kv: float) -> tuple[str, float, float]:
+    """(kind, apparent k, band) of a segment along the unit direction n; where n leaves it
+    undetermined (a tip pressed on a pad and pushed sideways into a sponge: its mean force is
+    oblique to both), along its softest constrained principal direction instead (soft before rigid)."""
+    if seg.batch is None or not np.all(np.isfinite(seg.batch.theta_I)):
+        return "unknown", math.nan, math.nan
+    k, band = normal_stiffness(seg.batch, n, a_param)
+    kind = stiffness_kind(k, band, kv)
+    if kind in {"soft", "rigid"}:
+        return kind, k, band
+    for label in ("soft", "rigid"):
+        for d in seg.directions:
+            if d.label == label:
+                return label, d.k_N_per_m, d.band_N_per_m
+    return kind, k, band
+
+
+def free_level(f_N: NDArray[np.float64], segments: Sequence[Segment]) -> tuple[NDArray[np.float64], int]:
+    """The tip's force in free motion (3,) [N] and the segment it comes from: the median force of
+    the segment whose median force is smallest (nothing touches a tip in free motion; what
+    remains is the sensor's bias)."""
+    medians = [np.median(f_N[s.k_start : s.k_end + 1], axis=0) for s in segments]
+    i = int(np.argmin([float(np.linalg.norm(m)) for m in medians]))
+    best: NDArray[np.float64] = medians[i]
+    return best, i
+
+
+def _unit(v: NDArray[np.float64]) -> NDArray[np.float64] | None:
+    norm = float(np.linalg.norm(v))
+    return None if not math.isfinite(norm) or norm == 0.0 else v / norm
+
+
+def _segment_contact(
+    f_N: NDArray[np.float64],
+    segments: Sequence[Segment],
+    f0: NDArray[np.float64],
+    free_index: int,
+    noise: NDArray[np.float64],
+    prm: PhaseParams,
+) -> list[bool]:
+    """Whether each segment is in contact: its median force stands off the free level by more
+    than contact_fraction of the log's force scale, contact_sigmas of the noise along it and
+    contact_spread of the free-motion force's own spread (a hand carrying a tool moves it about
+    by several newtons). Where the stiffness changes the segments are already cut; the force
+    says which side of the cut is the contact."""
+    rel = f_N - f0
+    dev_all = np.linalg.norm(rel, axis=1)
+    scale = float(np.percentile(dev_all, 98)) if dev_all.size else 0.0
+    base = segments[free_index]
+    free_dev = dev_all[base.k_start : base.k_end + 1]
+    spread = 1.4826 * float(np.median(np.abs(free_dev - np.median(free_dev))))
+    out = []
+    for s in segments:
+        m = np.median(rel[s.k_start : s.k_end + 1], axis=0)
+        n = _unit(m)
+        if n is None:
+            out.append(False)
+            continue
+        sigma_n = float(np.sqrt(np.sum((n * noise) ** 2)))
+        threshold = max(
+            prm.contact_fraction * scale, prm.contact_sigmas * sigma_n, prm.contact_spread * spread
+        )
+        out.append(float(np.linalg.norm(m)) > threshold)
+    return out
+
+
+def _runs(flags: Sequence[bool]) -> list[tuple[int, int, bool]]:
+    """(first, last, flag) of each run of equal flags."""
+    runs: list[tuple[int, int, bool]] = []
+    for i, f in enumerate(flags):
+        if runs and runs[-1][2] == f:
+            runs[-1] = (runs[-1][0], i, f)
+        else:
+            runs.append((i, i, f))
+    return runs
+
+
+def _level(dev: NDArray[np.float64], sigma_n: float, prm: PhaseParams) -> tuple[float, float]:
+    """(median, tolerance) of a free phase's normal force: edge_sigmas sigma or edge_spread MADs."""
+    med = float(np.median(dev))
+    mad = 1.4826 * float(np.median(np.abs(dev - med)))
+    return med, max(prm.edge_sigmas * sigma_n, prm.edge_spread * mad)
+
+
+def _side(
+    f_N: NDArray[np.float64],
+    segments: Sequence[Segment],
+    run: tuple[int, int, bool] | None,
+    free_index: int,
+    prm: PhaseParams,
+    period_s: float,
+    is_before: bool,
+) -> tuple[int, int, NDArray[np.float64]]:
+    """(first, last) sample of the free run beside a contact and the force samples that give its
+    level: the run without level_skip_s next to the contact; without a run on that side, the
+    log up to (from) the contact and the free-level segment's samples."""
+    if run is None:
+        base = segments[free_index]
+        ref = f_N[base.k_start : base.k_end + 1]
+        return (0, 0, ref) if is_before else (f_N.shape[0] - 1, f_N.shape[0] - 1, ref)
+    a, b = segments[run[0]].k_start, segments[run[1]].k_end
+    skip = max(0, round(prm.level_skip_s / period_s))
+    if b - a <= 2 * skip:
+        return a, b, f_N[a : b + 1]
+    return a, b, (f_N[a : b + 1 - skip] if is_before else f_N[a + skip : b + 1])
+
+
+def _edges(
+    f_N: NDArray[np.float64],
+    period_s: float,
+    lo: int,
+    hi: int,
+    before: tuple[int, int, NDArray[np.float64]],
+    after: tuple[int, int, NDArray[np.float64]],
+    n: NDArray[np.float64],
+    f0: NDArray[np.float64],
+    sigma_n: float,
+    crit_N: float,
+    prm: PhaseParams,
+) -> tuple[int, int]:
+    """Onset and release (first and last contact sample) of a contact spanning the segments'
+    samples lo .. hi: from the first (last) sample whose normal force exceeds the free level by
+    crit_N, back (on) to the last (first) sample within the level's tolerance. ``before`` and
+    ``after``: (first, last) sample the search may reach, and the samples whose normal force is
+    the free level there (the neighbouring free phase, or the free-level segment where the
+    contact has none on that side); the search reaches at most edge_window_s past lo (hi)."""
+    win = max(1, round(prm.edge_window_s / period_s))
+    dev = (f_N - f0) @ n
+    a, _, ref = before
+    med, tol = _level((ref - f0) @ n, sigma_n, prm)
+    start = max(a, lo - win)
+    above = np.flatnonzero(dev[start : hi + 1] - med > crit_N)
+    k1 = start + int(above[0]) if above.size else lo
+    quiet = np.flatnonzero(dev[start:k1] - med <= tol)
+    onset = start + int(quiet[-1]) + 1 if quiet.size else start
+    _, b, ref = after
+    med, tol = _level((ref - f0) @ n, sigma_n, prm)
+    stop = min(b, hi + win)
+    above = np.flatnonzero(dev[lo : stop + 1] - med > crit_N)
+    k2 = lo + int(above[-1]) if above.size else hi
+    quiet = np.flatnonzero(dev[k2 + 1 : stop + 1] - med <= tol)
+    release = k2 + int(quiet[0]) if quiet.size else stop
+    return onset, max(onset, release)
+
+
+def _split_lifts(
+    dev: NDArray[np.float64], on: int, off: int, tol: float, min_len: int
+) -> list[tuple[int, int]]:
+    """on .. off cut where the normal force above the free level ``dev`` stays within ``tol``
+    for at least ``min_len`` samples (the tool lifted off between two contacts that no segment
+    boundary separates); the pieces, each trimmed to its first and last sample beyond tol."""
+    quiet = np.concatenate([[False], dev[on : off + 1] <= tol, [False]])
+    d = np.diff(quiet.astype(np.int8))
+    starts, stops = np.flatnonzero(d == 1), np.flatnonzero(d == -1)  # quiet runs [s, e)
+    cuts = [(on + int(a), on + int(b) - 1) for a, b in zip(starts, stops, strict=True) if b - a >= min_len]
+    pieces, k = [], on
+    for a, b in cuts:
+        if a > k:
+            pieces.append((k, a - 1))
+        k = b + 1
+    if k <= off:
+        pieces.append((k, off))
+    return pieces or [(on, off)]
+
+
+def find_phases(
+    time_s: NDArray[np.float64],
+    f_N: NDArray[np.float64],
+    segments: Sequence[Segment],
+    force_noise_N: NDArray[np.float64],
+    *,
+    kv: float,
+    a_param: float,
+    params: PhaseParams | None = None,
+) -> tuple[Phase, ...]:
+    """The log's phases in time order, tiling samples 0 .. N-1: free, then contact, ... .
+
+    time_s (N,), f_N (N, 3) the force applied by the tip, segments the final segment table,
+    force_noise_N (3,) the log's per-axis noise (NaN taken as 0).
+    """
+    prm = params or PhaseParams()
+    n_samples = f_N.shape[0]
+    if n_samples == 0 or not segments:
+        return ()
+    period_s = float((time_s[-1] - time_s[0]) / max(1, n_samples - 1)) or 1.0
+    noise = np.nan_to_num(np.asarray(force_noise_N, dtype=np.float64))
+    f0, free_index = free_level(f_N, segments)
+    contact = _segment_contact(f_N, segments, f0, free_index, noise, prm)
+    runs = _runs(contact)
+    # contact spans (sample ranges) with their refined edges
+    spans: list[tuple[int, int, int, int]] = []  # (onset, release, first seg, last seg)
+    for r, (i0, i1, is_c) in enumerate(runs):
+        if not is_c:
+            continue
+        lo, hi = segments[i0].k_start, segments[i1].k_end
+        before = runs[r - 1] if r > 0 else None
+        after = runs[r + 1] if r + 1 < len(runs) else None
+        seg_f = f_N[lo : hi + 1] - f0
+        n = _unit(np.mean(seg_f, axis=0))
+        if n is None:
+            continue
+        sigma_n = float(np.sqrt(np.sum((n * noise) ** 2)))
+        mean_n = float(np.mean(seg_f @ n))
+        crit = max(prm.edge_sigmas * sigma_n, 0.5 * mean_n)
+        on, off = _edges(f_N, period_s, lo, hi, _side(f_N, segments, before, free_index, prm, period_s, True),
+                         _side(f_N, segments, after, free_index, prm, period_s, False), n, f0, sigma_n, crit,
+                         prm)  # fmt: skip
+        base = segments[free_index]
+        med, tol = _level((f_N[base.k_start : base.k_end + 1] - f0) @ n, sigma_n, prm)
+        min_len = max(1, round(prm.min_lift_s / period_s))
+        for a, b in _split_lifts((f_N - f0) @ n - med, on, off, tol, min_len):
+            if spans and a <= spans[-1][1] + 1:  # refined edges met: one contact
+                spans[-1] = (spans[-1][0], max(b, spans[-1][1]), spans[-1][2], i1)
+            else:
+                spans.append((a, b, i0, i1))
+    # tile: free gaps between contacts
+    pieces: list[tuple[int, int, bool]] = []
+    k = 0
+    for on, off, _, _ in spans:
+        if on > k:
+            pieces.append((k, on - 1, False))
+        pieces.append((on, off, True))
+        k = off + 1
+    if k <= n_samples - 1:
+        pieces.append((k, n_samples - 1, False))
+    contact_f = [f_N[a : b + 1] - f0 for a, b, c in pieces if c]
+    overall = _unit(np.mean(np.concatenate(contact_f), axis=0)) if contact_f else None
+    return tuple(
+        _phase(i, a, b, c, time_s, f_N, f0, segments, overall, kv, a_param, prm)
+        for i, (a, b, c) in enumerate(pieces)
+    )
+
+
+def _overlap(s: Segment, a: int, b: int) -> int:
+    """Samples segment ``s`` shares with a .. b."""
+    return max(0, min(s.k_end, b) - max(s.k_start, a) + 1)
+
+
+def _phase(
+    index: int,
+    a: int,
+    b: int,
+    is_contact: bool,
+    time_s: NDArray[np.float64],
+    f_N: NDArray[np.float64],
+    f0: NDArray[np.float64],
+    segments: Sequence[Segment],
+    overall: NDArray[np.float64] | None,
+    kv: float,
+    a_param: float,
+    prm: PhaseParams,
+) -> Phase:
+    inside = [s for s in segments if _overlap(s, a, b) >= 0.25 * min(s.n_samples, b - a + 1)]
+    rel = f_N[a : b + 1] - f0
+    n = _unit(np.mean(rel, axis=0)) if is_contact else overall
+    if n is None:
+        n = overall if overall is not None else np.zeros(3)
+    mean_n = float(np.mean(rel @ n))
+    kind = "free"
+    k_n = band_n = k_env = band_env = math.nan
+    source = ""
+    pieces: list[tuple[str, float, float]] = []
+    if is_contact and np.any(n):
+        share: dict[str, int] = {}
+        best: dict[str, tuple[float, float, float, str]] = {}  # kind -> (relative band, k, band, label)
+        for s in inside:  # each along its own contact normal: the direction of its mean force
+            n_s = _unit(np.mean(f_N[s.k_start : s.k_end + 1] - f0, axis=0))
+            sk, k, band = _seg_kind(s, n if n_s is None else n_s, a_param, kv)
+            lo, hi = max(s.k_start, a), min(s.k_end, b)
+            if pieces and pieces[-1][0] == sk:
+                pieces[-1] = (sk, pieces[-1][1], float(time_s[hi]))
+            else:
+                pieces.append((sk, float(time_s[lo]), float(time_s[hi])))
+            if sk in {"soft", "rigid"}:
+                share[sk] = share.get(sk, 0) + _overlap(s, a, b)
+                if band / abs(k) < best.get(sk, (math.inf,))[0]:
+                    best[sk] = (band / abs(k), k, band, s.label)
+        if pieces:  # tile the phase: its edges were refined past its segments' boundaries
+            pieces[0] = (pieces[0][0], float(time_s[a]), pieces[0][2])
+            pieces[-1] = (pieces[-1][0], pieces[-1][1], float(time_s[b]))
+        total = sum(share.values())
+        kinds = [kk for kk, v in share.items() if v >= prm.kind_share * total]
+        kind = "mixed" if len(kinds) > 1 else (kinds[0] if kinds else "unknown")
+        # the environment's own stiffness: of the most certain soft segment, where there is one
+        pick = best.get("soft") if "soft" in kinds else best.get(kind)
+        if pick is not None:
+            _, k_n, band_n, source = pick
+            k_env, band_env = apparent_to_env(k_n, band_n, kv)
+            if stiffness_kind(k_n, band_n, kv) == "rigid":
+                k_env, band_env = math.inf, math.inf
+    return Phase(
+        index=index,
+        kind=kind,
+        k_start=a,
+        k_end=b,
+        t_start_s=float(time_s[a]),
+        t_end_s=float(time_s[b]),
+        segments=tuple(s.label for s in inside),
+        mean_normal_force_N=mean_n,
+        normal=(float(n[0]), float(n[1]), float(n[2])),
+        k_normal_N_per_m=k_n,
+        k_normal_band_N_per_m=band_n,
+        k_env_N_per_m=k_env,
+        k_env_band_N_per_m=band_env,
+        k_env_segment=source,
+        pieces=tuple(pieces),
+    )
