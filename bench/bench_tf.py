@@ -11,7 +11,7 @@ import time
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from impercept.read.tf_tree import TfBuilder
+from impercept.read.ros.tf_tree import TfBuilder
 
 S = 1_000_000_000
 

@@ -11,6 +11,8 @@ the force ``f`` the tip applies, both in the robot's base frame ``base_link``. I
   link_probe). The sensor frame is turned 180 degrees about base_link's x axis (and turns a
   little about its own z over the log); the wrench is the force ON the sensor, -R^T f.
 - ``tf_only``: the wrench and the tf tree, nothing else.
+- ``pose_only``: ``/tip_pose`` and the wrench in link_ft, no tf (the pose's orientation is the
+  sensor's: ``[ros] tip_frame = "link_ft"`` says so).
 - ``transform_only``: ``/tool_pose`` (TransformStamped base_link -> tool0) and the wrench in tool0.
 - ``unsorted``: ``arm`` with the wrench's messages written out of header-stamp order.
 - ``reaction_csv``: a CSV with other column names, positions in mm and the reaction force.
@@ -196,6 +198,7 @@ def _arm_messages(scene: ArmScene, layout: str, m: _Msgs) -> Iterator[tuple[str,
             )
         if layout in {"arm", "unsorted"}:
             yield "/joint_states", t, m.joints(t, scene.joint_angles[k])
+        if layout in {"arm", "unsorted", "pose_only"}:
             yield "/tip_pose", t, m.pose(t, "base_link", scene.sim.p_r_m[k], q_ft[k])
         if layout == "transform_only":
             yield "/tool_pose", t, m.transform(t, "base_link", "tool0", scene.sim.p_r_m[k], q_ft[k])

@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
 from impercept.errors import InputError
-from impercept.read.tf_tree import TfBuilder, quat_to_matrix, tree_from_messages
+from impercept.read.ros.tf_tree import TfBuilder, quat_to_matrix, tree_from_messages
 
 S = 1_000_000_000
 

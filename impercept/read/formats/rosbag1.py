@@ -23,6 +23,7 @@ from impercept.read.ros.bag1_scan import Bag1Scan, Connection1, Decoder1, NotABa
 from impercept.read.ros.cdr_fast import decode_messages, definition_matches, fast_kind
 from impercept.read.ros.config import TopicConfig
 from impercept.read.ros.fast import NeedsGenericError, full_type_name, parse_definition
+from impercept.read.ros.frames import read_with_frames
 from impercept.read.ros.generic import list_streams, read_generic
 from impercept.read.ros.topics import POSITION_KINDS, choose_topic, ros_streams, stamps_where_set
 from impercept.read.ros.types import FORCE_TYPES, field_path, ros1_typestore, ros_type, typestore
@@ -44,6 +45,9 @@ class Rosbag1Reader:
 
     def read(self, path: Path, config: Mapping[str, Any]) -> Streams:
         cfg = TopicConfig.from_table("ros", config.get("ros"))
+        framed = read_with_frames(path, cfg)  # tf, several candidates, frames that differ
+        if framed is not None:
+            return framed
         try:
             return read_bulk(path, cfg)
         except NeedsGenericError:

@@ -41,6 +41,7 @@ from impercept.read.ros.fast import (
     layout_for,
     parse_definition,
 )
+from impercept.read.ros.frames import read_with_frames
 from impercept.read.ros.generic import list_streams, read_generic
 from impercept.read.ros.mcap_bulk import read_mcap_bulk
 from impercept.read.ros.topics import choose_topic, ros_streams, stamps_where_set
@@ -73,6 +74,9 @@ class Rosbag2Reader:
     def read(self, path: Path, config: Mapping[str, Any]) -> Streams:
         cfg = TopicConfig.from_table(*table_for(path, config))
         check_container(path)
+        framed = read_with_frames(path, cfg)  # tf, several candidates, frames that differ
+        if framed is not None:
+            return framed
         fast = read_fast(path, cfg)
         if fast is not None:
             return fast

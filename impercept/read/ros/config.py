@@ -11,6 +11,8 @@ value and what is accepted).
     force_sign = -1                # -1: a WrenchStamped is the force ON the sensor; 1: BY the tip
     force_frame = "base"           # "sensor" (default with joints) or "base"
     joints = ["shoulder", "elbow", "yaw"]  # a JointState's three arm joints, by name
+    tip_frame = "link_probe"       # tf: the tip's frame (default: the leaf below the wrench's frame)
+    base_frame = "base_link"       # tf: the frame results are in (default: the root of the tree)
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ _KEYS = (
     "position_field",
     "position_topic",
     "time",
+    "tip_frame",
+    "base_frame",
 )
 
 
@@ -49,9 +53,13 @@ class TopicConfig:
     force_frame: str | None = None
     """None: the default for the log (sensor with joint positions, base otherwise)."""
     joints: tuple[str, ...] | None = None
+    tip_frame: str | None = None
+    """The tf frame of the tip (default: the leaf below the wrench's frame, else that frame)."""
+    base_frame: str | None = None
+    """The tf frame positions and forces are given in (default: the root of the tf tree)."""
 
     @classmethod
-    def from_table(cls, table: str, cfg: Any) -> TopicConfig:  # noqa: C901 - one check per key
+    def from_table(cls, table: str, cfg: Any) -> TopicConfig:  # noqa: C901, PLR0912 - one check per key
         """The table ``cfg`` (a mapping, or an already validated TopicConfig) of the config."""
         if isinstance(cfg, TopicConfig):
             return cfg if cfg.table == table else dataclasses.replace(cfg, table=table)
@@ -100,8 +108,16 @@ class TopicConfig:
                 f"{where} joints = {joints!r}: the names of the arm's three joints, such as "
                 '["shoulder", "elbow", "yaw"]'
             )
+        frames: dict[str, str | None] = {}
+        for key in ("tip_frame", "base_frame"):
+            name = cfg.get(key)
+            if name is not None and (not isinstance(name, str) or not name.strip("/ ")):
+                raise ParameterError(f'{where} {key} = {name!r}: a tf frame name, such as "link_probe"')
+            frames[key] = name
         return cls(
             table=table,
+            tip_frame=frames["tip_frame"],
+            base_frame=frames["base_frame"],
             force_topic=topics["force"],
             position_topic=topics["position"],
             force_field=fields["force"],

@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from impercept.errors import InputError
-from impercept.read.tf_kernel import chain_lookup
+from impercept.read.ros.tf_kernel import chain_lookup
 
 __all__ = [
     "Edge",

@@ -1,0 +1,145 @@
+"""One simulated recording in the layouts robots record (tests/ros_fixtures.py): each must give
+the base-frame CSV's detections and segment table, and say which streams and frames it used."""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+from ros_fixtures import ArmScene, arm_scene, base_csv, write_arm_bag
+
+from impercept.errors import InputError
+from impercept.pipeline import Analysis, analyze_log
+from impercept.report.files import segments_csv
+
+RTOL = 1e-6
+"""The transforms are exact at the sample times: only rounding separates the layouts."""
+
+
+@pytest.fixture(scope="module")
+def scene() -> ArmScene:
+    return arm_scene()
+
+
+@pytest.fixture(scope="module")
+def folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("ros_frames")
+
+
+@pytest.fixture(scope="module")
+def reference(scene: ArmScene, folder: Path) -> Analysis:
+    return analyze_log(base_csv(scene, folder / "base.csv"))
+
+
+def _table(a: Analysis) -> tuple[list[str], NDArray[np.float64]]:
+    rows = list(csv.reader(io.StringIO(segments_csv(a.segments))))
+
+    def num(x: str) -> float:
+        try:
+            return float(x)
+        except ValueError:
+            return float("nan")
+
+    return rows[0], np.array([[num(x) for x in r] for r in rows[1:]])
+
+
+def assert_same_analysis(got: Analysis, want: Analysis) -> None:
+    """Same detections and the same segment table, every number to RTOL."""
+    np.testing.assert_array_equal(got.result.detections.k_c, want.result.detections.k_c)
+    np.testing.assert_array_equal(got.result.detections.kappa, want.result.detections.kappa)
+    np.testing.assert_allclose(
+        got.result.detections.t_change_s, want.result.detections.t_change_s, rtol=1e-12
+    )
+    head_g, g = _table(got)
+    head_w, w = _table(want)
+    assert head_g == head_w
+    assert g.shape == w.shape
+    np.testing.assert_array_equal(np.isnan(g), np.isnan(w))
+    ok = ~np.isnan(w)
+    rel = np.abs(g[ok] - w[ok]) / np.maximum(np.abs(w[ok]), 1e-9)
+    assert rel.max() <= RTOL, f"max relative difference {rel.max():.3g}"
+
+
+def _bag(scene: ArmScene, folder: Path, layout: str, storage: str) -> Path:
+    name = f"{layout}-{storage}" + (".bag" if storage == "ros1" else "")
+    return write_arm_bag(scene, folder / name, layout=layout, storage=storage)
+
+
+BASE: dict[str, Any] = {"ros": {"base_frame": "base_link"}}
+
+
+@pytest.mark.parametrize("storage", ["ros1", "sqlite3", "mcap"])
+def test_arm_with_tf_gives_the_base_frame_csv_numbers(
+    scene: ArmScene, folder: Path, reference: Analysis, storage: str
+) -> None:
+    got = analyze_log(_bag(scene, folder, "arm", storage), config=BASE)
+    assert_same_analysis(got, reference)
+    d = got.recording.details
+    assert d["force_topic"] == "/netft_data"
+    assert d["tf"] == {"base_frame": "base_link", "tip_frame": "link_probe"}
+    assert d["force_frame"] == {"from": "link_ft", "to": "base_link", "how": "tf"}
+    warnings = "\n".join(d["warnings"])
+    assert "'/joint_states' (JointState) is not used for positions: it has 6 joints" in warnings
+    assert "force from '/netft_data', chosen of 2 WrenchStamped topics" in warnings
+    assert "/forcetorque (144 messages, 60% of the other stream's span)" in warnings
+    assert 'force_topic = "/netft_data"\ntip_frame = "link_probe"\nbase_frame = "base_link"' in warnings
+
+
+@pytest.mark.parametrize(
+    ("layout", "config", "how"),
+    [
+        ("tf_only", BASE, "tf"),
+        ("unsorted", BASE, "tf"),
+        ("transform_only", {}, "pose orientation"),
+        ("pose_only", {"ros": {"tip_frame": "link_ft"}}, "pose orientation"),
+    ],
+)
+def test_other_layouts_give_the_same_numbers(
+    scene: ArmScene, folder: Path, reference: Analysis, layout: str, config: dict[str, Any], how: str
+) -> None:
+    got = analyze_log(_bag(scene, folder, layout, "ros1"), config=config)
+    assert_same_analysis(got, reference)
+    assert got.recording.details["force_frame"]["how"] == how
+
+
+def test_the_default_base_is_the_root_of_the_tree(scene: ArmScene, folder: Path) -> None:
+    got = analyze_log(_bag(scene, folder, "tf_only", "sqlite3"))
+    rec = got.recording
+    assert rec.details["tf"]["base_frame"] == "map"
+    # map -> base_link: 30 degrees about z and (1.5, -0.4, 0): p_map = Rz(30) p + (1.5, -0.4, 0)
+    c, s = np.cos(np.radians(30)), np.sin(np.radians(30))
+    p = scene.sim.p_r_m[: rec.n_samples]
+    want = np.column_stack([c * p[:, 0] - s * p[:, 1] + 1.5, s * p[:, 0] + c * p[:, 1] - 0.4, p[:, 2]])
+    np.testing.assert_allclose(rec.p_r_m, want, atol=1e-12)
+
+
+def test_a_wrench_in_a_frame_nothing_relates_is_used_as_is_with_a_warning(
+    scene: ArmScene, folder: Path
+) -> None:
+    got = analyze_log(_bag(scene, folder, "pose_only", "sqlite3"))
+    d = got.recording.details
+    assert d["force_frame"] == {
+        "from": "link_ft",
+        "to": "base_link",
+        "how": "none: used as if in the base frame",
+    }
+    assert any("neither tf nor the pose stream relates the two" in w for w in d["warnings"])
+    # the numbers are the wrench's as they are, negated: nothing turned
+    np.testing.assert_allclose(got.recording.f_N, -scene.wrench_ft[: got.recording.n_samples], rtol=0, atol=0)
+
+
+def test_a_joint_state_that_does_not_fit_the_profile_is_refused_when_named(
+    scene: ArmScene, folder: Path
+) -> None:
+    with pytest.raises(InputError, match=r"it has 6 joints .* the kinematics cannot use it"):
+        analyze_log(_bag(scene, folder, "arm", "ros1"), config={"ros": {"position_topic": "/joint_states"}})
+
+
+def test_a_missing_tip_frame_is_named(scene: ArmScene, folder: Path) -> None:
+    with pytest.raises(InputError, match=r"tip_frame = 'tool9' is not in tf \(frames: base_link, link_1"):
+        analyze_log(_bag(scene, folder, "tf_only", "ros1"), config={"ros": {"tip_frame": "tool9"}})
