@@ -27,6 +27,7 @@ from impercept.report.files import report_json, segments_csv, write_estimates_cs
 from impercept.report.mcap_out import write_results_mcap
 from impercept.report.parquet_out import write_estimates_parquet
 from impercept.segment import Refinement, Segment, segment_log
+from impercept.segment.checks import check_segments
 
 __all__ = ["Analysis", "Progress", "analyze_log", "analyze_recording", "analyze_to_folder", "write_results"]
 
@@ -84,7 +85,17 @@ def analyze_recording(
     """
     recording, result = _estimate(recording, params, every, progress)
     segments, refinement = segment_log(result)
-    return Analysis(recording, result, segments, refinement)
+    return Analysis(_checked(recording, result, segments), result, segments, refinement)
+
+
+def _checked(recording: Recording, result: EstimationResult, segments: tuple[Segment, ...]) -> Recording:
+    """The recording with the segment checks' warnings (segment/checks.py) added to its
+    details["warnings"]; the numbers are not touched."""
+    found = check_segments(segments, result.p_r_m, result.f_N, result.params.A)
+    if not found:
+        return recording
+    details = {**recording.details, "warnings": [*recording.details.get("warnings", []), *found]}
+    return dataclasses.replace(recording, details=details)
 
 
 def _estimate(
@@ -169,7 +180,8 @@ def analyze_to_folder(
     recording, result = _estimate(read_log(path, config), params, output_every(config), progress)
 
     def segmented() -> Analysis:
-        return Analysis(recording, result, *segment_log(result))
+        segments, refinement = segment_log(result)
+        return Analysis(_checked(recording, result, segments), result, segments, refinement)
 
     final = Path(outdir) / (name or recording.name)
     analysis = _write_folder(final, result, segmented, figure=figure, mcap=mcap, parquet=parquet,
