@@ -221,10 +221,17 @@ def write_arm_bag(scene: ArmScene, path: Path, *, layout: str = "arm", storage: 
         with Writer1(path) as w:
             conns = {}
             for topic in topics:
-                latch = {"latching": "1"} if topic == "/tf_static" else {}
+                latch = {"latching": 1} if topic == "/tf_static" else {}
                 conns[topic] = w.add_connection(topic, _TYPES[topic], typestore=store, **latch)
-            for topic, t, msg in messages:
-                w.write(conns[topic], t, store.serialize_ros1(msg, _TYPES[topic]))
+            # /tf from two publishers, as a ROS 1 bag records it: one connection each
+            relay = (
+                w.add_connection("/tf", _TYPES["/tf"], typestore=store, callerid="/tf_relay")
+                if "/tf" in conns
+                else None
+            )
+            for i, (topic, t, msg) in enumerate(messages):
+                con = relay if topic == "/tf" and relay is not None and i % 2 else conns[topic]
+                w.write(con, t, store.serialize_ros1(msg, _TYPES[topic]))
         return path
     shutil.rmtree(path, ignore_errors=True)
     plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3

@@ -15,6 +15,7 @@ from ros_fixtures import ArmScene, arm_scene, base_csv, write_arm_bag
 
 from impercept.errors import InputError
 from impercept.pipeline import Analysis, analyze_log
+from impercept.read.inspect import inspect_log
 from impercept.report.files import segments_csv
 
 RTOL = 1e-6
@@ -143,3 +144,17 @@ def test_a_joint_state_that_does_not_fit_the_profile_is_refused_when_named(
 def test_a_missing_tip_frame_is_named(scene: ArmScene, folder: Path) -> None:
     with pytest.raises(InputError, match=r"tip_frame = 'tool9' is not in tf \(frames: base_link, link_1"):
         analyze_log(_bag(scene, folder, "tf_only", "ros1"), config={"ros": {"tip_frame": "tool9"}})
+
+
+def test_inspect_lists_each_topic_once_with_frames_tf_and_the_choice(scene: ArmScene, folder: Path) -> None:
+    path = _bag(scene, folder, "arm", "ros1")  # /tf from two publishers: two connections
+    result = inspect_log(path)
+    names = [s.name for s in result.streams]
+    assert names == ["/forcetorque", "/joint_states", "/netft_data", "/tf", "/tf_static", "/tip_pose"]
+    assert {s.name: s.count for s in result.streams}["/tf"] == scene.stamps_ns.shape[0]
+    text = "\n".join(result.lines())
+    assert "  /netft_data: link_ft\n" in text
+    assert "  link_6 -> link_ft (static)\n" in text
+    assert "choice: force /netft_data, positions from tf map <- link_probe (tf)" in text
+    assert "preferred to /tip_pose" in text
+    assert '    force_topic = "/netft_data"' in text

@@ -10,7 +10,10 @@ from typing import Any
 from impercept.errors import ImperceptError, InputError
 from impercept.read import read_log
 from impercept.read.base import StreamInfo
+from impercept.read.mcap_container import table_for
 from impercept.read.registry import find_reader
+from impercept.read.ros.config import TopicConfig
+from impercept.read.ros.frames import frame_lines
 
 __all__ = ["Inspection", "StreamInfo", "inspect_log"]
 
@@ -24,6 +27,8 @@ class Inspection:
     """What analyze would read (topics, columns, conventions, samples, period), or None ..."""
     problem: str | None
     """... and then why not."""
+    frames: tuple[str, ...] = ()
+    """ROS logs: each topic's frame_id, the tf edges, the streams analyze would choose and why."""
 
     def lines(self) -> list[str]:
         out = [f"{self.path} ({self.reader})"]
@@ -34,6 +39,7 @@ class Inspection:
             out.append(
                 f"  {s.name:<{width}}  {s.type:<34} {s.encoding:<8} {s.count:>9} msgs  {rate:>12}  {span}"
             )
+        out += list(self.frames)
         if self.mapping is not None:
             out.append("analyze would use:")
             out += [f"  {k}: {v}" for k, v in self.mapping.items()]
@@ -49,12 +55,18 @@ def inspect_log(path: Path, config: Mapping[str, Any] | None = None) -> Inspecti
         streams = reader.streams(path)
     except Exception as exc:
         raise InputError(f"{path}: cannot list its streams: {exc}") from None
+    frames: tuple[str, ...] = ()
+    if reader.name in ("rosbag1", "rosbag2"):
+        try:
+            frames = tuple(frame_lines(path, TopicConfig.from_table(*table_for(path, config or {}))))
+        except ImperceptError as exc:
+            frames = (f"frames: cannot list them ({exc})",)
     try:
         rec = read_log(path, config)
     except ImperceptError as exc:
-        return Inspection(path, reader.name, streams, None, str(exc))
+        return Inspection(path, reader.name, streams, None, str(exc), frames)
     mapping = {k: v for k, v in rec.details.items() if k != "reader"}
     mapping["samples"] = rec.n_samples
     mapping["period_s"] = rec.period_s
     mapping["time_span_s"] = f"{rec.time_s[0]:.6f} .. {rec.time_s[-1]:.6f}"
-    return Inspection(path, reader.name, streams, mapping, None)
+    return Inspection(path, reader.name, streams, mapping, None, frames)

@@ -28,6 +28,8 @@ class Choice:
     """Why, what was skipped and the alternatives (warnings where a choice was made)."""
     toml: str
     """The config lines that make this choice explicit."""
+    passed_over: tuple[str, ...] = ()
+    """Usable position topics of a class less preferred than the one used (for inspect)."""
 
 
 def _overlap(a: tuple[int, int], b: tuple[int, int]) -> float:
@@ -167,7 +169,15 @@ def choose(scene: Scene, cfg: TopicConfig, n_joints: int = 3) -> Choice:
     snippet = "[ros]\n" + "\n".join(toml) + "\n"
     if any("chosen of" in n for n in notes):
         notes.append(f"{path}: to make this choice explicit, put in the config:\n{snippet}")
-    return Choice(force, position, kind, base, tip, tuple(notes), snippet)
+    order = ("encoders", "joints", "tf", "pose")
+    lower = [
+        t.name for t in scene.of_type(*POSE_TYPES, ENCODERS) if order.index(_kind_of(t)) > order.index(kind)
+    ]
+    return Choice(force, position, kind, base, tip, tuple(notes), snippet, tuple(lower))
+
+
+def _kind_of(t: Topic) -> str:
+    return {ENCODERS: "encoders", JOINTS: "joints"}.get(t.type, "pose")
 
 
 def _tf_frames(scene: Scene, tree: TfTree, cfg: TopicConfig, wrench_frame: str) -> tuple[str, str]:

@@ -45,7 +45,7 @@ from impercept.read.ros.tf_tree import Edge, TfTree, frame_name
 from impercept.read.ros.types import ros_type, typestore
 from impercept.records import Streams
 
-__all__ = ["read_with_frames", "scene_streams", "wants_scene"]
+__all__ = ["frame_lines", "read_with_frames", "scene_streams", "wants_scene"]
 
 
 def _pose_edge(base: str, t: Topic, child: str) -> Edge:
@@ -259,3 +259,31 @@ def read_with_frames(path: Path, cfg: TopicConfig) -> Streams | None:
         return None
     scene = read_scene(path, cfg)
     return scene_streams(scene, choose(scene, cfg), cfg)
+
+
+def frame_lines(path: Path, cfg: TopicConfig) -> list[str]:
+    """For ``impercept inspect``: each usable topic's frame, the tf edges, and which streams
+    analyze would choose and why (or why it cannot)."""
+    scene = read_scene(path, cfg)
+    out = ["frames:"]
+    for name, t in sorted(scene.topics.items()):
+        child = f" -> {t.child_frame_id}" if t.child_frame_id else ""
+        out.append(f"  {name}: {t.frame_id or '(no frame_id)'}{child}")
+    if scene.tf is not None:
+        out.append(f"tf ({', '.join(f'{k}: {n} messages' for k, n in sorted(scene.tf_topics.items()))}):")
+        out += [f"  {line}" for line in scene.tf.describe()]
+    try:
+        choice = choose(scene, cfg)
+    except InputError as exc:
+        return [*out, f"choice: none ({exc})"]
+    pos = f"tf {choice.base_frame} <- {choice.tip_frame}" if choice.position is None else choice.position.name
+    out.append(f"choice: force {choice.force.name}, positions from {pos} ({choice.kind})")
+    if choice.passed_over:
+        out.append(
+            f"  preferred to {', '.join(choice.passed_over)} by the order EncoderCounts, a JointState of the "
+            "profile's joints, tf, poses; [ros] position_topic chooses one"
+        )
+    for note in choice.notes:
+        text = note.removeprefix(f"{path}: ")
+        out += [f"  {line}" if i == 0 else f"    {line}" for i, line in enumerate(text.splitlines())]
+    return out

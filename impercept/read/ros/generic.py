@@ -54,19 +54,20 @@ def read_generic(path: Path, cfg: TopicConfig) -> Streams:
 
 
 def list_streams(path: Path, encoding: str) -> tuple[StreamInfo, ...]:
-    """Every topic of the file: type, message count and log-time span."""
+    """Every topic of the file, its connections merged: type, message count and log-time span."""
     with AnyReader([path], default_typestore=typestore()) as r:
         stamps: dict[str, list[int]] = {c.topic: [] for c in r.connections}
+        types = {c.topic: ros_type(c.msgtype) for c in r.connections}
         for con, ns, _raw in r.messages():
             stamps[con.topic].append(ns)
         return tuple(
             StreamInfo(
-                c.topic,
-                ros_type(c.msgtype),
+                topic,
+                types[topic],
                 encoding,
-                len(stamps[c.topic]),
-                min(stamps[c.topic]) / 1e9 if stamps[c.topic] else None,
-                max(stamps[c.topic]) / 1e9 if stamps[c.topic] else None,
+                len(stamps[topic]),
+                min(stamps[topic]) / 1e9 if stamps[topic] else None,
+                max(stamps[topic]) / 1e9 if stamps[topic] else None,
             )
-            for c in sorted(r.connections, key=lambda c: c.topic)
+            for topic in sorted(stamps)
         )
