@@ -254,9 +254,11 @@ def write_reaction_csv(scene: ArmScene, path: Path) -> Path:
     return path
 
 
-def write_two_files(scene: ArmScene, force_path: Path, pose_path: Path) -> tuple[Path, Path]:
+def write_two_files(
+    scene: ArmScene, force_path: Path, pose_path: Path, *, pose_every: int = 1
+) -> tuple[Path, Path]:
     """A force CSV (time_s, fx_N..fz_N) and a pose CSV (time_s, x_m..z_m), both in the base
-    frame, each file with its own time column (the same sample times)."""
+    frame, each file with its own time column: the pose at every ``pose_every``-th sample."""
     t = scene.sim.time_s
     f = scene.sim.f_N
     rows = [
@@ -267,7 +269,7 @@ def write_two_files(scene: ArmScene, force_path: Path, pose_path: Path) -> tuple
     p = scene.sim.p_r_m
     rows = [
         "time_s,x_m,y_m,z_m",
-        *(f"{t[k]:.6f}," + ",".join(map(repr, p[k].tolist())) for k in range(t.shape[0])),
+        *(f"{t[k]:.6f}," + ",".join(map(repr, p[k].tolist())) for k in range(0, t.shape[0], pose_every)),
     ]
     pose_path.write_text("\n".join(rows) + "\n", encoding="utf-8")
     return force_path, pose_path

@@ -11,10 +11,11 @@ from typing import Any
 import numpy as np
 import pytest
 from numpy.typing import NDArray
-from ros_fixtures import ArmScene, arm_scene, base_csv, write_arm_bag
+from ros_fixtures import ArmScene, arm_scene, base_csv, write_arm_bag, write_two_files
 
 from impercept.errors import InputError
 from impercept.pipeline import Analysis, analyze_log
+from impercept.read import read_log
 from impercept.read.inspect import inspect_log
 from impercept.report.files import segments_csv
 
@@ -158,3 +159,29 @@ def test_inspect_lists_each_topic_once_with_frames_tf_and_the_choice(scene: ArmS
     assert "choice: force /netft_data, positions from tf map <- link_probe (tf)" in text
     assert "preferred to /tip_pose" in text
     assert '    force_topic = "/netft_data"' in text
+
+
+def test_a_force_file_and_a_pose_file_are_one_recording(
+    scene: ArmScene, folder: Path, reference: Analysis
+) -> None:
+    force, _pose = write_two_files(scene, folder / "force.csv", folder / "pose.csv")
+    got = analyze_log(force, config={"csv": {"position_file": "pose.csv"}})
+    assert_same_analysis(got, reference)
+    assert got.recording.details["files"]["position"] == str(folder / "pose.csv")
+
+
+def test_a_slower_pose_file_is_interpolated_onto_the_force_times(scene: ArmScene, tmp_path: Path) -> None:
+    force, _pose = write_two_files(scene, tmp_path / "f.csv", tmp_path / "p.csv", pose_every=2)
+    rec = read_log(force, {"csv": {"position_file": str(tmp_path / "p.csv")}})
+    n = scene.sim.time_s.shape[0]  # 721: the pose file holds samples 0, 2, ..., 720
+    assert rec.n_samples == n
+    p = scene.sim.p_r_m
+    np.testing.assert_array_equal(rec.p_r_m[::2], p[::2])
+    np.testing.assert_allclose(rec.p_r_m[1::2], 0.5 * (p[0:-1:2] + p[2::2]), rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(rec.f_N, scene.sim.f_N)
+
+
+def test_a_missing_position_file_is_named(scene: ArmScene, tmp_path: Path) -> None:
+    force, _pose = write_two_files(scene, tmp_path / "f.csv", tmp_path / "p.csv")
+    with pytest.raises(InputError, match=r"position_file = 'nope.csv': no file .*nope.csv"):
+        read_log(force, {"csv": {"position_file": "nope.csv"}})

@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 from pyarrow import csv as pa_csv
 
 from impercept.errors import InputError, ParameterError
+from impercept.read.align import align_streams
 from impercept.read.base import StreamInfo
 from impercept.read.conventions import force_frame
 from impercept.records import Streams
@@ -44,6 +45,8 @@ class CsvReader:
 
     def read(self, path: Path, config: Mapping[str, Any]) -> Streams:
         layout = CsvLayout.from_config(config.get("csv", {}))
+        if layout.position_file is not None:
+            return self._read_pair(path, layout)
         quick = _plain_header(path, layout)
         parsed = None
         if quick is not None:
@@ -109,6 +112,81 @@ class CsvReader:
             q_unit=q_unit,
             force_frame=force_frame(layout.force_frame, joints=bool(q_unit), path=path, table="csv"),
         )
+
+    def _read_pair(self, force_path: Path, layout: CsvLayout) -> Streams:
+        """A force file and a position file (``[csv] position_file``), each with its own times,
+        on one time axis: the faster one's times within the span both cover, the slower one
+        interpolated linearly there (align_streams, as for two topics of a bag)."""
+        assert layout.position_file is not None
+        pose_path = Path(layout.position_file).expanduser()
+        if not pose_path.is_absolute():
+            pose_path = force_path.parent / pose_path
+        if not pose_path.is_file():
+            raise InputError(
+                f"{force_path}: config [csv] position_file = {layout.position_file!r}: no file {pose_path}"
+            )
+        t_f, f, rows_f, cols_f = self._part(force_path, layout, FORCE_NAMES, "force", slice(4, 7))
+        t_p, p, rows_p, cols_p = self._part(pose_path, layout, POSITION_NAMES, "position", slice(1, 4))
+        t, p_on, f_on, idx = align_streams(t_p, p, t_f, f, f"{force_path} and {pose_path}")
+        force_is_faster = t_f.shape[0] >= t_p.shape[0]  # align_streams' rule: idx is into that file
+        rows = (rows_f if force_is_faster else rows_p)[idx]
+        return Streams(
+            source=force_path,
+            time_s=t,
+            p_r_m=p_on,
+            f_N=f_on,
+            rows=rows,
+            row_name=f"line (of {(force_path if force_is_faster else pose_path).name})",
+            details={
+                "reader": self.name,
+                "files": {"force": str(force_path), "position": str(pose_path)},
+                "columns": {"force": cols_f, "position": cols_p},
+                "alignment": "slower file linearly interpolated onto the faster one's times",
+                **layout.describe(),
+            },
+            force_frame=force_frame(layout.force_frame, joints=False, path=force_path, table="csv"),
+        )
+
+    def _part(
+        self, path: Path, layout: CsvLayout, names: Sequence[str], what: str, where: slice
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.int64], list[str]]:
+        """Times (N,) [s], three columns (N, 3) in SI units, the line numbers and the header
+        names used, of one file of a pair."""
+        try:
+            text = path.read_text(encoding="utf-8-sig")
+        except UnicodeDecodeError as exc:
+            raise InputError(f"{path}: not a text CSV file (byte {exc.start} is not UTF-8)") from None
+        lines = text.splitlines()[layout.header_line - 1 :]
+        if not lines or not lines[0].strip():
+            raise InputError(f"{path}: empty file; expected a header line such as time_s,{','.join(names)}")
+        header = [h.strip() for h in next(csv.reader([lines[0]], delimiter=layout.delimiter))]
+        lower = [h.lower() for h in layout.rename(header)]
+        found = ", ".join(header) or "(none)"
+        hint = _delimiter_hint(header, layout)
+        time_col = next((lower.index(n) for n in TIME_NAMES if n in lower), None)
+        if time_col is None:
+            fix = hint or _rename_hint("time_s")
+            raise InputError(f"{path}: missing time column 'time_s' (or 't'); found {found}{fix}")
+        missing = [n for n in names if n.lower() not in lower]
+        if missing:
+            raise InputError(
+                f"{path}: missing {what} column {missing[0]!r} (expected {', '.join(names)}; found {found})"
+                f"{hint or _rename_hint(missing[0])}"
+            )
+        three = [lower.index(n.lower()) for n in names]
+        cols = [time_col, *three, *three]  # to_si's (time, position, force) layout; one half is used
+        data, line_no = _parse_numbers(path, lines, header, cols, layout)
+        data = layout.to_si(data, "", copy=False)
+        t = data[:, 0]
+        back = np.flatnonzero(t[1:] <= t[:-1])
+        if back.size:
+            i = int(back[0])
+            raise InputError(
+                f"{path}: column {header[time_col]!r}, line {line_no[i + 1]}: time "
+                f"{'repeats' if t[i + 1] == t[i] else 'goes backwards'} ({float(t[i + 1])!r} s after "
+                f"{float(t[i])!r} s on line {line_no[i]}); sort the log by time"
+            )
+        return t, np.ascontiguousarray(data[:, where]), line_no, [header[c] for c in (time_col, *three)]
 
     @staticmethod
     def _columns(path: Path, header: Sequence[str], layout: CsvLayout) -> tuple[list[int], str]:
@@ -328,6 +406,9 @@ class CsvLayout:
     fz_N = -1
 
     (and ``force_frame``, as in every reader's table)
+
+    [csv]
+    position_file = "pose.csv"  # positions in a second file, with its own time column
     """
 
     delimiter: str = ","
@@ -337,10 +418,14 @@ class CsvLayout:
     scale: Mapping[str, float] = dataclasses.field(default_factory=dict)
     force_frame: str | None = None
     """"sensor" (the default with joint columns) or "base"; None: the default."""
+    position_file: str | None = None
+    """A second CSV holding the positions (time_s, x_m, y_m, z_m, with its own times), beside
+    the log (relative to its folder) or anywhere (an absolute path); the log then holds the force
+    (time_s, fx_N, fy_N, fz_N). The two are aligned as two topics of a bag are."""
 
     @classmethod
-    def from_config(cls, cfg: Mapping[str, Any]) -> CsvLayout:  # noqa: C901 - one check per key
-        known = {"delimiter", "header_line", "columns", "units", "scale", "force_frame"}
+    def from_config(cls, cfg: Mapping[str, Any]) -> CsvLayout:  # noqa: C901, PLR0912 - one check per key
+        known = {"delimiter", "header_line", "columns", "units", "scale", "force_frame", "position_file"}
         extra = sorted(set(cfg) - known)
         if extra:
             raise ParameterError(
@@ -384,7 +469,10 @@ class CsvLayout:
         frame = cfg.get("force_frame")
         if frame is not None and frame not in ("sensor", "base"):
             raise ParameterError(f'config [csv] force_frame = {frame!r}: use "sensor" or "base"')
-        return cls(delim, line, cols, units, scale, frame)
+        second = cfg.get("position_file")
+        if second is not None and (not isinstance(second, str) or not second.strip()):
+            raise ParameterError(f'config [csv] position_file = {second!r}: a file name, such as "pose.csv"')
+        return cls(delim, line, cols, units, scale, frame, second)
 
     def rename(self, header: Sequence[str]) -> list[str]:
         """The file's header with its names for impercept's columns replaced by impercept's."""
