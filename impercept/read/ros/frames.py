@@ -257,14 +257,19 @@ def read_with_frames(path: Path, cfg: TopicConfig) -> Streams | None:
     """The streams through this module where the recording needs it (``wants_scene``), else None."""
     if not wants_scene(path, cfg):
         return None
-    scene = read_scene(path, cfg)
-    return scene_streams(scene, choose(scene, cfg), cfg)
+    listed = read_scene(path, cfg, full=set())  # log times and frames: enough to choose
+    choice = choose(listed, cfg)
+    used = {choice.force.name} | ({choice.position.name} if choice.position is not None else set())
+    scene = read_scene(path, cfg, full=used, tf=listed.tf)
+    force = scene.topics[choice.force.name]
+    position = scene.topics[choice.position.name] if choice.position is not None else None
+    return scene_streams(scene, dataclasses.replace(choice, force=force, position=position), cfg)
 
 
 def frame_lines(path: Path, cfg: TopicConfig) -> list[str]:
     """For ``impercept inspect``: each usable topic's frame, the tf edges, and which streams
     analyze would choose and why (or why it cannot)."""
-    scene = read_scene(path, cfg)
+    scene = read_scene(path, cfg, full=set())
     out = ["frames:"]
     for name, t in sorted(scene.topics.items()):
         child = f" -> {t.child_frame_id}" if t.child_frame_id else ""

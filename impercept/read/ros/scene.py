@@ -121,91 +121,115 @@ class _Collect:
     connections: int = 0
 
 
-def read_scene(path: Path, cfg: TopicConfig) -> Scene:  # noqa: C901, PLR0912, PLR0915
-    """Every usable topic of a ROS 1 bag, ROS 2 bag or ROS-encoded MCAP, through rosbags."""
-    time_source = cfg.time
-    force_field, position_field = cfg.force_field, cfg.position_field
+def _take(path: Path, topic: str, c: _Collect, msg: Any, fields: tuple[str, ...] | None) -> None:
+    """The values of one decoded message into ``c`` (its stamp is taken by the caller)."""
+    n = len(c.values) + 1
+    if c.type == ENCODERS:
+        counts = [float(v) for v in msg.counts]
+        if len(counts) != 3:
+            raise InputError(f"{path}: topic {topic!r}, message {n}: {len(counts)} encoder counts, need 3")
+        c.values.append(counts)
+        return
+    if c.type == JOINTS:
+        names = tuple(str(j) for j in msg.name)
+        if c.names is not None and names != c.names:
+            raise InputError(
+                f"{path}: topic {topic!r}, message {n}: joints {list(names)}, where the first message had "
+                f"{list(c.names)}"
+            )
+        c.values.append(np.asarray(msg.position, dtype=np.float64))
+        return
+    where, rot = _VALUE[c.type]
+    try:
+        c.values.append(_xyz(_attr(msg, fields or where)))
+    except AttributeError as exc:
+        raise InputError(
+            f"{path}: topic {topic!r}, message {n}: no field {'.'.join(fields or where)} ({exc})"
+        ) from None
+    if rot is not None:
+        c.rotations.append(_xyzw(_attr(msg, rot)))
+
+
+def _first(c: _Collect, msg: Any) -> None:
+    """Frame ids and joint names from a topic's first message."""
+    c.frame_id = frame_name(str(getattr(getattr(msg, "header", None), "frame_id", "")))
+    c.child = frame_name(str(getattr(msg, "child_frame_id", "")))
+    if c.type == JOINTS:
+        c.names = tuple(str(j) for j in msg.name)
+
+
+def _add_tf(tf: TfBuilder, msg: Any, log_ns: int, static: bool) -> None:
+    for tr in msg.transforms:
+        t = _stamp(tr) or log_ns
+        tf.add(tr.header.frame_id, tr.child_frame_id, t, _xyz(tr.transform.translation),
+               _xyzw(tr.transform.rotation), static=static)  # fmt: skip
+
+
+def _one(path: Path, topic: str, c: _Collect, msg: Any, log_ns: int, cfg: TopicConfig) -> None:
+    """A message decoded: its stamp (header.stamp where set and asked for, else log time) and values."""
+    if c.frame_id is None:
+        _first(c, msg)
+    c.stamps.append((_stamp(msg) if cfg.time == "header" else 0) or log_ns)
+    _take(path, topic, c, msg, cfg.force_field if c.type == WRENCH else cfg.position_field)
+
+
+def read_scene(
+    path: Path, cfg: TopicConfig, *, full: set[str] | None = None, tf: TfTree | None = None
+) -> Scene:
+    """The usable topics of a ROS 1 bag, ROS 2 bag or ROS-encoded MCAP, through rosbags.
+
+    ``full``: the topics whose every message is decoded (None: all); the others are listed with
+    their log times and their first message's frames only (choosing among them needs no more).
+    ``tf``: the tree already read (then /tf and /tf_static are not read again)."""
     got: dict[str, _Collect] = {}
     others: dict[str, str] = {}
-    tf = TfBuilder()
+    build = TfBuilder()
     tf_counts: dict[str, int] = {}
     try:
         with AnyReader([path], default_typestore=typestore()) as reader:
             wanted = []
             for con in reader.connections:
                 kind = ros_type(con.msgtype)
-                if kind in _VALUE or kind in (ENCODERS, JOINTS, TF):
-                    c = got.setdefault(con.topic, _Collect(kind))
-                    c.connections += 1
-                    wanted.append(con)
-                else:
+                if kind not in _VALUE and kind not in (ENCODERS, JOINTS, TF):
                     others[con.topic] = kind
+                    continue
+                got.setdefault(con.topic, _Collect(kind)).connections += 1
+                if kind != TF or tf is None:
+                    wanted.append(con)
             for con, log_ns, raw in reader.messages(connections=wanted):
-                msg: Any = reader.deserialize(raw, con.msgtype)
                 c = got[con.topic]
                 if c.type == TF:
-                    static = con.topic.rstrip("/").endswith("tf_static")
                     tf_counts[con.topic] = tf_counts.get(con.topic, 0) + 1
-                    for tr in msg.transforms:
-                        t = _stamp(tr) or log_ns
-                        tf.add(tr.header.frame_id, tr.child_frame_id, t, _xyz(tr.transform.translation),
-                               _xyzw(tr.transform.rotation), static=static)  # fmt: skip
-                    continue
-                head = _stamp(msg) if time_source == "header" else 0
-                c.stamps.append(head or log_ns)
-                if c.frame_id is None:
-                    c.frame_id = frame_name(str(getattr(getattr(msg, "header", None), "frame_id", "")))
-                    c.child = frame_name(str(getattr(msg, "child_frame_id", "")))
-                if c.type == ENCODERS:
-                    counts = [float(v) for v in msg.counts]
-                    if len(counts) != 3:
-                        raise InputError(
-                            f"{path}: topic {con.topic!r}, message {len(c.values) + 1}: "
-                            f"{len(counts)} encoder counts, need 3"
-                        )
-                    c.values.append(counts)
-                    continue
-                if c.type == JOINTS:
-                    names = tuple(str(n) for n in msg.name)
-                    if c.names is None:
-                        c.names = names
-                    elif names != c.names:
-                        raise InputError(
-                            f"{path}: topic {con.topic!r}, message {len(c.values) + 1}: joints "
-                            f"{list(names)}, where the first message had {list(c.names)}"
-                        )
-                    c.values.append(np.asarray(msg.position, dtype=np.float64))
-                    continue
-                where, rot = _VALUE[c.type]
-                custom = force_field if c.type == WRENCH else position_field
-                try:
-                    c.values.append(_xyz(_attr(msg, custom or where)))
-                except AttributeError as exc:
-                    raise InputError(
-                        f"{path}: topic {con.topic!r}, message {len(c.values) + 1}: no field "
-                        f"{'.'.join(custom or where)} ({exc})"
-                    ) from None
-                if rot is not None:
-                    c.rotations.append(_xyzw(_attr(msg, rot)))
+                    static = con.topic.rstrip("/").endswith("tf_static")
+                    _add_tf(build, reader.deserialize(raw, con.msgtype), log_ns, static)
+                elif full is None or con.topic in full:
+                    _one(path, con.topic, c, reader.deserialize(raw, con.msgtype), log_ns, cfg)
+                else:  # listed only: log times, and the frames of the first message
+                    if c.frame_id is None:
+                        _first(c, reader.deserialize(raw, con.msgtype))
+                    c.stamps.append(log_ns)
     except InputError:
         raise
     except Exception as exc:  # rosbags raises many kinds; each is a file it cannot read
         raise InputError(f"{path}: cannot read it as a ROS bag: {exc}") from None
-    topics = {}
-    for name, c in got.items():
-        if c.type == TF or not c.stamps:
-            if c.type != TF:
-                others[name] = f"{c.type}, no messages"
-            continue
-        stamps = np.asarray(c.stamps, dtype=np.int64)
-        order = np.argsort(stamps, kind="stable")  # header-stamp order
-        stamps = stamps[order]
-        values = np.asarray(c.values, dtype=np.float64)[order]
-        rotations = np.asarray(c.rotations, dtype=np.float64)[order] if c.rotations else None
-        topic = Topic(name, c.type, stamps, c.frame_id or "", c.child, connections=c.connections)
-        if c.type in (ENCODERS, JOINTS):
-            topic.joints, topic.joint_names = values, c.names or ()
-        else:
-            topic.vector, topic.rotation = values, rotations
-        topics[name] = topic
-    return Scene(path, topics, others, None if tf.empty else tf.tree(f"{path}: tf"), tf_counts)
+    others.update({n: f"{c.type}, no messages" for n, c in got.items() if c.type != TF and not c.stamps})
+    topics = {n: _topic(n, c) for n, c in got.items() if c.type != TF and c.stamps}
+    tree = tf if tf is not None else (None if build.empty else build.tree(f"{path}: tf"))
+    return Scene(path, topics, others, tree, tf_counts)
+
+
+def _topic(name: str, c: _Collect) -> Topic:
+    """The collected messages in header-stamp order (a listed-only topic: its log times)."""
+    stamps = np.asarray(c.stamps, dtype=np.int64)
+    order = np.argsort(stamps, kind="stable")
+    topic = Topic(name, c.type, stamps[order], c.frame_id or "", c.child, connections=c.connections)
+    topic.joint_names = c.names or ()
+    if not c.values:
+        return topic
+    values = np.asarray(c.values, dtype=np.float64)[order]
+    if c.type in (ENCODERS, JOINTS):
+        topic.joints = values
+    else:
+        topic.vector = values
+        topic.rotation = np.asarray(c.rotations, dtype=np.float64)[order] if c.rotations else None
+    return topic
