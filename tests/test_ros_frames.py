@@ -185,3 +185,11 @@ def test_a_missing_position_file_is_named(scene: ArmScene, tmp_path: Path) -> No
     force, _pose = write_two_files(scene, tmp_path / "f.csv", tmp_path / "p.csv")
     with pytest.raises(InputError, match=r"position_file = 'nope.csv': no file .*nope.csv"):
         read_log(force, {"csv": {"position_file": "nope.csv"}})
+
+
+def test_named_joints_of_a_bigger_arm_with_tf_are_used_with_a_warning(scene: ArmScene, folder: Path) -> None:
+    # what the old refusal told users to do: the joints are used (the user named them), but said so
+    cfg = {"ros": {"joints": ["joint_1", "joint_2", "joint_3"]}}
+    rec = read_log(_bag(scene, folder, "arm", "ros1"), cfg)
+    assert rec.details["position_topic"] == "/joint_states"
+    assert any("positions from 3 of the 6 joints of '/joint_states'" in w for w in rec.details["warnings"])

@@ -114,6 +114,14 @@ def _position_class(
             notes.append(f"{path}: topic {t.name!r} (JointState) is not used for positions: {why}")
         else:
             fitting.append(t)
+    if cfg.joints is not None and scene.tf is not None:
+        notes += [
+            f"{path}: positions from {len(cfg.joints)} of the {len(t.joint_names)} joints of {t.name!r} "
+            f"([ros] joints) through the kinematics profile; the recording also has tf: if these are not "
+            "the profile's arm, leave [ros] joints out and the tip comes from tf"
+            for t in fitting
+            if len(t.joint_names) > len(cfg.joints)
+        ]
     classes = [("encoders", scene.of_type(ENCODERS)), ("joints", fitting)]
     for kind, cands in classes:
         if cands:
