@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from rosbags.rosbag1 import Writer as Writer1
 from rosbags.rosbag2 import StoragePlugin
 from rosbags.rosbag2 import Writer as Writer2
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from scipy.spatial.transform import Rotation
 
 from impercept.simulate.log import SimulatedLog
@@ -108,8 +108,16 @@ def arm_scene(seed: int = 4, period_s: float = 0.01) -> ArmScene:
     return ArmScene(sim, stamps, r_ft, poses, q)
 
 
-def _store() -> Any:
-    return get_typestore(Stores.ROS2_HUMBLE)
+TF_MSG = "geometry_msgs/TransformStamped[] transforms\n"
+
+
+def _store(ros1: bool = False) -> Any:
+    """ROS 2 Humble's types, or ROS 1 Noetic's (Header with seq) plus tf2_msgs/TFMessage."""
+    if not ros1:
+        return get_typestore(Stores.ROS2_HUMBLE)
+    store = get_typestore(Stores.ROS1_NOETIC)
+    store.register(get_types_from_msg(TF_MSG, "tf2_msgs/msg/TFMessage"))
+    return store
 
 
 class _Msgs:
@@ -117,9 +125,14 @@ class _Msgs:
 
     def __init__(self, store: Any) -> None:
         self.t = store.types
+        self.ros1 = "seq" in dict(store.fielddefs["std_msgs/msg/Header"][1])
+        self.seq = 0
 
     def header(self, ns: int, frame: str) -> Any:
         stamp = self.t["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
+        if self.ros1:
+            self.seq += 1
+            return self.t["std_msgs/msg/Header"](seq=self.seq, stamp=stamp, frame_id=frame)
         return self.t["std_msgs/msg/Header"](stamp=stamp, frame_id=frame)
 
     def vec(self, v: NDArray[np.float64]) -> Any:
@@ -212,7 +225,7 @@ def _arm_messages(scene: ArmScene, layout: str, m: _Msgs) -> Iterator[tuple[str,
 
 def write_arm_bag(scene: ArmScene, path: Path, *, layout: str = "arm", storage: str = "ros1") -> Path:
     """The scene as a ROS 1 bag (storage "ros1") or a ROS 2 bag folder ("sqlite3", "mcap")."""
-    store = _store()
+    store = _store(ros1=storage == "ros1")
     m = _Msgs(store)
     messages = list(_arm_messages(scene, layout, m))
     topics = list(dict.fromkeys(topic for topic, _t, _msg in messages))

@@ -14,6 +14,8 @@ from numpy.typing import NDArray
 from rosbags.highlevel import AnyReader
 
 from impercept.errors import InputError
+from impercept.read.ros.bulk import BulkTf, BulkVector
+from impercept.read.ros.cdr_fast import fast_kind
 from impercept.read.ros.config import TopicConfig
 from impercept.read.ros.tf_tree import TfBuilder, TfTree, frame_name
 from impercept.read.ros.types import ros_type, typestore
@@ -165,6 +167,63 @@ def _add_tf(tf: TfBuilder, msg: Any, log_ns: int, static: bool) -> None:
                _xyzw(tr.transform.rotation), static=static)  # fmt: skip
 
 
+def _bulk_for(
+    path: Path, reader: Any, con: Any, c: _Collect, cfg: TopicConfig, build: TfBuilder, full: set[str] | None
+) -> BulkTf | BulkVector | None:
+    """The bulk decoder for a topic's messages (tf, or a fully decoded vector topic of a layout
+    cdr_fast knows), None where rosbags decodes each message."""
+    ros1 = not reader.is2
+
+    def deserialize(raw: bytes) -> Any:
+        return reader.deserialize(raw, con.msgtype)
+
+    if c.type == TF:
+        static = con.topic.rstrip("/").endswith("tf_static")
+        return BulkTf(build, static, ros1, deserialize, lambda b, msg, t: _add_tf(b, msg, t, static))
+    if c.type != WRENCH or not (full is None or con.topic in full):
+        return None
+    fields = cfg.force_field or _VALUE[WRENCH][0]
+    layout = fast_kind(WRENCH, fields, None)
+    if layout is None:
+        return None
+
+    def one(msg: Any, log_ns: int) -> tuple[int, tuple[float, float, float]]:
+        if c.frame_id is None:
+            _first(c, msg)
+        try:
+            vec = _xyz(_attr(msg, fields))
+        except AttributeError as exc:
+            raise InputError(f"{path}: topic {con.topic!r}: no field {'.'.join(fields)} ({exc})") from None
+        return (_stamp(msg) if cfg.time == "header" else 0) or log_ns, vec
+
+    return BulkVector(layout, ros1, cfg.time == "header", deserialize, one)
+
+
+def _connections(
+    reader: Any, got: dict[str, _Collect], others: dict[str, str], *, read_tf: bool
+) -> list[Any]:
+    """The connections to read (usable types; tf unless ``read_tf`` is False), the others listed."""
+    wanted = []
+    for con in reader.connections:
+        kind = ros_type(con.msgtype)
+        if kind not in _VALUE and kind not in (ENCODERS, JOINTS, TF):
+            others[con.topic] = kind
+            continue
+        got.setdefault(con.topic, _Collect(kind)).connections += 1
+        if kind != TF or read_tf:
+            wanted.append(con)
+    return wanted
+
+
+def _finish(bulk: dict[str, BulkTf | BulkVector | None], got: dict[str, _Collect]) -> None:
+    """The last blocks decoded; a vector topic's stamps and values taken from its arrays."""
+    for topic, fast in bulk.items():
+        if isinstance(fast, BulkTf):
+            fast.flush()
+        elif isinstance(fast, BulkVector):
+            got[topic].stamps, got[topic].values = fast.arrays()  # type: ignore[assignment]
+
+
 def _one(path: Path, topic: str, c: _Collect, msg: Any, log_ns: int, cfg: TopicConfig) -> None:
     """A message decoded: its stamp (header.stamp where set and asked for, else log time) and values."""
     if c.frame_id is None:
@@ -187,33 +246,32 @@ def read_scene(
     tf_counts: dict[str, int] = {}
     try:
         with AnyReader([path], default_typestore=typestore()) as reader:
-            wanted = []
-            for con in reader.connections:
-                kind = ros_type(con.msgtype)
-                if kind not in _VALUE and kind not in (ENCODERS, JOINTS, TF):
-                    others[con.topic] = kind
-                    continue
-                got.setdefault(con.topic, _Collect(kind)).connections += 1
-                if kind != TF or tf is None:
-                    wanted.append(con)
+            wanted = _connections(reader, got, others, read_tf=tf is None)
+            bulk: dict[str, BulkTf | BulkVector | None] = {}
             for con, log_ns, raw in reader.messages(connections=wanted):
                 c = got[con.topic]
+                if con.topic not in bulk:
+                    bulk[con.topic] = _bulk_for(path, reader, con, c, cfg, build, full)
+                fast = bulk[con.topic]
                 if c.type == TF:
                     tf_counts[con.topic] = tf_counts.get(con.topic, 0) + 1
-                    static = con.topic.rstrip("/").endswith("tf_static")
-                    _add_tf(build, reader.deserialize(raw, con.msgtype), log_ns, static)
+                if fast is not None:
+                    fast.add(raw, log_ns)
                 elif full is None or con.topic in full:
                     _one(path, con.topic, c, reader.deserialize(raw, con.msgtype), log_ns, cfg)
                 else:  # listed only: log times, and the frames of the first message
                     if c.frame_id is None:
                         _first(c, reader.deserialize(raw, con.msgtype))
                     c.stamps.append(log_ns)
+            _finish(bulk, got)
     except InputError:
         raise
     except Exception as exc:  # rosbags raises many kinds; each is a file it cannot read
         raise InputError(f"{path}: cannot read it as a ROS bag: {exc}") from None
-    others.update({n: f"{c.type}, no messages" for n, c in got.items() if c.type != TF and not c.stamps})
-    topics = {n: _topic(n, c) for n, c in got.items() if c.type != TF and c.stamps}
+    others.update(
+        {n: f"{c.type}, no messages" for n, c in got.items() if c.type != TF and len(c.stamps) == 0}
+    )
+    topics = {n: _topic(n, c) for n, c in got.items() if c.type != TF and len(c.stamps) > 0}
     tree = tf if tf is not None else (None if build.empty else build.tree(f"{path}: tf"))
     return Scene(path, topics, others, tree, tf_counts)
 
@@ -224,7 +282,7 @@ def _topic(name: str, c: _Collect) -> Topic:
     order = np.argsort(stamps, kind="stable")
     topic = Topic(name, c.type, stamps[order], c.frame_id or "", c.child, connections=c.connections)
     topic.joint_names = c.names or ()
-    if not c.values:
+    if len(c.values) == 0:
         return topic
     values = np.asarray(c.values, dtype=np.float64)[order]
     if c.type in (ENCODERS, JOINTS):

@@ -365,6 +365,21 @@ class TfBuilder:
             )
         )
 
+    def same_as(self, other: TfBuilder) -> bool:
+        """The same transforms, stamps and numbers, bit for bit (in the order given)."""
+        if set(self._static) != set(other._static) or set(self._moving) != set(other._moving):
+            return False
+        for key, (p, q) in self._static.items():
+            if not (np.array_equal(p, other._static[key][0]) and np.array_equal(q, other._static[key][1])):
+                return False
+        for key, lists in self._moving.items():
+            if not all(
+                np.array_equal(np.asarray(a), np.asarray(b))
+                for a, b in zip(lists, other._moving[key], strict=True)
+            ):
+                return False
+        return not self._chunks and not other._chunks
+
     @property
     def empty(self) -> bool:
         return not self._moving and not self._static and not self._chunks

@@ -1,0 +1,177 @@
+"""Topics of a ROS recording read through rosbags but decoded in bulk, block by block: tf
+(tf_cdr) and vector topics such as WrenchStamped (cdr_fast), ROS 1 and ROS 2 alike. The first
+message of each topic is also decoded by rosbags and must agree bit for bit, and a block the
+kernels cannot walk is decoded message by message by rosbags: the numbers are rosbags' either way.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from impercept.read.ros.cdr_fast import decode_messages
+from impercept.read.ros.tf_cdr import decode_tf
+from impercept.read.ros.tf_tree import TfBuilder
+
+__all__ = ["BLOCK", "BulkTf", "BulkVector"]
+
+BLOCK = 1 << 16
+"""Messages gathered before a block is decoded (bounds the raw bytes held at once)."""
+
+Deserialize = Callable[[bytes], Any]
+
+
+def _joined(raws: list[bytes]) -> tuple[NDArray[np.uint8], NDArray[np.int64], NDArray[np.int64]]:
+    lengths = np.fromiter((len(r) for r in raws), dtype=np.int64, count=len(raws))
+    ends = np.cumsum(lengths)
+    return np.frombuffer(b"".join(raws), dtype=np.uint8), ends - lengths, ends
+
+
+class BulkVector:
+    """A vector topic (cdr_fast ``layout``): header stamps and (x, y, z) per message.
+
+    ``one(msg, log_ns)``: what the generic path makes of a decoded message, (stamp, xyz), the
+    reference the first message is checked against and the fallback for blocks."""
+
+    def __init__(
+        self, layout: int, ros1: bool, header_time: bool, deserialize: Deserialize,
+        one: Callable[[Any, int], tuple[int, tuple[float, float, float]]],
+    ) -> None:  # fmt: skip
+        self.layout, self.ros1, self.header_time = layout, ros1, header_time
+        self.deserialize, self.one = deserialize, one
+        self.raws: list[bytes] = []
+        self.logs: list[int] = []
+        self.stamps: list[NDArray[np.int64]] = []
+        self.values: list[NDArray[np.float64]] = []
+        self.generic = False
+        self.checked = False
+
+    def add(self, raw: bytes, log_ns: int) -> None:
+        self.raws.append(raw)
+        self.logs.append(log_ns)
+        if len(self.raws) >= BLOCK:
+            self.flush()
+
+    def flush(self) -> None:
+        if not self.raws:
+            return
+        logs = np.asarray(self.logs, dtype=np.int64)
+        out = None if self.generic else self._bulk(logs)
+        if out is None:
+            pairs = [self.one(self.deserialize(r), int(t)) for r, t in zip(self.raws, self.logs, strict=True)]
+            out = (
+                np.array([p[0] for p in pairs], dtype=np.int64),
+                np.array([p[1] for p in pairs], dtype=np.float64),
+            )
+        self.stamps.append(out[0])
+        self.values.append(out[1].reshape(-1, 3))
+        self.raws, self.logs = [], []
+
+    def _bulk(self, logs: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.float64]] | None:
+        buf, starts, ends = _joined(self.raws)
+        head, values, ok = decode_messages(buf, starts, ends, self.layout, ros1=self.ros1)
+        if not ok.all():
+            return None
+        stamps = np.where(head != 0, head, logs) if self.header_time else logs
+        if not self.checked:  # the first message, through rosbags: the same numbers or no bulk
+            self.checked = True
+            ref_stamp, ref = self.one(self.deserialize(self.raws[0]), int(logs[0]))
+            if ref_stamp != int(stamps[0]) or tuple(values[0].tolist()) != ref:
+                self.generic = True
+                return None
+        return stamps, values
+
+    def arrays(self) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        self.flush()
+        if not self.stamps:
+            return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
+        return np.concatenate(self.stamps), np.concatenate(self.values)
+
+
+class BulkTf:
+    """A /tf or /tf_static topic into a TfBuilder. ``one(build, msg, log_ns)``: the generic
+    path's handling of a decoded message (the fallback, and the first message's check)."""
+
+    def __init__(
+        self, build: TfBuilder, static: bool, ros1: bool, deserialize: Deserialize,
+        one: Callable[[TfBuilder, Any, int], None],
+    ) -> None:  # fmt: skip
+        self.build, self.static, self.ros1 = build, static, ros1
+        self.deserialize, self.one = deserialize, one
+        self.raws: list[bytes] = []
+        self.logs: list[int] = []
+        self.generic = False
+        self.checked = False
+        self.names: dict[bytes, str] = {}
+
+    def add(self, raw: bytes, log_ns: int) -> None:
+        self.raws.append(raw)
+        self.logs.append(log_ns)
+        if len(self.raws) >= BLOCK:
+            self.flush()
+
+    def flush(self) -> None:
+        if not self.raws:
+            return
+        if self.generic or not self._bulk():
+            for r, t in zip(self.raws, self.logs, strict=True):
+                self.one(self.build, self.deserialize(r), t)
+        self.raws, self.logs = [], []
+
+    def _bulk(self) -> bool:
+        buf, starts, ends = _joined(self.raws)
+        msg, stamp, f0, fl, c0, cl, vals, ok = decode_tf(buf, starts, ends, ros1=self.ros1)
+        if not ok.all():
+            return False
+        logs = np.asarray(self.logs, dtype=np.int64)
+        stamp = np.where(stamp != 0, stamp, logs[msg])
+        blob = buf.tobytes()
+        key = np.empty(msg.shape[0], dtype=np.int64)
+        edges: dict[tuple[str, str], int] = {}
+        for i, (a, la, b, lb) in enumerate(
+            zip(f0.tolist(), fl.tolist(), c0.tolist(), cl.tolist(), strict=True)
+        ):
+            edge = (self._name(blob[a : a + la]), self._name(blob[b : b + lb]))
+            key[i] = edges.setdefault(edge, len(edges))
+        if not self.checked:
+            self.checked = True
+            if not self._agrees(msg, stamp, key, edges, vals):
+                self.generic = True
+                return False
+        if self.static:
+            names = list(edges)
+            for i in range(msg.shape[0]):
+                parent, child = names[key[i]]
+                self.build.add(
+                    parent, child, int(stamp[i]), vals[i, :3].tolist(), vals[i, 3:].tolist(), static=True
+                )
+            return True
+        for (parent, child), k in edges.items():
+            rows = np.flatnonzero(key == k)
+            self.build.add_arrays(parent, child, stamp[rows], vals[rows, :3], vals[rows, 3:])
+        return True
+
+    def _name(self, raw: bytes) -> str:
+        name = self.names.get(raw)
+        if name is None:
+            name = self.names[raw] = raw.decode("utf-8", errors="replace")
+        return name
+
+    def _agrees(
+        self, msg: NDArray[np.int64], stamp: NDArray[np.int64], key: NDArray[np.int64],
+        edges: dict[tuple[str, str], int], vals: NDArray[np.float64],
+    ) -> bool:  # fmt: skip
+        """The first message as rosbags decodes it: the same transforms, stamps and numbers."""
+        ref = TfBuilder()
+        self.one(ref, self.deserialize(self.raws[0]), self.logs[0])
+        got = TfBuilder()
+        names = list(edges)
+        for i in np.flatnonzero(msg == 0).tolist():
+            parent, child = names[key[i]]
+            got.add(
+                parent, child, int(stamp[i]), vals[i, :3].tolist(), vals[i, 3:].tolist(), static=self.static
+            )
+        return ref.same_as(got)
