@@ -135,6 +135,12 @@ def _position_class(
         f"{path}: no position topic (EncoderCounts, a JointState of the profile's {n_joints} joints, tf, "
         f"or {', '.join(POSE_TYPES)}); topics: {scene.listing()}"
         + ("; " + "; ".join(n.split(": ", 1)[1] for n in notes) if notes else "")
+        + (
+            f"; if {n_joints} of its joints are the profile's arm, name the arm's three with [ros] joints = "
+            "[...]; another arm needs tf, a pose topic or its own kinematics profile (--kinematics)"
+            if notes
+            else ""
+        )
     )
 
 
