@@ -10,7 +10,8 @@ the force ``f`` the tip applies, both in the robot's base frame ``base_link``. I
   varying, every sample) and ``/tf_static`` (map -> base_link, link_6 -> link_ft, link_ft ->
   link_probe). The sensor frame is turned 180 degrees about base_link's x axis (and turns a
   little about its own z over the log); the wrench is the force ON the sensor, -R^T f.
-- ``tf_only``: the wrench and the tf tree, nothing else.
+- ``tf_only``: the wrench and the tf tree, nothing else; ``tf_late``: the same with /tf starting
+  a quarter into the log (the robot's state publisher started late).
 - ``pose_only``: ``/tip_pose`` and the wrench in link_ft, no tf (the pose's orientation is the
   sensor's: ``[ros] tip_frame = "link_ft"`` says so).
 - ``transform_only``: ``/tool_pose`` (TransformStamped base_link -> tool0) and the wrench in tool0.
@@ -185,7 +186,7 @@ def _arm_messages(scene: ArmScene, layout: str, m: _Msgs) -> Iterator[tuple[str,
     ns = scene.stamps_ns.tolist()
     wrench = scene.wrench_ft
     q_ft = scene.r_ft.as_quat()
-    if layout in {"arm", "tf_only", "unsorted"}:
+    if layout in {"arm", "tf_only", "unsorted", "tf_late"}:
         statics = [
             m.transform(ns[0], "map", "base_link", MAP_TO_BASE[0], MAP_TO_BASE[1].as_quat()),
             m.transform(ns[0], "link_6", "link_ft", LINK6_TO_FT[0], LINK6_TO_FT[1].as_quat()),
@@ -201,7 +202,7 @@ def _arm_messages(scene: ArmScene, layout: str, m: _Msgs) -> Iterator[tuple[str,
             order[k], order[k + 1] = order[k + 1], order[k]
     for k in range(n):
         t = ns[k]
-        if layout in {"arm", "tf_only", "unsorted"}:
+        if layout in {"arm", "tf_only", "unsorted"} or (layout == "tf_late" and k >= n // 4):
             yield (
                 "/tf",
                 t,

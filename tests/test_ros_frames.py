@@ -193,3 +193,20 @@ def test_named_joints_of_a_bigger_arm_with_tf_are_used_with_a_warning(scene: Arm
     rec = read_log(_bag(scene, folder, "arm", "ros1"), cfg)
     assert rec.details["position_topic"] == "/joint_states"
     assert any("positions from 3 of the 6 joints of '/joint_states'" in w for w in rec.details["warnings"])
+
+
+def test_wrenches_before_tf_starts_are_left_out_not_extrapolated(scene: ArmScene, folder: Path) -> None:
+    rec = read_log(_bag(scene, folder, "tf_late", "ros1"), BASE)
+    n = scene.sim.time_s.shape[0]
+    first = n // 4  # /tf from sample n // 4 on
+    assert rec.n_samples == n - first
+    np.testing.assert_allclose(rec.p_r_m, scene.sim.p_r_m[first:], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(rec.f_N, scene.sim.f_N[first:], rtol=0, atol=1e-13)
+
+
+def test_the_logs_impercept_writes_keep_the_two_topic_path() -> None:
+    sample = Path(__file__).resolve().parents[1] / "sample_logs"
+    for name in ("weighing-machine.bag", "weighing-machine-ros2"):
+        rec = read_log(sample / name)
+        assert rec.details["reader"] != "rosbag (frames and tf)"
+        assert "force_frame" not in rec.details
