@@ -75,11 +75,15 @@ def _bag(scene: ArmScene, folder: Path, layout: str, storage: str) -> Path:
 BASE: dict[str, Any] = {"ros": {"base_frame": "base_link"}}
 
 
-@pytest.mark.parametrize("storage", ["ros1", "sqlite3", "mcap"])
+@pytest.mark.parametrize("storage", ["ros1", "sqlite3", "mcap", "mcap-file"])
 def test_arm_with_tf_gives_the_base_frame_csv_numbers(
     scene: ArmScene, folder: Path, reference: Analysis, storage: str
 ) -> None:
-    got = analyze_log(_bag(scene, folder, "arm", storage), config=BASE)
+    if storage == "mcap-file":  # the storage file of a ROS 2 bag on its own, as a standalone .mcap
+        (log,) = _bag(scene, folder, "arm", "mcap").glob("*.mcap")
+    else:
+        log = _bag(scene, folder, "arm", storage)
+    got = analyze_log(log, config=BASE)
     assert_same_analysis(got, reference)
     d = got.recording.details
     assert d["force_topic"] == "/netft_data"
