@@ -40,6 +40,7 @@ from impercept.report.parquet_out import write_estimates_parquet
 from impercept.report.phases_out import phases_csv, phases_doc
 from impercept.segment import Refinement, Segment, segment_log
 from impercept.segment.phases import Phase, find_phases
+from impercept.segment.checks import check_segments
 
 __all__ = ["Analysis", "Progress", "analyze_log", "analyze_recording", "analyze_to_folder", "write_results"]
 
@@ -104,7 +105,17 @@ def analyze_recording(
     """
     recording, result = _estimate(recording, params, every, progress)
     segments, refinement = segment_log(result)
-    return Analysis(recording, result, segments, refinement)
+    return Analysis(_checked(recording, result, segments), result, segments, refinement)
+
+
+def _checked(recording: Recording, result: EstimationResult, segments: tuple[Segment, ...]) -> Recording:
+    """The recording with the segment checks' warnings (segment/checks.py) added to its
+    details["warnings"]; the numbers are not touched."""
+    found = check_segments(segments, result.p_r_m, result.f_N, result.params.A)
+    if not found:
+        return recording
+    details = {**recording.details, "warnings": [*recording.details.get("warnings", []), *found]}
+    return dataclasses.replace(recording, details=details)
 
 
 def _for_period(recording: Recording, params: Params | None) -> tuple[Recording, Params]:
@@ -200,7 +211,8 @@ def analyze_to_folder(
     with atomic_directory(final) as tmp, _CsvInBackground(tmp / "estimates.csv", recording) as csv_out:
         result = estimate(recording.time_s, recording.p_r_m, recording.f_N, used,
                           every=output_every(config), progress=progress, sink=csv_out.put)  # fmt: skip
-        analysis = Analysis(recording, result, *segment_log(result))
+        segments, refinement = segment_log(result)
+        analysis = Analysis(_checked(recording, result, segments), result, segments, refinement)
         _write_rest(analysis, tmp, figure=figure, mcap=mcap, parquet=parquet,
                     provenance=provenance, progress=progress)  # fmt: skip
         csv_out.finish()  # raises here, inside the atomic folder, if the writer failed
