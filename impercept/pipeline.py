@@ -39,8 +39,8 @@ from impercept.report.mcap_out import write_results_mcap
 from impercept.report.parquet_out import write_estimates_parquet
 from impercept.report.phases_out import phases_csv, phases_doc
 from impercept.segment import Refinement, Segment, segment_log
-from impercept.segment.phases import Phase, find_phases
 from impercept.segment.checks import check_segments
+from impercept.segment.phases import Phase, find_phases
 
 __all__ = ["Analysis", "Progress", "analyze_log", "analyze_recording", "analyze_to_folder", "write_results"]
 

@@ -90,8 +90,9 @@ def test_each_config_on_the_page_gives_the_base_frame_numbers(
     head_w, w = _numbers(str(reference["_segments"]))
     assert head_g == head_w and g.shape == w.shape
     np.testing.assert_array_equal(np.isnan(g), np.isnan(w))
-    ok = ~np.isnan(w)
+    np.testing.assert_array_equal(g[np.isinf(w)], w[np.isinf(w)])  # k_env of a rigid direction: inf
+    ok = np.isfinite(w)
     rel = np.abs(g[ok] - w[ok]) / np.maximum(np.abs(w[ok]), 1e-9)
     assert rel.max() <= 1e-6, rel.max()
-    warnings = got["input"].get("warnings", [])  # type: ignore[attr-defined]
+    warnings = [n["message"] for n in got.get("warnings", [])]  # type: ignore[attr-defined]
     assert not [w for w in warnings if "looks reversed" in w or "neither tf" in w], warnings

@@ -62,7 +62,8 @@ def assert_same_analysis(got: Analysis, want: Analysis) -> None:
     assert head_g == head_w
     assert g.shape == w.shape
     np.testing.assert_array_equal(np.isnan(g), np.isnan(w))
-    ok = ~np.isnan(w)
+    np.testing.assert_array_equal(g[np.isinf(w)], w[np.isinf(w)])  # k_env of a rigid direction: inf
+    ok = np.isfinite(w)
     rel = np.abs(g[ok] - w[ok]) / np.maximum(np.abs(w[ok]), 1e-9)
     assert rel.max() <= RTOL, f"max relative difference {rel.max():.3g}"
 
