@@ -74,8 +74,10 @@ class RefineParams:
         at the on-line instants, weighing machine 0.939 against 0.990).
     PASSIVE_DETERMINED: 1: a side that is not passive (a principal stiffness negative beyond its
         band) counts as not determined, so an on-line boundary next to it is kept (its stiffness
-        is not the environment's, so it is no evidence of one constraint); 0: bands only. On A's
-        tuning split both gave 0.990 / 0.946; 1 was chosen on that principle.
+        is not the environment's, so it is no evidence of one constraint); 0 (the default): bands
+        only. On A's tuning split both gave 0.990 / 0.946; on the real demonstrations 1 keeps a
+        hand's strokes apart (rim-4: 7 boundaries around its contact against 4, 4 inside it
+        against tests/test_real_demos.py's 3), so it stays off.
     """
 
     LOOSE_E: float = 0.5
@@ -93,7 +95,7 @@ class RefineParams:
     DETERMINED: float = 0.5
     LR_ALPHA: float = 0.0
     PLACE_ALPHA: float = 0.01
-    PASSIVE_DETERMINED: float = 1.0
+    PASSIVE_DETERMINED: float = 0.0
     LR_ROWS_PER_U: float = 60.0
 
     def __post_init__(self) -> None:
