@@ -4,12 +4,14 @@ IMPERCEPT_TEST_CRASH (impercept/batch/task.py) makes the worker that starts the 
 
 from __future__ import annotations
 
+import os
 import subprocess
 from pathlib import Path
 
 import pytest
 from test_batch import CLI, ENV, FILES, assert_summary_matches_folders, hidden, result_folders, short
 
+from impercept.batch.executor import ProcessExecutor, WorkerCrashedError
 from impercept.batch.task import CRASH_ENV
 from impercept.simulate.weighing_machine import simulate_weighing_machine
 
@@ -45,3 +47,21 @@ def test_a_crashing_worker_fails_its_log_alone(logs: Path, tmp_path: Path, how: 
     assert str(logs / "log2.csv") in bad[0]["error"]
     assert {r["status"] for r in rows if r["log"] != "log2"} == {"ok"}
     assert hidden(out) == []
+
+
+def test_process_executor_fails_only_the_job_that_kills_its_worker() -> None:
+    """The executor alone, on plain functions: os._exit(3) in a job ends its worker each time it
+    runs; the jobs queued behind it and beside it still give their results."""
+    ex = ProcessExecutor(2)
+    try:
+        futures = {ex.submit(abs, -k): k for k in range(4)}
+        crash = ex.submit(os._exit, 3)
+        futures.update({ex.submit(abs, -k): k for k in range(4, 8)})
+        done = list(ex.completed())
+    finally:
+        ex.shutdown()
+    assert len(done) == 9 and set(done) == {*futures, crash}
+    for fut, k in futures.items():
+        assert fut.result() == k
+    with pytest.raises(WorkerCrashedError, match="exited with status 3, also when run again alone"):
+        crash.result()

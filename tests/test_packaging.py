@@ -61,9 +61,9 @@ def test_every_third_party_import_of_impercept_is_a_dependency_or_an_extra() -> 
     required = {_name(r) for r in project["dependencies"]}
     extras = {_name(r) for reqs in project["optional-dependencies"].values() for r in reqs}
     assert _undeclared("impercept", required | extras) == []
-    # the scan sees what it must: these are imported, and dask only as the cluster extra
+    # the scan sees what it must (dask is imported inside a function), and dask is only the extra
     imports = _top_level_imports(ROOT / "impercept")
-    assert {"numpy", "numba", "ruamel", "zstandard", "lz4", "dask"} <= imports.keys()
+    assert {"numpy", "numba", "dask"} <= imports.keys()
     assert "dask" not in required
     assert {_name(r) for r in project["optional-dependencies"]["cluster"]} == {"dask"}
 

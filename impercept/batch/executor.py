@@ -192,6 +192,13 @@ class _Entry:
     args: tuple[Any, ...]
     marker: Path
     alone: bool = False
+    requeued: int = 0
+    """Times it went back to a pool that broke before it began."""
+
+
+MAX_REQUEUE = 3
+"""A job whose pools break this many times before it even begins (workers that cannot start)
+fails instead of waiting for a pool that never comes up."""
 
 
 class ProcessExecutor:
@@ -276,16 +283,24 @@ class ProcessExecutor:
                     broken.add(id(pool))
                     exits |= self._broken(pool)
                 began = entry.marker.exists()
-                if not (began and entry.alone):
+                entry.requeued += 0 if began else 1
+                if not (began and entry.alone) and entry.requeued <= MAX_REQUEUE:
                     entry.alone = entry.alone or began
                     entry.marker.unlink(missing_ok=True)
                     self._start(entry)
                     continue
-                pid = int(entry.marker.read_text(encoding="ascii") or -1)
-                exc = WorkerCrashedError(
-                    f"the worker process analysing it {_exit_reason(exits.get(pid))}, "
-                    "also when run again alone; the other logs were analysed"
-                )
+                if began:
+                    pid = int(entry.marker.read_text(encoding="ascii") or -1)
+                    exc = WorkerCrashedError(
+                        f"the worker process analysing it {_exit_reason(exits.get(pid))}, "
+                        "also when run again alone; the other logs were analysed"
+                    )
+                else:
+                    how = sorted({_exit_reason(code) for code in exits.values()}) or ["ended abruptly"]
+                    exc = WorkerCrashedError(
+                        f"not analysed: worker processes died {MAX_REQUEUE + 1} times before it "
+                        f"could begin (they {', '.join(how)})"
+                    )
             if exc is None:
                 entry.outer.set_result(inner.result())
             else:
