@@ -144,7 +144,7 @@ BAD_FILES = {
     "nan.csv": (_with_row(20, "0.020,0.3,0.1,0.2,nan,0,0"), ["nan.csv", "column 'fx_N'", "line 22", "'nan'"]),
     "backwards.csv": (_with_row(15, "0.010,0.3,0.1,0.2,0,0,0"), ["column 'time_s'", "line 17", "backwards"]),
     "too-short.csv": (
-        GOOD_HEADER + "\n" + "\n".join(_good_rows(8)),
+        GOOD_HEADER + "\n" + "\n".join(_good_rows(8)) + "\n",
         ["too-short.csv", "only 8 samples", "at least 13"],
     ),
     "empty.csv": ("", ["empty.csv", "empty file"]),

@@ -784,3 +784,17 @@ def refused_in_one_line(path: Path) -> str:
         assert "\n" not in str(exc) and str(exc).startswith(str(path))
         return str(exc)
     raise AssertionError(f"{path} was read")
+
+
+def test_a_csv_cut_inside_a_number_is_read_up_to_the_line_before_with_a_warning(tmp: Path) -> None:
+    """The last value of a cut line lost digits: that line is left out, never read short."""
+    data = (SAMPLES / SAMPLE_FILES["csv"]).read_bytes()
+    end = data.index(b"\n", len(data) // 3)
+    cut = data.rindex(b",", 0, end) - 3  # inside fz_N, the last column read
+    path = damaged_copy(tmp, "csv", lambda b: b[:cut])
+    assert refused_or_salvaged(path, sample_reading("csv")) == "salvaged"
+    rec = read_log(path)
+    (note,) = warnings_of(rec.details)
+    line = data[:cut].count(b"\n") + 1
+    assert note.code == "cut-off" and f"the last line ({line}) has no line end" in note.message
+    assert rec.n_samples == line - 2  # the header and the cut line

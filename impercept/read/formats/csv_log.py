@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 from pyarrow import csv as pa_csv
 
 from impercept.errors import InputError, ParameterError
-from impercept.notes import with_warnings
+from impercept.notes import Note, with_warnings
 from impercept.read.base import StreamInfo
 from impercept.read.conventions import force_frame
 from impercept.read.validate import Limits, stamp_order
@@ -46,22 +46,36 @@ class CsvReader:
 
     def read(self, path: Path, config: Mapping[str, Any]) -> Streams:
         layout = CsvLayout.from_config(config.get("csv", {}))
-        quick = _plain_header(path, layout)
+        cut = _ends_cut_off(path)
+        quick = _plain_header(path, layout) if not cut else None
         parsed = None
         if quick is not None:
             header_line, body_at = quick
             header = [h.strip() for h in next(csv.reader([header_line], delimiter=layout.delimiter))]
             cols, q_unit = self._columns(path, layout.rename(header), layout)
             parsed = _parse_plain(path, body_at, cols, layout)
+        notes = []
         if parsed is None:  # anything unusual: the line-by-line reading, which says what is wrong
-            header, cols, q_unit, parsed = self._read_lines(path, layout)
+            header, cols, q_unit, parsed, dropped = self._read_lines(path, layout, drop_last=cut)
+            if dropped:
+                notes.append(
+                    Note(
+                        "cut-off",
+                        f"{path}: the last line ({dropped}) has no line end: the file looks cut off "
+                        "there, so that line is left out (end the file with a line break if it is whole)",
+                        where=f"line {dropped}",
+                    )
+                )
         data, line_no = parsed
         data = layout.to_si(data, q_unit, copy=False)
-        return self._streams(path, layout, header, cols, q_unit, data, line_no, Limits.from_config(config))
+        streams = self._streams(path, layout, header, cols, q_unit, data, line_no, Limits.from_config(config))
+        return dataclasses.replace(streams, details=with_warnings(streams.details, notes))
 
     def _read_lines(
-        self, path: Path, layout: CsvLayout
-    ) -> tuple[list[str], list[int], str, tuple[NDArray[np.float64], NDArray[np.int64]]]:
+        self, path: Path, layout: CsvLayout, *, drop_last: bool = False
+    ) -> tuple[list[str], list[int], str, tuple[NDArray[np.float64], NDArray[np.int64]], int]:
+        """Header, columns, joint unit, (numbers, line numbers), and the line number of the last
+        line when ``drop_last`` left it out (0: none)."""
         try:
             text = path.read_text(encoding="utf-8-sig")
         except UnicodeDecodeError as exc:
@@ -69,6 +83,10 @@ class CsvReader:
         except OSError as exc:
             raise InputError(f"{path}: cannot read: {exc.strerror}") from None
         lines = text.splitlines()[layout.header_line - 1 :]
+        dropped = 0
+        if drop_last and len(lines) > 1:  # a line cut off: what was read up to it
+            dropped = layout.header_line + len(lines) - 1
+            lines = lines[:-1]
         if not lines or not lines[0].strip():
             raise InputError(
                 f"{path}: empty file; expected a header line such as time_s,x_m,y_m,z_m,fx_N,fy_N,fz_N"
@@ -76,7 +94,7 @@ class CsvReader:
             )
         header = [h.strip() for h in next(csv.reader([lines[0]], delimiter=layout.delimiter))]
         cols, q_unit = self._columns(path, layout.rename(header), layout)
-        return header, cols, q_unit, _parse_numbers(path, lines, header, cols, layout)
+        return header, cols, q_unit, _parse_numbers(path, lines, header, cols, layout), dropped
 
     def _streams(
         self,
@@ -164,6 +182,22 @@ def _rename_hint(ours: str) -> str:
 
 _BLOCK = 1 << 24
 """Bytes pyarrow's CSV reader parses at a time (a block per thread)."""
+
+
+def _ends_cut_off(path: Path) -> bool:
+    """The file's last line holds something but no line end, where earlier lines have one: the
+    file was cut off mid-line (its last number may have lost digits)."""
+    try:
+        with path.open("rb") as fh:
+            size = fh.seek(0, 2)
+            fh.seek(max(0, size - (1 << 16)))
+            tail = fh.read()
+    except OSError:
+        return False
+    if not tail or tail.endswith((b"\n", b"\r")):
+        return False
+    at = max(tail.rfind(b"\n"), tail.rfind(b"\r"))
+    return at >= 0 and bool(tail[at + 1 :].strip())
 
 
 def _plain_header(path: Path, layout: CsvLayout) -> tuple[str, int] | None:
