@@ -88,7 +88,7 @@ def test_cut_bag_is_read_up_to_the_last_whole_chunk(tmp_path: Path) -> None:
     cut = tmp_path / "cut.bag"
     cut.write_bytes(data[: len(data) // 2])
     rec = read_log(cut)
-    (warning,) = rec.details["warnings"]
+    (warning,) = map(str, rec.details["warnings"])
     assert (
         warning.startswith(f"{cut}: the bag is damaged at byte ") and "read in order up to there, " in warning
     )
@@ -123,7 +123,7 @@ def test_bag_that_was_not_closed_is_read_with_a_warning(tmp_path: Path) -> None:
     bag = tmp_path / "open.bag"
     bag.write_bytes(bytes(data))
     rec = read_log(bag)
-    (warning,) = rec.details["warnings"]
+    (warning,) = map(str, rec.details["warnings"])
     assert "the bag header counts 0 chunks, the file holds " in warning and "not closed" in warning
     assert "every chunk was read" in warning
     full = read_log(SAMPLES / "weighing-machine.bag")

@@ -69,7 +69,7 @@ def _equal(part: Recording, full: Recording) -> None:
 
 
 def _one_warning(rec: Recording) -> str:
-    (warning,) = rec.details["warnings"]
+    (warning,) = map(str, rec.details["warnings"])
     assert "\n" not in warning
     return str(warning)
 
@@ -208,7 +208,7 @@ def test_chunk_index_without_crc_is_checked_against_the_chunks(tmp_path: Path) -
 @pytest.mark.parametrize(
     ("size", "why"),
     [
-        (0, "the file is 0 bytes, shorter than the 8-byte MCAP magic"),
+        (0, "empty file (0 bytes): nothing to analyse"),  # as for every format (read.entry)
         (5, "the file is 5 bytes, shorter than the 8-byte MCAP magic"),
         (8, "the file ends after its 8-byte magic: it holds no records"),
     ],
@@ -218,9 +218,8 @@ def test_tiny_mcap_is_refused_in_one_line(size: int, why: str, tmp_path: Path) -
     log.write_bytes(JSON_MCAP.read_bytes()[:size])
     out = run("analyze", log, "-o", tmp_path / "out")
     assert out.returncode == 1
-    assert out.stderr.strip().splitlines() == [
-        f"impercept: error: {log}: not a readable MCAP file: it breaks off before any message ({why})"
-    ]
+    said = why if size == 0 else f"not a readable MCAP file: it breaks off before any message ({why})"
+    assert out.stderr.strip().splitlines() == [f"impercept: error: {log}: {said}"]
     assert not (tmp_path / "out").exists()
 
 
@@ -233,7 +232,7 @@ def test_salvaged_cdr_mcap_warning_reaches_report_json(tmp_path: Path) -> None:
     (line,) = out.stderr.strip().splitlines()
     assert line.startswith("impercept: warning: ") and "damaged at byte" in line
     report = json.loads((tmp_path / "out" / "cut" / "report.json").read_text())
-    assert report["input"]["warnings"] == [line.removeprefix("impercept: warning: ")]
+    assert [w["message"] for w in report["warnings"]] == [line.removeprefix("impercept: warning: ")]
 
 
 def _damaged_bag(tmp_path: Path, page: int) -> Path:
