@@ -707,8 +707,8 @@ def test_table_1e308_in_one_csv_cell_is_refused_in_one_line(tmp: Path) -> None:
     path.write_text("\n".join(lines) + "\n")
     assert refused(path) == (
         f"{path}: column 'z_m', line 31: 1e+308 m is beyond any physically possible position "
-        "(|position| <= 1000 m; 1 such line): a logging or decoding fault; fix or drop those samples, "
-        "or raise [limits] position_m in the config if it is real"
+        "(the limit: |position| <= 1000 m; 1 such line): a logging or decoding fault; fix or drop "
+        "those samples, or raise [limits] position_m in the config if it is real"
     )
 
 

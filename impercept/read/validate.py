@@ -130,7 +130,8 @@ def check_values(
         )
     raise InputError(
         f"{place}: {value:.6g} {unit} is beyond any physically possible {what} "
-        f"(|{what}| <= {limit:g} {unit}; {count}): a logging or decoding fault; fix or drop those samples, "
+        f"(the limit: |{what}| <= {limit:g} {unit}; {count}): a logging or decoding fault; "
+        "fix or drop those samples, "
         f"or raise [limits] {key} in the config if it is real"
     )
 
