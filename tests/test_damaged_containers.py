@@ -208,19 +208,18 @@ def test_chunk_index_without_crc_is_checked_against_the_chunks(tmp_path: Path) -
 @pytest.mark.parametrize(
     ("size", "why"),
     [
+        (0, "empty file (0 bytes): nothing to analyse"),  # as for every format (read.entry)
         (5, "the file is 5 bytes, shorter than the 8-byte MCAP magic"),
         (8, "the file ends after its 8-byte magic: it holds no records"),
     ],
 )
 def test_tiny_mcap_is_refused_in_one_line(size: int, why: str, tmp_path: Path) -> None:
-    """(A 0-byte file is refused before any reader, as an empty entry: tests/test_fuzz.py.)"""
     log = tmp_path / "tiny.mcap"
     log.write_bytes(JSON_MCAP.read_bytes()[:size])
     out = run("analyze", log, "-o", tmp_path / "out")
     assert out.returncode == 1
-    assert out.stderr.strip().splitlines() == [
-        f"impercept: error: {log}: not a readable MCAP file: it breaks off before any message ({why})"
-    ]
+    said = why if size == 0 else f"not a readable MCAP file: it breaks off before any message ({why})"
+    assert out.stderr.strip().splitlines() == [f"impercept: error: {log}: {said}"]
     assert not (tmp_path / "out").exists()
 
 
@@ -233,7 +232,7 @@ def test_salvaged_cdr_mcap_warning_reaches_report_json(tmp_path: Path) -> None:
     (line,) = [ln for ln in out.stderr.strip().splitlines() if ln.startswith("impercept: warning: ")]
     assert "damaged at byte" in line
     report = json.loads((tmp_path / "out" / "cut" / "report.json").read_text())
-    assert [n["message"] for n in report["warnings"]] == [line.removeprefix("impercept: warning: ")]
+    assert [w["message"] for w in report["warnings"]] == [line.removeprefix("impercept: warning: ")]
 
 
 def _damaged_bag(tmp_path: Path, page: int) -> Path:

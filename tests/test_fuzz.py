@@ -708,8 +708,8 @@ def test_table_1e308_in_one_csv_cell_is_refused_in_one_line(tmp: Path) -> None:
     path.write_text("\n".join(lines) + "\n")
     assert refused(path) == (
         f"{path}: column 'z_m', line 31: 1e+308 m is beyond any physically possible position "
-        "(|position| <= 1000 m; 1 such line): a logging or decoding fault; fix or drop those samples, "
-        "or raise [limits] position_m in the config if it is real"
+        "(the limit: |position| <= 1000 m; 1 such line): a logging or decoding fault; fix or drop "
+        "those samples, or raise [limits] position_m in the config if it is real"
     )
 
 
@@ -785,3 +785,17 @@ def refused_in_one_line(path: Path) -> str:
         assert "\n" not in str(exc) and str(exc).startswith(str(path))
         return str(exc)
     raise AssertionError(f"{path} was read")
+
+
+def test_a_csv_cut_inside_a_number_is_read_up_to_the_line_before_with_a_warning(tmp: Path) -> None:
+    """The last value of a cut line lost digits: that line is left out, never read short."""
+    data = (SAMPLES / SAMPLE_FILES["csv"]).read_bytes()
+    end = data.index(b"\n", len(data) // 3)
+    cut = data.rindex(b",", 0, end) - 3  # inside fz_N, the last column read
+    path = damaged_copy(tmp, "csv", lambda b: b[:cut])
+    assert refused_or_salvaged(path, sample_reading("csv")) == "salvaged"
+    rec = read_log(path)
+    (note,) = warnings_of(rec.details)
+    line = data[:cut].count(b"\n") + 1
+    assert note.code == "cut-off" and f"the last line ({line}) has no line end" in note.message
+    assert rec.n_samples == line - 2  # the header and the cut line
