@@ -292,6 +292,15 @@ class _Batch:
                 warnings=read_warnings(folder),
             )  # fmt: skip
 
+    def _written_now(self, res: LogResult) -> bool:
+        """Whether the folder of a result was written by this run (after ``started_ns``)."""
+        try:
+            return res.folder is not None and (
+                (Path(res.folder) / "report.json").stat().st_mtime_ns >= self.started_ns
+            )
+        except OSError:
+            return False
+
     def report(self) -> BatchReport:
         done = tuple(self.results[i] for i in sorted(self.results))
         path = self.outdir / SUMMARY_NAME if self.write_summary_csv else None
@@ -315,6 +324,9 @@ class _Batch:
                 res = LogResult(job.name, job.source, FAILED, error=f"{job.source}: {exc}")
             except Exception as exc:  # a worker that died, a lost connection to the cluster
                 res = LogResult(job.name, job.source, FAILED, error=internal_error(job.source, exc))
+            if res.status == SKIPPED and self._written_now(res):
+                # run again after a worker crash (executor.py) that had finished its folder
+                res = dataclasses.replace(res, status=OK)
             self.results[index[fut]] = res
             if on_result is not None:
                 on_result(res)

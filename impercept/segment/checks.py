@@ -105,9 +105,14 @@ def force_reversed(
 def force_offset(
     segments: Sequence[Segment], f_N: NDArray[np.float64], params: CheckParams | None = None
 ) -> list[str]:
-    """A warning when the force stays away from zero in free motion (every direction free)."""
+    """A warning when the force stays away from zero in free motion (no direction constrained:
+    each free, or unknown where the motion did not explore it, and at least one free)."""
     cfg = params or CheckParams()
-    free = [s for s in segments if s.directions and all(x.label == "free" for x in s.directions)]
+    free = [
+        s for s in segments
+        if any(x.label == "free" for x in s.directions)
+        and all(x.label in ("free", "unknown") for x in s.directions)
+    ]  # fmt: skip
     if not free:
         return []
     rows = np.concatenate([np.arange(s.k_start, s.k_end + 1) for s in free])
