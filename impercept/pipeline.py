@@ -23,6 +23,7 @@ from impercept.errors import ParameterError
 from impercept.estimate import EstimationResult, estimate
 from impercept.estimate.estimator import KeptRows
 from impercept.estimate.model import ELEMENT_NAMES
+from impercept.notes import Note, with_warnings
 from impercept.params import Params
 from impercept.read import Recording, read_log
 from impercept.read.levels import force_noise
@@ -114,7 +115,7 @@ def _checked(recording: Recording, result: EstimationResult, segments: tuple[Seg
     found = check_segments(segments, result.p_r_m, result.f_N, result.params.A)
     if not found:
         return recording
-    details = {**recording.details, "warnings": [*recording.details.get("warnings", []), *found]}
+    details = with_warnings(recording.details, [Note("segment-check", message) for message in found])
     return dataclasses.replace(recording, details=details)
 
 

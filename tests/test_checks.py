@@ -30,12 +30,12 @@ def test_the_plain_recording_raises_no_warning(scene: ArmScene, tmp_path: Path) 
     a = analyze_log(base_csv(scene, tmp_path / "base.csv"))
     r = a.result
     assert check_segments(a.segments, r.p_r_m, r.f_N, r.params.A) == []
-    assert not any("looks" in w for w in a.recording.details.get("warnings", []))
+    assert not any("looks" in w for w in map(str, a.recording.details.get("warnings", [])))
 
 
 def test_a_reaction_force_read_as_is_is_reported_reversed(scene: ArmScene, tmp_path: Path) -> None:
     a = analyze_log(write_reaction_csv(scene, tmp_path / "reaction.csv"), config=READ_AS_IS)
-    warnings = [w for w in a.recording.details["warnings"] if "force looks reversed" in w]
+    warnings = [w for w in map(str, a.recording.details["warnings"]) if "force looks reversed" in w]
     assert len(warnings) == 1
     assert "[csv.scale] fx_N = -1" in warnings[0]
     # the same check on the same segments, called directly: the pipeline only adds the text
@@ -49,7 +49,7 @@ def test_an_offset_in_free_motion_is_reported_and_changes_no_number(scene: ArmSc
     rec = read_log(base_csv(scene, tmp_path / "base.csv"))
     offset = dataclasses.replace(rec, f_N=rec.f_N + np.array([0.0, 0.0, 2.0]), details=dict(rec.details))
     a = analyze_recording(offset)
-    warnings = [w for w in a.recording.details.get("warnings", []) if "not zeroed" in w]
+    warnings = [w for w in map(str, a.recording.details.get("warnings", [])) if "not zeroed" in w]
     assert len(warnings) == 1, a.recording.details.get("warnings")
     assert force_offset(a.segments, a.result.f_N) == warnings
     # the numbers are the estimator's and segmentation's alone: the check only adds text

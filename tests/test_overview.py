@@ -3,9 +3,11 @@ resolves, nothing fetched from elsewhere. The real browser check is tests/browse
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
+from html import escape
 from html.parser import HTMLParser
 from pathlib import Path
 from urllib.parse import unquote, urlparse
@@ -170,3 +172,18 @@ def test_strip_svg_decimates_and_maps_time_to_pixels() -> None:
     assert '<rect x="50" y="5" width="50" height="35" fill="#9fd49f"/>' in mixed  # soft, then rigid
     assert '<rect x="100" y="5" width="50" height="35" fill="#e8a0a0"/>' in mixed
     assert overview_html([]).count("<tr") == 1  # the header row only
+
+
+def test_a_logs_warnings_are_shown_as_their_messages(tmp_path: Path) -> None:
+    """wiping-rim-5 holds its force for most of the log (a real recording): its row shows the
+    warning's words as report.json has them, not the record around them."""
+    out = tmp_path / "out"
+    rim5 = ROOT / "tests" / "data" / "shared" / "real-demos" / "wiping-rim-5.csv"
+    done = run("analyze", rim5, ROOT / "sample_logs" / "weighing-machine.csv", "-o", out, "--no-figure")
+    assert done.returncode == 0, done.stderr
+    report = json.loads((out / "wiping-rim-5" / "report.json").read_text())
+    messages = [n["message"] for n in report["warnings"]]
+    assert messages
+    text = (out / "index.html").read_text()
+    assert "{&#x27;code&#x27;" not in text and "{'code'" not in text
+    assert all(escape(m[:60]) in text or m[:60] in text for m in messages)

@@ -24,6 +24,7 @@ from typing import Any
 from urllib.parse import quote
 
 from impercept.errors import OutputError
+from impercept.notes import warnings_of
 from impercept.report.atomic import atomic_write_text
 from impercept.report.strip_svg import KIND_COLOURS, strip_svg
 
@@ -82,7 +83,7 @@ def _row_from_report(outdir: Path, folder: Path, status: str) -> OverviewRow:
     phases = [p for p in doc.get("phases", []) if isinstance(p, Mapping)]
     contacts = [p for p in phases if p.get("kind") != "free"]
     first = contacts[0] if contacts else {}
-    warnings = [*doc.get("input", {}).get("warnings", []), *doc.get("warnings", [])]
+    warnings = [n.message for n in warnings_of(doc)]  # report.json "warnings" (impercept.notes)
     strip_data = doc.get("force_strip") or {}
     strip = ""
     if strip_data.get("time_s"):
@@ -93,7 +94,7 @@ def _row_from_report(outdir: Path, folder: Path, status: str) -> OverviewRow:
     return OverviewRow(
         name=rel,
         status=status,
-        warnings=tuple(str(w) for w in warnings),
+        warnings=tuple(warnings),
         source=str(doc.get("source", "")),
         samples=counts.get("samples"),
         duration_s=float(span[1] - span[0]),
