@@ -1,7 +1,10 @@
 """The shared real wiping demonstrations as a check (never tuned on): contact edges found and
 boundaries per contact, for the paper's on-line detections and the refined segments.
 
-python -m bench.bench_real_demos [--param NAME=VALUE ...]
+python -m bench.bench_real_demos [--param NAME=VALUE ...] [--markdown docs/generated/real-demos.md]
+
+The table and the totals are printed and, with the shipped defaults (no --param), written to
+docs/generated/real-demos.md, which docs/segmentation.md includes (``make docs``).
 
 Contact edges come from the force alone, independently of the estimator (the rule of
 tests/test_real_demos.py, extended to several contacts): the tool is in contact where fz is more
@@ -35,6 +38,7 @@ PUSH_N = 8.0
 MERGE_GAP_S = 1.0
 MIN_CONTACT_S = 0.5
 TOLERANCE_S = 0.5
+GENERATED = Path(__file__).resolve().parents[1] / "docs" / "generated" / "real-demos.md"
 
 
 def contacts(rec: Recording) -> list[tuple[float, float]]:
@@ -88,7 +92,19 @@ def measure(
 def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--param", action="append", default=[])
+    ap.add_argument(
+        "--markdown", default=None, help="write the table here (default: docs/generated/real-demos.md "
+        "when no --param is given, nowhere otherwise; '' for nowhere)",
+    )  # fmt: skip
     args = ap.parse_args(argv)
+    markdown = args.markdown if args.markdown is not None else ("" if args.param else str(GENERATED))
+    lines: list[str] = []
+    show = out
+
+    def out(line: str) -> None:
+        lines.append(line)
+        show(line)
+
     base = Params.from_mapping(parse_param_overrides(args.param))
     totals = {"on-line": np.zeros(4, int), "refined": np.zeros(4, int)}
     out("| demonstration | contacts | on-line: edges found, boundaries/contact | refined: same |")
@@ -111,6 +127,17 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
             f"{key}: {m[0]} of {m[1]} edges within {TOLERANCE_S} s ({m[0] / max(m[1], 1):.0%}), "
             f"{m[2]} boundaries around {m[3]} contacts ({m[2] / max(m[3], 1):.1f} per contact)"
         )
+    if markdown:
+        head = (
+            "Written by `python -m bench.bench_real_demos` (shipped defaults): the shared real wiping "
+            f"demonstrations with a live sensor, contact edges from the force alone, within {TOLERANCE_S} s; "
+            "never tuned on.\n\n"
+        )
+        table = [ln for ln in lines if ln.startswith("|")]
+        totals_md = [f"- {ln}" for ln in lines if not ln.startswith("|")]
+        path = Path(markdown)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(head + "\n".join(table) + "\n\n" + "\n".join(totals_md) + "\n", encoding="utf-8")
 
 
 if __name__ == "__main__":
