@@ -32,8 +32,9 @@ import tomllib  # noqa: E402
 
 from impercept.batch.task import OK, LogResult  # noqa: E402
 from impercept.cli.analyze_batch import log_line  # noqa: E402
-from impercept.params import Params  # noqa: E402
+from impercept.params import Params, RefineParams  # noqa: E402
 from impercept.pipeline import Analysis, analyze_to_folder  # noqa: E402
+from impercept.read.validate import Limits  # noqa: E402
 from impercept.report.files import ESTIMATE_COLUMNS, segment_columns  # noqa: E402
 from impercept.report.units import ELEMENT_UNITS, PARAMETER_UNITS, SUMMARY_LEAD, unit_of  # noqa: E402
 from impercept.segment.directions import Direction  # noqa: E402
@@ -56,6 +57,8 @@ _KEY = re.compile(r"\{\{\s*([A-Za-z0-9_]+)\s*\}\}")
 _INCLUDE = re.compile(r"\{\{\s*include\s+(\S+)\s*\}\}")
 INCLUDE_FALLBACK = {
     "docs/generated/segmentation.md": "make bench-segmentation",
+    "docs/generated/real-demos.md": ".venv/bin/python -m bench.bench_real_demos",
+    "docs/generated/phases.md": "make bench-phases",
 }
 
 
@@ -132,6 +135,71 @@ def _param_table() -> str:
         shown = str(value).lower() if isinstance(value, bool) else f"{value:g}"
         unit = PARAMETER_UNITS.get(f.name) or "-"
         lines.append(f"| {f.name} | {shown} | {unit} | {doc.get(f.name, '')} |")
+    return "\n".join(lines)
+
+
+def _field_docs(cls: type) -> dict[str, str]:
+    """``NAME: text`` (or ``A, B: text``) entries of a dataclass's docstring, continued lines
+    joined; a sentence or parenthesis that reports a measurement ("tuning split", "F1") is left
+    out: those are histories, kept in CHANGELOG.md."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    out: dict[str, str] = {}
+    current: list[str] = []
+    for raw in (cls.__doc__ or "").splitlines():
+        line = raw.strip()
+        m = re.match(r"^([A-Z_][A-Z0-9_, ]*): (.*)$", line)
+        if m and all(n.strip() in names for n in m.group(1).split(",")):
+            current = [n.strip() for n in m.group(1).split(",")]
+            for n in current:
+                out[n] = m.group(2)
+        elif current and line:
+            for n in current:
+                out[n] += " " + line
+        else:
+            current = []
+
+    def tidy(text: str) -> str:
+        text = re.sub(r"\s*\((?:[^()]|\([^()]*\))*(?:tuning split|F1)(?:[^()]|\([^()]*\))*\)", "", text)
+        sentences = re.split(r"(?<=[.;])\s+", text)
+        kept = [x for x in sentences if not re.search(r"tuning split|F1 |real demonstrations", x)]
+        return " ".join(kept).replace("``", "`").rstrip(".;, ")
+
+    return {k: tidy(v) for k, v in out.items()}
+
+
+def _cell(text: str) -> str:
+    """Text for a markdown table cell (a bar would end the cell)."""
+    return text.replace("|", "\\|")
+
+
+def _num(v: float) -> str:
+    """0.5, 60, 1e5 (a power of ten from 1e3 on, as a config file would write it)."""
+    short = f"{v:.0e}".replace("e+0", "e").replace("e+", "e")
+    return short if abs(v) >= 1e3 and float(short) == v else f"{v:g}"
+
+
+def _refine_table() -> str:
+    """params.RefineParams: every constant of the offline refinement, its default and meaning."""
+    doc = _field_docs(RefineParams)
+    lines = ["| name | default | meaning |", "| --- | --- | --- |"]
+    lines += [
+        f"| {f.name} | {_num(getattr(RefineParams(), f.name))} | {_cell(doc.get(f.name, ''))} |"
+        for f in dataclasses.fields(RefineParams)
+    ]
+    return "\n".join(lines)
+
+
+def _limits_table() -> str:
+    """read.validate.Limits: each `[limits]` key, its default and its comment in the docstring."""
+    notes = {
+        m.group(1): m.group(2).strip()
+        for m in re.finditer(r"^\s*(\w+) = \S+\s+# (.*)$", Limits.__doc__ or "", flags=re.M)
+    }
+    lines = ["| config `[limits]` key | default | what |", "| --- | --- | --- |"]
+    lines += [
+        f"| `{f.name}` | {_num(getattr(Limits(), f.name))} | {_cell(notes.get(f.name, ''))} |"
+        for f in dataclasses.fields(Limits)
+    ]
     return "\n".join(lines)
 
 
@@ -267,6 +335,8 @@ def facts(figures_into: Path | None = None) -> dict[str, str]:
         "param_table": _param_table(),
         "units_table": _units_table(),
         "units_short": _units_short(),
+        "refine_table": _refine_table(),
+        "limits_table": _limits_table(),
     }
 
 
