@@ -15,6 +15,7 @@ that is not known, or a ``{{`` left over, is an error: nothing is written.
 from __future__ import annotations
 
 import argparse
+import ast
 import csv
 import dataclasses
 import re
@@ -38,6 +39,7 @@ from impercept.read.validate import Limits  # noqa: E402
 from impercept.report.files import ESTIMATE_COLUMNS, segment_columns  # noqa: E402
 from impercept.report.units import ELEMENT_UNITS, PARAMETER_UNITS, SUMMARY_LEAD, unit_of  # noqa: E402
 from impercept.segment.directions import Direction  # noqa: E402
+from impercept.segment.phases import PhaseParams  # noqa: E402
 from impercept.segment.table import Segment  # noqa: E402
 from impercept.simulate import mousepad_sponge as mp  # noqa: E402
 from impercept.simulate import scenarios  # noqa: E402
@@ -185,6 +187,32 @@ def _refine_table() -> str:
     lines += [
         f"| {f.name} | {_num(getattr(RefineParams(), f.name))} | {_cell(doc.get(f.name, ''))} |"
         for f in dataclasses.fields(RefineParams)
+    ]
+    return "\n".join(lines)
+
+
+def _attribute_docs(path: Path, cls: str) -> dict[str, str]:
+    """The string under each field of class ``cls`` in ``path`` (an attribute docstring)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    node = next(n for n in tree.body if isinstance(n, ast.ClassDef) and n.name == cls)
+    out: dict[str, str] = {}
+    for field, doc in zip(node.body, node.body[1:], strict=False):
+        if (
+            isinstance(field, ast.AnnAssign) and isinstance(field.target, ast.Name)
+            and isinstance(doc, ast.Expr) and isinstance(doc.value, ast.Constant)
+            and isinstance(doc.value.value, str)
+        ):  # fmt: skip
+            out[field.target.id] = " ".join(doc.value.value.split())
+    return out
+
+
+def _phase_table() -> str:
+    """segment.phases.PhaseParams: each constant of phase grouping, its default and meaning."""
+    doc = _attribute_docs(ROOT / "impercept" / "segment" / "phases.py", "PhaseParams")
+    lines = ["| `PhaseParams` field | default | meaning |", "| --- | --- | --- |"]
+    lines += [
+        f"| `{f.name}` | {_num(getattr(PhaseParams(), f.name))} | {_cell(doc.get(f.name, ''))} |"
+        for f in dataclasses.fields(PhaseParams)
     ]
     return "\n".join(lines)
 
@@ -337,13 +365,14 @@ def facts(figures_into: Path | None = None) -> dict[str, str]:
         "units_short": _units_short(),
         "refine_table": _refine_table(),
         "limits_table": _limits_table(),
+        "phase_table": _phase_table(),
     }
 
 
 def _include(rel: str) -> str:
     path = ROOT / rel
-    if path.is_file():
-        return path.read_text(encoding="utf-8").strip()
+    if path.is_file():  # its headings two levels down, under the including page's section
+        return re.sub(r"^(#+) ", r"##\1 ", path.read_text(encoding="utf-8").strip(), flags=re.M)
     how = INCLUDE_FALLBACK.get(rel, "its benchmark")
     return f"(Not measured in this checkout: `{how}` writes `{rel}`; then run `make docs`.)"
 
