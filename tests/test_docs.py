@@ -16,7 +16,12 @@ import pytest
 from conftest import ROOT
 
 README = ROOT / "README.md"
-PAGES = [README, ROOT / "CHANGELOG.md", *sorted((ROOT / "docs").glob("*.md"))]
+PAGES = [
+    README,
+    ROOT / "CHANGELOG.md",
+    *sorted((ROOT / "docs").glob("*.md")),
+    *sorted((ROOT / "docs" / "generated").glob("*.md")),
+]
 
 
 def _generator() -> ModuleType:
@@ -57,6 +62,31 @@ def test_readme_numbers_are_those_of_a_fresh_run() -> None:
             f"| {seg.label} | {seg.t_start_s:.3f} - {seg.t_end_s:.3f} | {seg.batch.theta_I[3, 2]:.1f} +- "
             in text
         )
+
+
+def _shown(v: float) -> str:
+    """As a config file writes it: 0.5, 60, 1e5."""
+    power = f"{v:.0e}".replace("e+0", "e").replace("e+", "e")
+    return power if abs(v) >= 1e3 and v == float(power) else f"{v:g}"
+
+
+def test_parameter_tables_are_the_codes_defaults() -> None:
+    """The pages that list constants list every field of their parameter object with its value."""
+    import dataclasses  # noqa: PLC0415
+
+    from impercept.params import RefineParams  # noqa: PLC0415
+    from impercept.read.validate import Limits  # noqa: PLC0415
+    from impercept.segment.phases import PhaseParams  # noqa: PLC0415
+
+    for page, obj, cell in (
+        ("segmentation.md", RefineParams(), "| {} | {} |"),
+        ("bad-data.md", Limits(), "| `{}` | {} |"),
+        ("phases.md", PhaseParams(), "| `{}` | {} |"),
+    ):
+        text = (ROOT / "docs" / page).read_text()
+        for f in dataclasses.fields(obj):
+            row = cell.format(f.name, _shown(getattr(obj, f.name)))
+            assert row in text, f"docs/{page} lacks {row!r}"
 
 
 def test_readme_python_runs(tmp_path: Path) -> None:
