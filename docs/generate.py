@@ -183,10 +183,14 @@ def _num(v: float) -> str:
 def _refine_table() -> str:
     """params.RefineParams: every constant of the offline refinement, its default and meaning."""
     doc = _field_docs(RefineParams)
+    groups: dict[str, list[str]] = {}  # fields the docstring describes together share a row
+    for f in dataclasses.fields(RefineParams):
+        groups.setdefault(doc.get(f.name, f.name), []).append(f.name)
     lines = ["| name | default | meaning |", "| --- | --- | --- |"]
     lines += [
-        f"| {f.name} | {_num(getattr(RefineParams(), f.name))} | {_cell(doc.get(f.name, ''))} |"
-        for f in dataclasses.fields(RefineParams)
+        f"| {', '.join(names)} | {', '.join(_num(getattr(RefineParams(), n)) for n in names)} | "
+        f"{_cell(text if text not in names else '')} |"
+        for text, names in groups.items()
     ]
     return "\n".join(lines)
 

@@ -84,9 +84,15 @@ def test_parameter_tables_are_the_codes_defaults() -> None:
         ("phases.md", PhaseParams(), "| `{}` | {} |"),
     ):
         text = (ROOT / "docs" / page).read_text()
-        for f in dataclasses.fields(obj):
+        fields = dataclasses.fields(obj)
+        for f in fields:
             row = cell.format(f.name, _shown(getattr(obj, f.name)))
-            assert row in text, f"docs/{page} lacks {row!r}"
+            if row not in text:  # fields described together: "| A, B | 2, 1 |"
+                rows = [r.split(" | ") for r in text.splitlines() if r.startswith("| ")]
+                shared = [r for r in rows if f.name in r[0].strip("| `").split(", ")]
+                assert shared, f"docs/{page} lacks {row!r}"
+                names, values = shared[0][0].strip("| `").split(", "), shared[0][1].split(", ")
+                assert values[names.index(f.name)] == _shown(getattr(obj, f.name)), shared[0]
 
 
 def test_readme_python_runs(tmp_path: Path) -> None:
