@@ -3,7 +3,8 @@
 The recording is the weighing machine (impercept.simulate) at 100 Hz: tip positions ``p`` and
 the force ``f`` the tip applies, both in the robot's base frame ``base_link``. It is expressed as
 
-- ``arm``: what a 6-DoF arm with a Net F/T sensor records (ROS 1, ROS 2 sqlite3, ROS 2 mcap):
+- ``arm``: what a 6-DoF arm with a Net F/T sensor records (ROS 1, ROS 2 sqlite3, ROS 2 mcap,
+  MCAP with ROS 1 channels, MCAP with JSON channels):
   ``/joint_states`` (6 joints), ``/tip_pose`` (PoseStamped in base_link), ``/netft_data``
   (WrenchStamped in ``link_ft`` at every sample), ``/forcetorque`` (the same wrench re-published,
   every third message over the middle of the log), ``/tf`` (base_link -> link_1 .. link_6, time
@@ -26,12 +27,14 @@ layout must give the base-frame CSV's numbers up to rounding.
 from __future__ import annotations
 
 import dataclasses
+import json
 import shutil
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from mcap.writer import Writer as McapWriter
 from numpy.typing import NDArray
 from rosbags.rosbag1 import Writer as Writer1
 from rosbags.rosbag2 import StoragePlugin
@@ -224,11 +227,57 @@ def _arm_messages(scene: ArmScene, layout: str, m: _Msgs) -> Iterator[tuple[str,
             yield "/forcetorque", t, m.wrench(t, "link_ft", wrench[k])
 
 
+def _as_json(msg: Any, *, nsec: bool) -> Any:
+    """A rosbags message as the JSON a bridge writes: objects by field name, arrays as lists;
+    ``nsec``: stamps as {"sec", "nsec"} (ROS 1 bridges), else {"sec", "nanosec"}."""
+    if isinstance(msg, np.ndarray):
+        return msg.tolist()
+    if isinstance(msg, list):
+        return [_as_json(v, nsec=nsec) for v in msg]
+    if not dataclasses.is_dataclass(msg):
+        return msg
+    out = {f.name: _as_json(getattr(msg, f.name), nsec=nsec) for f in dataclasses.fields(msg)}
+    if nsec and "nanosec" in out:
+        out["nsec"] = out.pop("nanosec")
+    return out
+
+
+def _write_mcap(messages: list[tuple[str, int, Any]], path: Path, store: Any, encoding: str) -> Path:
+    """The messages as a standalone MCAP file, ``encoding`` "ros1" (ros1msg schemas from the
+    typestore, ROS 1 serialisation) or "json" (/tf with ROS 1 style nsec stamps, the rest nanosec)."""
+    path.unlink(missing_ok=True)
+    with path.open("wb") as fh:
+        w = McapWriter(fh)
+        w.start(profile="ros1" if encoding == "ros1" else "", library="impercept tests")
+        ids = {}
+        for topic in dict.fromkeys(topic for topic, _t, _msg in messages):
+            typ = _TYPES[topic]
+            name = typ.replace("/msg/", "/")
+            if encoding == "ros1":
+                text, _md5 = store.generate_msgdef(typ, ros_version=1)
+                sid = w.register_schema(name=name, encoding="ros1msg", data=text.encode())
+            else:
+                schema = {"title": name, "type": "object"}
+                sid = w.register_schema(name=name, encoding="jsonschema", data=json.dumps(schema).encode())
+            ids[topic] = w.register_channel(topic=topic, message_encoding=encoding, schema_id=sid)
+        for k, (topic, t, msg) in enumerate(messages):
+            if encoding == "ros1":
+                data = store.serialize_ros1(msg, _TYPES[topic])
+            else:
+                data = json.dumps(_as_json(msg, nsec=topic == "/tf")).encode()
+            w.add_message(ids[topic], log_time=t, publish_time=t, data=data, sequence=k)
+        w.finish()  # type: ignore[no-untyped-call]
+    return path
+
+
 def write_arm_bag(scene: ArmScene, path: Path, *, layout: str = "arm", storage: str = "ros1") -> Path:
-    """The scene as a ROS 1 bag (storage "ros1") or a ROS 2 bag folder ("sqlite3", "mcap")."""
-    store = _store(ros1=storage == "ros1")
+    """The scene as a ROS 1 bag (storage "ros1"), a ROS 2 bag folder ("sqlite3", "mcap"), or a
+    standalone MCAP file with ROS 1 channels ("mcap-ros1") or JSON channels ("mcap-json")."""
+    store = _store(ros1=storage in ("ros1", "mcap-ros1"))
     m = _Msgs(store)
     messages = list(_arm_messages(scene, layout, m))
+    if storage in ("mcap-ros1", "mcap-json"):
+        return _write_mcap(messages, path, store, storage.removeprefix("mcap-"))
     topics = list(dict.fromkeys(topic for topic, _t, _msg in messages))
     if storage == "ros1":
         path.unlink(missing_ok=True)

@@ -69,14 +69,15 @@ def assert_same_analysis(got: Analysis, want: Analysis) -> None:
 
 
 def _bag(scene: ArmScene, folder: Path, layout: str, storage: str) -> Path:
-    name = f"{layout}-{storage}" + (".bag" if storage == "ros1" else "")
+    suffix = {"ros1": ".bag", "mcap-ros1": ".mcap", "mcap-json": ".mcap"}.get(storage, "")
+    name = f"{layout}-{storage}{suffix}"
     return write_arm_bag(scene, folder / name, layout=layout, storage=storage)
 
 
 BASE: dict[str, Any] = {"ros": {"base_frame": "base_link"}}
 
 
-@pytest.mark.parametrize("storage", ["ros1", "sqlite3", "mcap", "mcap-file"])
+@pytest.mark.parametrize("storage", ["ros1", "sqlite3", "mcap", "mcap-file", "mcap-ros1", "mcap-json"])
 def test_arm_with_tf_gives_the_base_frame_csv_numbers(
     scene: ArmScene, folder: Path, reference: Analysis, storage: str
 ) -> None:
@@ -84,7 +85,8 @@ def test_arm_with_tf_gives_the_base_frame_csv_numbers(
         (log,) = _bag(scene, folder, "arm", "mcap").glob("*.mcap")
     else:
         log = _bag(scene, folder, "arm", storage)
-    got = analyze_log(log, config=BASE)
+    # a JSON MCAP is read with the [mcap] table (the ROS readers take [ros], else [mcap])
+    got = analyze_log(log, config={"mcap": BASE["ros"]} if storage == "mcap-json" else BASE)
     assert_same_analysis(got, reference)
     d = got.recording.details
     assert d["force_topic"] == "/netft_data"
@@ -106,10 +108,19 @@ def test_arm_with_tf_gives_the_base_frame_csv_numbers(
         ("pose_only", {"ros": {"tip_frame": "link_ft"}}, "pose orientation"),
     ],
 )
+@pytest.mark.parametrize("storage", ["ros1", "mcap-json"])
 def test_other_layouts_give_the_same_numbers(
-    scene: ArmScene, folder: Path, reference: Analysis, layout: str, config: dict[str, Any], how: str
+    scene: ArmScene,
+    folder: Path,
+    reference: Analysis,
+    layout: str,
+    config: dict[str, Any],
+    how: str,
+    storage: str,
 ) -> None:
-    got = analyze_log(_bag(scene, folder, layout, "ros1"), config=config)
+    if storage == "mcap-json":
+        config = {"mcap": config.get("ros", {})}
+    got = analyze_log(_bag(scene, folder, layout, storage), config=config)
     assert_same_analysis(got, reference)
     assert got.recording.details["force_frame"]["how"] == how
 

@@ -57,9 +57,11 @@ def inspect_log(path: Path, config: Mapping[str, Any] | None = None) -> Inspecti
     except Exception as exc:
         raise InputError(f"{path}: cannot list its streams: {exc}") from None
     frames: tuple[str, ...] = ()
-    if reader.name in ("rosbag1", "rosbag2"):
+    if reader.name in ("rosbag1", "rosbag2", "mcap-ros1", "mcap"):
+        cfg = config or {}
+        table = ("mcap", cfg.get("mcap")) if reader.name == "mcap" else table_for(path, cfg)
         try:
-            frames = tuple(frame_lines(path, TopicConfig.from_table(*table_for(path, config or {}))))
+            frames = tuple(frame_lines(path, TopicConfig.from_table(*table)))
         except ImperceptError as exc:
             frames = (f"frames: cannot list them ({exc})",)
     try:

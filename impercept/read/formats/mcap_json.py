@@ -32,6 +32,7 @@ from impercept.read.conventions import force_frame
 from impercept.read.mcap_container import channel_encodings, is_mcap, list_mcap_streams
 from impercept.read.mcap_scan import ChannelScan, Decoder, McapScan, scan
 from impercept.read.ros.config import TopicConfig
+from impercept.read.ros.frames import read_with_frames
 from impercept.read.ros.topics import stamps_where_set
 from impercept.read.ros.types import FORCE_TYPES, POSITION_TYPES, field_path
 from impercept.read.ros_json import decode_json_batch, stamp_ns, vector
@@ -60,6 +61,9 @@ class McapJsonReader:
 
     def read(self, path: Path, config: Mapping[str, Any]) -> Streams:
         cfg = TopicConfig.from_table("mcap", config.get("mcap")).with_limits(config)
+        framed = read_with_frames(path, cfg)  # tf, several candidates, frames that differ
+        if framed is not None:
+            return framed
         force_frame(cfg.force_frame, joints=False, path=path, table="mcap")  # tip positions: base frame
         errors: dict[str, InputError] = {}
         result = _scan_json(path, cfg, errors)

@@ -16,6 +16,7 @@ from impercept.read.base import StreamInfo
 from impercept.read.mcap_container import channel_encodings, is_mcap, list_mcap_streams, table_for
 from impercept.read.ros.config import TopicConfig
 from impercept.read.ros.fast import full_type_name
+from impercept.read.ros.frames import read_with_frames
 from impercept.read.ros.topics import choose_topic, ros_streams, value_of
 from impercept.read.ros.types import field_path, message_stamp_ns, ros_type
 from impercept.records import Streams
@@ -43,6 +44,9 @@ class McapRos1Reader:
 
     def read(self, path: Path, config: Mapping[str, Any]) -> Streams:
         cfg = TopicConfig.from_table(*table_for(path, config)).with_limits(config)
+        framed = read_with_frames(path, cfg)  # tf, several candidates, frames that differ
+        if framed is not None:
+            return framed
         store = get_typestore(Stores.EMPTY)
         try:
             fh = path.open("rb")

@@ -180,7 +180,7 @@ def choose(scene: Scene, cfg: TopicConfig, n_joints: int = 3) -> Choice:
                 f"{_RULE.format(other='force')}: {'; '.join(lines)}"
             )
         base = frame_name(cfg.base_frame or "") or position.frame_id
-    snippet = "[ros]\n" + "\n".join(toml) + "\n"
+    snippet = f"[{cfg.table}]\n" + "\n".join(toml) + "\n"
     if any("chosen of" in n for n in notes):
         notes.append(f"{path}: to make this choice explicit, put in the config:\n{snippet}")
     order = ("encoders", "joints", "tf", "pose")

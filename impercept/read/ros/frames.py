@@ -1,7 +1,8 @@
 """A ROS recording as a robot records it: several candidate streams, frames and a tf tree, turned
 into one force stream and one position stream in one base frame.
 
-Every topic of a type impercept understands is decoded (rosbags, any ROS 1 or ROS 2 file), its
+Every topic of a type impercept understands is decoded (ros/sources.py: a ROS 1 or ROS 2 bag, an
+MCAP file with CDR, ROS 1 or JSON channels), its
 connections merged, its messages taken in header-stamp order:
 
 - force: geometry_msgs/WrenchStamped (the force ON the sensor, negated unless ``force_sign = 1``);
@@ -34,15 +35,15 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from rosbags.highlevel import AnyReader
 
 from impercept.errors import InputError
 from impercept.read.align import streams_from_topics
 from impercept.read.ros.choice import Choice, choose
 from impercept.read.ros.config import TopicConfig
 from impercept.read.ros.scene import ENCODERS, JOINTS, TF, WRENCH, Scene, Topic, read_scene
+from impercept.read.ros.sources import open_source
 from impercept.read.ros.tf_tree import Edge, TfTree, frame_name
-from impercept.read.ros.types import ros_type, typestore
+from impercept.read.ros.types import ros_type
 from impercept.records import Streams
 
 __all__ = ["frame_lines", "read_with_frames", "scene_streams", "wants_scene"]
@@ -151,6 +152,7 @@ def scene_streams(scene: Scene, choice: Choice, cfg: TopicConfig) -> Streams:
         scene.path, choice.force.name, (pair.f_stamps, pair.f_values),
         pair.details["position_topic"], (pair.p_stamps, pair.p_values),
         force_sign=cfg.force_sign, q_unit=pair.q_unit, force_frame=pair.force_frame, in_place=False,
+        limits=cfg.limits,
         details={"reader": "rosbag (frames and tf)", "force_topic": choice.force.name, **pair.details,
                  "time": cfg.time_note},
     )  # fmt: skip
@@ -229,17 +231,17 @@ def wants_scene(path: Path, cfg: TopicConfig) -> bool:
     ``header.frame_id`` is not the position's (read from the first message of each)."""
     first: dict[str, Any] = {}
     try:
-        with AnyReader([path], default_typestore=typestore()) as reader:
+        with open_source(path) as source:
             conns: dict[str, Any] = {}
-            for con in reader.connections:
+            for con in source.connections:
                 conns.setdefault(con.topic, con)
             types = {t: ros_type(c.msgtype) for t, c in conns.items()}
             pair = _two_topics(types, cfg)
             if pair is None:
                 return True
             for topic in (t for t in pair if t in conns):
-                for con, _ns, raw in reader.messages(connections=[conns[topic]]):
-                    first[topic] = reader.deserialize(raw, con.msgtype)
+                for con, _ns, raw in source.messages([conns[topic]]):
+                    first[topic] = source.deserialize(raw, con)
                     break
     except Exception:  # the readers say what is wrong with the file
         return False
@@ -247,9 +249,9 @@ def wants_scene(path: Path, cfg: TopicConfig) -> bool:
     if force not in first or position not in first:
         return False  # the two-topic readers say what is missing
     if types[position] in (JOINTS, ENCODERS):
-        return types[position] == JOINTS and cfg.joints is None and len(first[position].name) != 3
-    w = frame_name(str(first[force].header.frame_id))
-    p = frame_name(str(first[position].header.frame_id))
+        names = getattr(first[position], "name", ())
+        return types[position] == JOINTS and cfg.joints is None and len(names) != 3
+    w, p = (frame_name(str(getattr(getattr(first[t], "header", None), "frame_id", ""))) for t in pair)
     return bool(w) and bool(p) and w != p
 
 

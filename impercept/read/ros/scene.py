@@ -1,6 +1,7 @@
-"""A ROS recording's usable topics and tf tree, every message decoded by rosbags (any ROS 1 or
-ROS 2 file, ROS-encoded MCAP), connections of one topic merged, messages in header-stamp order
-(log time where a stamp is unset); how they are chosen and used: ros/choice.py, ros/frames.py."""
+"""A ROS recording's usable topics and tf tree, every message decoded through ros/sources.py (any
+ROS 1 or ROS 2 bag; MCAP with CDR, ROS 1 or JSON channels), connections of one topic merged,
+messages in header-stamp order (log time where a stamp is unset); how they are chosen and used:
+ros/choice.py, ros/frames.py."""
 
 from __future__ import annotations
 
@@ -11,14 +12,14 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from rosbags.highlevel import AnyReader
 
 from impercept.errors import InputError
 from impercept.read.ros.bulk import BulkTf, BulkVector
 from impercept.read.ros.cdr_fast import fast_kind
 from impercept.read.ros.config import TopicConfig
+from impercept.read.ros.sources import Connection, Source, open_source
 from impercept.read.ros.tf_tree import TfBuilder, TfTree, frame_name
-from impercept.read.ros.types import ros_type, typestore
+from impercept.read.ros.types import ros_type
 
 __all__ = ["ENCODERS", "JOINTS", "POSE_TYPES", "TF", "WRENCH", "Scene", "Topic", "read_scene"]
 
@@ -168,14 +169,17 @@ def _add_tf(tf: TfBuilder, msg: Any, log_ns: int, static: bool) -> None:
 
 
 def _bulk_for(
-    path: Path, reader: Any, con: Any, c: _Collect, cfg: TopicConfig, build: TfBuilder, full: set[str] | None
-) -> BulkTf | BulkVector | None:
+    path: Path, source: Source, con: Connection, c: _Collect, cfg: TopicConfig, build: TfBuilder,
+    full: set[str] | None,
+) -> BulkTf | BulkVector | None:  # fmt: skip
     """The bulk decoder for a topic's messages (tf, or a fully decoded vector topic of a layout
-    cdr_fast knows), None where rosbags decodes each message."""
-    ros1 = not reader.is2
+    cdr_fast knows, ROS 1 or CDR), None where each message is decoded on its own (JSON too)."""
+    if con.encoding not in ("ros1", "cdr"):
+        return None
+    ros1 = con.encoding == "ros1"
 
     def deserialize(raw: bytes) -> Any:
-        return reader.deserialize(raw, con.msgtype)
+        return source.deserialize(raw, con)
 
     if c.type == TF:
         static = con.topic.rstrip("/").endswith("tf_static")
@@ -200,11 +204,11 @@ def _bulk_for(
 
 
 def _connections(
-    reader: Any, got: dict[str, _Collect], others: dict[str, str], *, read_tf: bool
-) -> list[Any]:
+    source: Source, got: dict[str, _Collect], others: dict[str, str], *, read_tf: bool
+) -> list[Connection]:
     """The connections to read (usable types; tf unless ``read_tf`` is False), the others listed."""
     wanted = []
-    for con in reader.connections:
+    for con in source.connections:
         kind = ros_type(con.msgtype)
         if kind not in _VALUE and kind not in (ENCODERS, JOINTS, TF):
             others[con.topic] = kind
@@ -245,29 +249,32 @@ def read_scene(
     build = TfBuilder()
     tf_counts: dict[str, int] = {}
     try:
-        with AnyReader([path], default_typestore=typestore()) as reader:
-            wanted = _connections(reader, got, others, read_tf=tf is None)
+        with open_source(path) as source:
+            wanted = _connections(source, got, others, read_tf=tf is None)
             bulk: dict[str, BulkTf | BulkVector | None] = {}
-            for con, log_ns, raw in reader.messages(connections=wanted):
+            for con, log_ns, raw in source.messages(wanted):
                 c = got[con.topic]
                 if con.topic not in bulk:
-                    bulk[con.topic] = _bulk_for(path, reader, con, c, cfg, build, full)
+                    bulk[con.topic] = _bulk_for(path, source, con, c, cfg, build, full)
                 fast = bulk[con.topic]
                 if c.type == TF:
                     tf_counts[con.topic] = tf_counts.get(con.topic, 0) + 1
                 if fast is not None:
                     fast.add(raw, log_ns)
+                elif c.type == TF:  # a tf topic no bulk decoder takes (JSON): one message at a time
+                    static = con.topic.rstrip("/").endswith("tf_static")
+                    _add_tf(build, source.deserialize(raw, con), log_ns, static)
                 elif full is None or con.topic in full:
-                    _one(path, con.topic, c, reader.deserialize(raw, con.msgtype), log_ns, cfg)
+                    _one(path, con.topic, c, source.deserialize(raw, con), log_ns, cfg)
                 else:  # listed only: log times, and the frames of the first message
                     if c.frame_id is None:
-                        _first(c, reader.deserialize(raw, con.msgtype))
+                        _first(c, source.deserialize(raw, con))
                     c.stamps.append(log_ns)
             _finish(bulk, got)
     except InputError:
         raise
     except Exception as exc:  # rosbags raises many kinds; each is a file it cannot read
-        raise InputError(f"{path}: cannot read it as a ROS bag: {exc}") from None
+        raise InputError(f"{path}: cannot read it as a ROS recording: {exc}") from None
     others.update(
         {n: f"{c.type}, no messages" for n, c in got.items() if c.type != TF and len(c.stamps) == 0}
     )
