@@ -45,7 +45,7 @@ from scipy.spatial.transform import Rotation
 from impercept.simulate.log import SimulatedLog
 from impercept.simulate.weighing_machine import simulate_weighing_machine
 
-__all__ = ["ArmScene", "arm_scene", "write_arm_bag", "write_reaction_csv", "write_two_files"]
+__all__ = ["ArmScene", "arm_chain", "arm_scene", "write_arm_bag", "write_reaction_csv", "write_two_files"]
 
 JOINTS = tuple(f"joint_{i}" for i in range(1, 7))
 LINKS = ("base_link", *(f"link_{i}" for i in range(1, 7)))
@@ -88,9 +88,17 @@ class ArmScene:
 def arm_scene(seed: int = 4, period_s: float = 0.01) -> ArmScene:
     """The weighing machine at 100 Hz and a 6-joint chain that puts link_probe at its tip."""
     sim = simulate_weighing_machine(seed, period_s=period_s)
-    t = sim.time_s
+    stamps = np.asarray(np.round(sim.time_s * 1e9), dtype=np.int64) + 1_700_000_000 * 10**9
+    r_ft, poses, q = arm_chain(sim.time_s, sim.p_r_m)
+    return ArmScene(sim, stamps, r_ft, poses, q)
+
+
+def arm_chain(
+    t: NDArray[np.float64], tip: NDArray[np.float64]
+) -> tuple[Rotation, list[tuple[NDArray[np.float64], Rotation]], NDArray[np.float64]]:
+    """(R_base_ft, T_parent_child of base_link -> link_1 .. link_5 -> link_6, joint angles (N, 6))
+    at times ``t`` of a 6-joint chain whose link_probe is at ``tip`` (N, 3) in base_link."""
     n = t.shape[0]
-    stamps = np.asarray(np.round(t * 1e9), dtype=np.int64) + 1_700_000_000 * 10**9
     # the sensor: 180 degrees about x, and a slow turn about its own z
     r_ft = Rotation.from_euler("x", 180, degrees=True) * Rotation.from_rotvec(
         np.column_stack([np.zeros(n), np.zeros(n), 0.3 * np.sin(0.4 * t)])
@@ -107,9 +115,9 @@ def arm_scene(seed: int = 4, period_s: float = 0.01) -> ArmScene:
         p_acc, r_acc = p_acc + r_acc.apply(offsets[k]), r_acc * rot
     # joint 6 closes the chain: T_5_6 = T_base_5^-1 T_base_6, T_base_6 = T_base_ft T_6_ft^-1
     r6 = r_ft * LINK6_TO_FT[1].inv()
-    p6 = sim.p_r_m - r_ft.apply(PROBE_OFFSET) - r6.apply(LINK6_TO_FT[0])
+    p6 = tip - r_ft.apply(PROBE_OFFSET) - r6.apply(LINK6_TO_FT[0])
     poses.append((r_acc.inv().apply(p6 - p_acc), r_acc.inv() * r6))
-    return ArmScene(sim, stamps, r_ft, poses, q)
+    return r_ft, poses, q
 
 
 TF_MSG = "geometry_msgs/TransformStamped[] transforms\n"

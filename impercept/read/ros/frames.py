@@ -259,10 +259,16 @@ def read_with_frames(path: Path, cfg: TopicConfig) -> Streams | None:
     """The streams through this module where the recording needs it (``wants_scene``), else None."""
     if not wants_scene(path, cfg):
         return None
-    listed = read_scene(path, cfg, full=set())  # log times and frames: enough to choose
+    # one pass: tf and the wrenches in bulk, the other topics' log times and frames (enough to
+    # choose); a second pass only for a chosen topic decoded one message at a time (poses, joints)
+    listed = read_scene(path, cfg, full=set())
     choice = choose(listed, cfg)
     used = {choice.force.name} | ({choice.position.name} if choice.position is not None else set())
-    scene = read_scene(path, cfg, full=used, tf=listed.tf)
+    missing = {name for name in used if not listed.topics[name].decoded}
+    scene = listed
+    if missing:
+        more = read_scene(path, cfg, full=missing, tf=listed.tf, only=missing)
+        scene = dataclasses.replace(listed, topics={**listed.topics, **more.topics})
     force = scene.topics[choice.force.name]
     position = scene.topics[choice.position.name] if choice.position is not None else None
     return scene_streams(scene, dataclasses.replace(choice, force=force, position=position), cfg)

@@ -61,6 +61,11 @@ class Topic:
     connections: int = 1
 
     @property
+    def decoded(self) -> bool:
+        """Every message's values read (not only listed: log times and the first frames)."""
+        return self.vector is not None or self.joints is not None
+
+    @property
     def count(self) -> int:
         return int(self.stamps_ns.shape[0])
 
@@ -169,11 +174,11 @@ def _add_tf(tf: TfBuilder, msg: Any, log_ns: int, static: bool) -> None:
 
 
 def _bulk_for(
-    path: Path, source: Source, con: Connection, c: _Collect, cfg: TopicConfig, build: TfBuilder,
-    full: set[str] | None,
-) -> BulkTf | BulkVector | None:  # fmt: skip
-    """The bulk decoder for a topic's messages (tf, or a fully decoded vector topic of a layout
-    cdr_fast knows, ROS 1 or CDR), None where each message is decoded on its own (JSON too)."""
+    path: Path, source: Source, con: Connection, c: _Collect, cfg: TopicConfig, build: TfBuilder
+) -> BulkTf | BulkVector | None:
+    """The bulk decoder for a topic's messages (tf, or a WrenchStamped of a layout cdr_fast knows,
+    ROS 1 or CDR, decoded in full whether listed or not: it costs little more than its log times),
+    None where each message is decoded on its own (JSON too)."""
     if con.encoding not in ("ros1", "cdr"):
         return None
     ros1 = con.encoding == "ros1"
@@ -184,7 +189,7 @@ def _bulk_for(
     if c.type == TF:
         static = con.topic.rstrip("/").endswith("tf_static")
         return BulkTf(build, static, ros1, deserialize, lambda b, msg, t: _add_tf(b, msg, t, static))
-    if c.type != WRENCH or not (full is None or con.topic in full):
+    if c.type != WRENCH:
         return None
     fields = cfg.force_field or _VALUE[WRENCH][0]
     layout = fast_kind(WRENCH, fields, None)
@@ -204,11 +209,14 @@ def _bulk_for(
 
 
 def _connections(
-    source: Source, got: dict[str, _Collect], others: dict[str, str], *, read_tf: bool
+    source: Source, got: dict[str, _Collect], others: dict[str, str], *, read_tf: bool, only: set[str] | None
 ) -> list[Connection]:
-    """The connections to read (usable types; tf unless ``read_tf`` is False), the others listed."""
+    """The connections to read (usable types, those in ``only`` where given; tf unless ``read_tf``
+    is False), the others listed."""
     wanted = []
     for con in source.connections:
+        if only is not None and con.topic not in only and not (read_tf and ros_type(con.msgtype) == TF):
+            continue
         kind = ros_type(con.msgtype)
         if kind not in _VALUE and kind not in (ENCODERS, JOINTS, TF):
             others[con.topic] = kind
@@ -237,25 +245,31 @@ def _one(path: Path, topic: str, c: _Collect, msg: Any, log_ns: int, cfg: TopicC
 
 
 def read_scene(
-    path: Path, cfg: TopicConfig, *, full: set[str] | None = None, tf: TfTree | None = None
+    path: Path,
+    cfg: TopicConfig,
+    *,
+    full: set[str] | None = None,
+    tf: TfTree | None = None,
+    only: set[str] | None = None,
 ) -> Scene:
-    """The usable topics of a ROS 1 bag, ROS 2 bag or ROS-encoded MCAP, through rosbags.
+    """The usable topics of a ROS 1 bag, ROS 2 bag or MCAP file (ros/sources.py).
 
-    ``full``: the topics whose every message is decoded (None: all); the others are listed with
-    their log times and their first message's frames only (choosing among them needs no more).
-    ``tf``: the tree already read (then /tf and /tf_static are not read again)."""
+    ``full``: the topics whose every message is decoded (None: all; WrenchStamped topics the
+    bulk decoder takes always are); the others are listed with their log times and their first
+    message's frames only (choosing among them needs no more). ``tf``: the tree already read
+    (then /tf and /tf_static are not read again). ``only``: read these topics (and tf) only."""
     got: dict[str, _Collect] = {}
     others: dict[str, str] = {}
     build = TfBuilder()
     tf_counts: dict[str, int] = {}
     try:
         with open_source(path) as source:
-            wanted = _connections(source, got, others, read_tf=tf is None)
+            wanted = _connections(source, got, others, read_tf=tf is None, only=only)
             bulk: dict[str, BulkTf | BulkVector | None] = {}
             for con, log_ns, raw in source.messages(wanted):
                 c = got[con.topic]
                 if con.topic not in bulk:
-                    bulk[con.topic] = _bulk_for(path, source, con, c, cfg, build, full)
+                    bulk[con.topic] = _bulk_for(path, source, con, c, cfg, build)
                 fast = bulk[con.topic]
                 if c.type == TF:
                     tf_counts[con.topic] = tf_counts.get(con.topic, 0) + 1
