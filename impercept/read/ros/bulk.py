@@ -55,11 +55,30 @@ class BulkVector:
         if len(self.raws) >= BLOCK:
             self.flush()
 
+    def add_block(
+        self,
+        buf: NDArray[np.uint8],
+        starts: NDArray[np.int64],
+        ends: NDArray[np.int64],
+        logs: NDArray[np.int64],
+    ) -> None:
+        """Many messages at once, as one buffer (ros/sqlite_blocks.py)."""
+        self.flush()
+        out = None if self.generic else self._bulk(logs, (buf, starts, ends))
+        if out is None:
+            self.raws = [buf[a:b].tobytes() for a, b in zip(starts.tolist(), ends.tolist(), strict=True)]
+            self.logs = logs.tolist()
+            self.generic = True
+            self.flush()
+            return
+        self.stamps.append(out[0])
+        self.values.append(out[1].reshape(-1, 3))
+
     def flush(self) -> None:
         if not self.raws:
             return
         logs = np.asarray(self.logs, dtype=np.int64)
-        out = None if self.generic else self._bulk(logs)
+        out = None if self.generic else self._bulk(logs, _joined(self.raws))
         if out is None:
             pairs = [self.one(self.deserialize(r), int(t)) for r, t in zip(self.raws, self.logs, strict=True)]
             out = (
@@ -70,15 +89,18 @@ class BulkVector:
         self.values.append(out[1].reshape(-1, 3))
         self.raws, self.logs = [], []
 
-    def _bulk(self, logs: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.float64]] | None:
-        buf, starts, ends = _joined(self.raws)
+    def _bulk(
+        self, logs: NDArray[np.int64], block: tuple[NDArray[np.uint8], NDArray[np.int64], NDArray[np.int64]]
+    ) -> tuple[NDArray[np.int64], NDArray[np.float64]] | None:
+        buf, starts, ends = block
         head, values, ok = decode_messages(buf, starts, ends, self.layout, ros1=self.ros1)
         if not ok.all():
             return None
         stamps = np.where(head != 0, head, logs) if self.header_time else logs
         if not self.checked:  # the first message, through rosbags: the same numbers or no bulk
             self.checked = True
-            ref_stamp, ref = self.one(self.deserialize(self.raws[0]), int(logs[0]))
+            first = buf[int(starts[0]) : int(ends[0])].tobytes()
+            ref_stamp, ref = self.one(self.deserialize(first), int(logs[0]))
             if ref_stamp != int(stamps[0]) or tuple(values[0].tolist()) != ref:
                 self.generic = True
                 return None
@@ -113,32 +135,41 @@ class BulkTf:
         if len(self.raws) >= BLOCK:
             self.flush()
 
+    def add_block(
+        self,
+        buf: NDArray[np.uint8],
+        starts: NDArray[np.int64],
+        ends: NDArray[np.int64],
+        logs: NDArray[np.int64],
+    ) -> None:
+        """Many messages at once, as one buffer (ros/sqlite_blocks.py)."""
+        self.flush()
+        if self.generic or not self._bulk((buf, starts, ends), logs):
+            for a, b, t in zip(starts.tolist(), ends.tolist(), logs.tolist(), strict=True):
+                self.one(self.build, self.deserialize(buf[a:b].tobytes()), t)
+
     def flush(self) -> None:
         if not self.raws:
             return
-        if self.generic or not self._bulk():
+        if self.generic or not self._bulk(_joined(self.raws), np.asarray(self.logs, dtype=np.int64)):
             for r, t in zip(self.raws, self.logs, strict=True):
                 self.one(self.build, self.deserialize(r), t)
         self.raws, self.logs = [], []
 
-    def _bulk(self) -> bool:
-        buf, starts, ends = _joined(self.raws)
+    def _bulk(
+        self, block: tuple[NDArray[np.uint8], NDArray[np.int64], NDArray[np.int64]], logs: NDArray[np.int64]
+    ) -> bool:
+        buf, starts, ends = block
         msg, stamp, f0, fl, c0, cl, vals, ok = decode_tf(buf, starts, ends, ros1=self.ros1)
         if not ok.all():
             return False
-        logs = np.asarray(self.logs, dtype=np.int64)
         stamp = np.where(stamp != 0, stamp, logs[msg])
-        blob = buf.tobytes()
-        key = np.empty(msg.shape[0], dtype=np.int64)
-        edges: dict[tuple[str, str], int] = {}
-        for i, (a, la, b, lb) in enumerate(
-            zip(f0.tolist(), fl.tolist(), c0.tolist(), cl.tolist(), strict=True)
-        ):
-            edge = (self._name(blob[a : a + la]), self._name(blob[b : b + lb]))
-            key[i] = edges.setdefault(edge, len(edges))
+        key, edges = self._edges(buf, f0, fl, c0, cl)
         if not self.checked:
             self.checked = True
-            if not self._agrees(msg, stamp, key, edges, vals):
+            if not self._agrees(
+                buf[int(starts[0]) : int(ends[0])].tobytes(), int(logs[0]), msg, stamp, key, edges, vals
+            ):
                 self.generic = True
                 return False
         if self.static:
@@ -154,6 +185,36 @@ class BulkTf:
             self.build.add_arrays(parent, child, stamp[rows], vals[rows, :3], vals[rows, 3:])
         return True
 
+    def _edges(
+        self, buf: NDArray[np.uint8], f0: NDArray[np.int64], fl: NDArray[np.int64], c0: NDArray[np.int64],
+        cl: NDArray[np.int64],
+    ) -> tuple[NDArray[np.int64], dict[tuple[str, str], int]]:  # fmt: skip
+        """Each transform's edge number (T,) and the edges (parent, child) -> number: the name
+        bytes of all transforms side by side in one matrix, its distinct rows found by np.unique
+        (one Python step per distinct edge, not per transform)."""
+        if f0.shape[0] == 0:
+            return np.zeros(0, dtype=np.int64), {}
+        width = int(max(fl.max(), cl.max()))
+        cols = np.arange(width)
+        last = max(buf.shape[0] - 1, 0)
+
+        def names(start: NDArray[np.int64], length: NDArray[np.int64]) -> NDArray[np.uint8]:
+            got = buf[np.minimum(start[:, None] + cols[None, :], last)]
+            return np.where(cols[None, :] < length[:, None], got, 0).astype(np.uint8)
+
+        lengths = np.column_stack([fl, cl]).astype("<i8").view(np.uint8)
+        rows = np.ascontiguousarray(np.column_stack([lengths, names(f0, fl), names(c0, cl)]))
+        keyed = rows.view(np.dtype((np.void, rows.shape[1]))).reshape(-1)
+        _uniq, first, inverse = np.unique(keyed, return_index=True, return_inverse=True)
+        blob = buf.tobytes()
+        edges: dict[tuple[str, str], int] = {}
+        number = np.empty(first.shape[0], dtype=np.int64)
+        for u, i in enumerate(first.tolist()):
+            a, la, b, lb = int(f0[i]), int(fl[i]), int(c0[i]), int(cl[i])
+            edge = (self._name(blob[a : a + la]), self._name(blob[b : b + lb]))
+            number[u] = edges.setdefault(edge, len(edges))
+        return number[inverse.reshape(-1)], edges
+
     def _name(self, raw: bytes) -> str:
         name = self.names.get(raw)
         if name is None:
@@ -161,12 +222,12 @@ class BulkTf:
         return name
 
     def _agrees(
-        self, msg: NDArray[np.int64], stamp: NDArray[np.int64], key: NDArray[np.int64],
-        edges: dict[tuple[str, str], int], vals: NDArray[np.float64],
+        self, first: bytes, first_log: int, msg: NDArray[np.int64], stamp: NDArray[np.int64],
+        key: NDArray[np.int64], edges: dict[tuple[str, str], int], vals: NDArray[np.float64],
     ) -> bool:  # fmt: skip
         """The first message as rosbags decodes it: the same transforms, stamps and numbers."""
         ref = TfBuilder()
-        self.one(ref, self.deserialize(self.raws[0]), self.logs[0])
+        self.one(ref, self.deserialize(first), first_log)
         got = TfBuilder()
         names = list(edges)
         for i in np.flatnonzero(msg == 0).tolist():

@@ -103,8 +103,17 @@ def _from_tf(scene: Scene, choice: Choice, warnings: list[str]) -> _Pair:
             f"to {hi / 1e9:.6f} s, where topic {force.name!r} has {int(inside.sum())} messages"
         )
     f_stamps, f_values = f_stamps[inside], f_values[inside]
-    p_values = tree.lookup(choice.base_frame, choice.tip_frame, f_stamps, origin_ns=lo).translation
-    f_values, info = _turn(scene, tree, None, force.frame_id, choice.base_frame, f_stamps, f_values, warnings)
+    base, tip, wframe = choice.base_frame, choice.tip_frame, force.frame_id
+    if wframe and wframe != base and wframe in tree and tree.span_ns(wframe, tip) is None:
+        # the tip is fixed in the wrench's frame (static edges between): one lookup through the
+        # moving chain, T_base_tip = T_base_wrench T_wrench_tip, serves the positions and the force
+        t_bw = tree.lookup(base, wframe, f_stamps, origin_ns=lo)
+        p_wt = tree.lookup(wframe, tip, f_stamps[:1]).translation
+        p_values = t_bw.apply(np.repeat(p_wt, f_stamps.shape[0], axis=0))
+        f_values, info = t_bw.rotate(f_values), {"from": wframe, "to": base, "how": "tf"}
+    else:
+        p_values = tree.lookup(base, tip, f_stamps, origin_ns=lo).translation
+        f_values, info = _turn(scene, tree, None, wframe, base, f_stamps, f_values, warnings)
     return _Pair(
         f_stamps, f_values, f_stamps, p_values,
         {"position_topic": f"tf {choice.base_frame} <- {choice.tip_frame}", "position_type": "tf",

@@ -18,6 +18,7 @@ from impercept.read.ros.bulk import BulkTf, BulkVector
 from impercept.read.ros.cdr_fast import fast_kind
 from impercept.read.ros.config import TopicConfig
 from impercept.read.ros.sources import Connection, Source, open_source
+from impercept.read.ros.sqlite_blocks import BlocksUnusableError
 from impercept.read.ros.tf_tree import TfBuilder, TfTree, frame_name
 from impercept.read.ros.types import ros_type
 
@@ -258,6 +259,21 @@ def read_scene(
     bulk decoder takes always are); the others are listed with their log times and their first
     message's frames only (choosing among them needs no more). ``tf``: the tree already read
     (then /tf and /tf_static are not read again). ``only``: read these topics (and tf) only."""
+    try:
+        return _read_scene(path, cfg, full, tf, only, blocks=True)
+    except BlocksUnusableError:  # a topic's rows out of log-time order: every message through rosbags
+        return _read_scene(path, cfg, full, tf, only, blocks=False)
+
+
+def _read_scene(  # noqa: C901 - one loop, one branch per way a message is taken
+    path: Path,
+    cfg: TopicConfig,
+    full: set[str] | None,
+    tf: TfTree | None,
+    only: set[str] | None,
+    *,
+    blocks: bool,
+) -> Scene:
     got: dict[str, _Collect] = {}
     others: dict[str, str] = {}
     build = TfBuilder()
@@ -266,6 +282,8 @@ def read_scene(
         with open_source(path) as source:
             wanted = _connections(source, got, others, read_tf=tf is None, only=only)
             bulk: dict[str, BulkTf | BulkVector | None] = {}
+            if blocks:
+                wanted = _by_blocks(path, source, wanted, got, bulk, build, tf_counts, cfg)
             for con, log_ns, raw in source.messages(wanted):
                 c = got[con.topic]
                 if con.topic not in bulk:
@@ -285,7 +303,7 @@ def read_scene(
                         _first(c, source.deserialize(raw, con))
                     c.stamps.append(log_ns)
             _finish(bulk, got)
-    except InputError:
+    except (InputError, BlocksUnusableError):
         raise
     except Exception as exc:  # rosbags raises many kinds; each is a file it cannot read
         raise InputError(f"{path}: cannot read it as a ROS recording: {exc}") from None
@@ -295,6 +313,42 @@ def read_scene(
     topics = {n: _topic(n, c) for n, c in got.items() if c.type != TF and len(c.stamps) > 0}
     tree = tf if tf is not None else (None if build.empty else build.tree(f"{path}: tf"))
     return Scene(path, topics, others, tree, tf_counts)
+
+
+def _by_blocks(
+    path: Path, source: Source, wanted: list[Connection], got: dict[str, _Collect],
+    bulk: dict[str, BulkTf | BulkVector | None], build: TfBuilder, tf_counts: dict[str, int],
+    cfg: TopicConfig,
+) -> list[Connection]:  # fmt: skip
+    """The topics a bulk decoder takes and the source gives as byte blocks (a ROS 2 sqlite3 bag),
+    read so, with no Python object per message; the connections left for ``messages``."""
+    rest = []
+    for con in wanted:
+        c = got[con.topic]
+        fast = _bulk_for(path, source, con, c, cfg, build)
+        if isinstance(fast, BulkVector) and cfg.time == "header":
+            # header stamps all set and strictly rising in row order sort the same whatever the
+            # log times: these are not fetched (else the topic is read again with them)
+            quick = source.blocks(con, log_times=False)
+            if quick is not None:
+                for buf, starts, ends, logs in quick:
+                    fast.add_block(buf, starts, ends, logs)
+                stamps, _values = fast.arrays()
+                if stamps.shape[0] == 0 or (stamps[0] > 0 and np.all(stamps[1:] > stamps[:-1])):
+                    bulk[con.topic] = fast
+                    continue
+                c.frame_id = None
+                fast = _bulk_for(path, source, con, c, cfg, build)
+        blocks = source.blocks(con) if fast is not None else None
+        if fast is None or blocks is None:
+            rest.append(con)
+            continue
+        bulk[con.topic] = fast
+        for buf, starts, ends, logs in blocks:
+            fast.add_block(buf, starts, ends, logs)
+            if c.type == TF:
+                tf_counts[con.topic] = tf_counts.get(con.topic, 0) + int(starts.shape[0])
+    return rest
 
 
 def _topic(name: str, c: _Collect) -> Topic:

@@ -22,6 +22,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from impercept.errors import InputError
 from impercept.read.mcap_container import channel_encodings, is_mcap
 from impercept.read.ros.fast import full_type_name
+from impercept.read.ros.sqlite_blocks import Block, sqlite_files, topic_blocks
 from impercept.read.ros.types import typestore
 
 __all__ = ["Connection", "Source", "open_source"]
@@ -51,10 +52,17 @@ class Source:
     def deserialize(self, raw: bytes, con: Connection) -> Any:
         raise NotImplementedError
 
+    def blocks(self, con: Connection, *, log_times: bool = True) -> Iterator[Block] | None:
+        """The connection's messages as byte blocks (sqlite_blocks.topic_blocks), None where
+        only ``messages`` gives them."""
+        del con, log_times
+        return None
+
 
 class _Rosbags(Source):
-    def __init__(self, reader: AnyReader) -> None:
+    def __init__(self, reader: AnyReader, path: Path) -> None:
         self.reader = reader
+        self.files = sqlite_files(path)
         enc = "cdr" if reader.is2 else "ros1"
         self.native = {i: c for i, c in enumerate(reader.connections)}
         super().__init__([Connection(c.topic, c.msgtype, enc, i) for i, c in self.native.items()])
@@ -62,11 +70,22 @@ class _Rosbags(Source):
 
     def messages(self, connections: Iterable[Connection]) -> Iterator[tuple[Connection, int, bytes]]:
         native = [self.native[c.key] for c in connections]
+        if not native:  # rosbags reads every connection for an empty list
+            return
         for con, log_ns, raw in self.reader.messages(connections=native):
             yield self.ours[id(con)], log_ns, raw
 
     def deserialize(self, raw: bytes, con: Connection) -> Any:
         return self.reader.deserialize(raw, con.msgtype)
+
+    def blocks(self, con: Connection, *, log_times: bool = True) -> Iterator[Block] | None:
+        if (
+            self.files is None
+            or con.encoding != "cdr"
+            or sum(c.topic == con.topic for c in self.connections) > 1
+        ):
+            return None
+        return topic_blocks(self.files, con.topic, log_times=log_times)
 
 
 def _attrs(value: Any) -> Any:
@@ -128,4 +147,4 @@ def open_source(path: Path) -> Iterator[Source]:
             yield _Mcap(path, fh)
         return
     with AnyReader([path], default_typestore=typestore()) as reader:
-        yield _Rosbags(reader)
+        yield _Rosbags(reader, path)
