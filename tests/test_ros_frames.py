@@ -108,7 +108,7 @@ def test_arm_with_tf_gives_the_base_frame_csv_numbers(
         ("pose_only", {"ros": {"tip_frame": "link_ft"}}, "pose orientation"),
     ],
 )
-@pytest.mark.parametrize("storage", ["ros1", "mcap-json"])
+@pytest.mark.parametrize("storage", ["ros1", "sqlite3", "mcap-json"])
 def test_other_layouts_give_the_same_numbers(
     scene: ArmScene,
     folder: Path,
