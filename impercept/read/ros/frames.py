@@ -29,6 +29,7 @@ alternatives and the config lines that fix it go to the warnings (stderr and rep
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from pathlib import Path
 from typing import Any
@@ -41,7 +42,7 @@ from impercept.read.align import streams_from_topics
 from impercept.read.ros.choice import Choice, choose
 from impercept.read.ros.config import TopicConfig
 from impercept.read.ros.scene import ENCODERS, JOINTS, TF, WRENCH, Scene, Topic, read_scene
-from impercept.read.ros.sources import open_source
+from impercept.read.ros.sources import Source, open_source
 from impercept.read.ros.tf_tree import Edge, TfTree, frame_name
 from impercept.read.ros.types import ros_type
 from impercept.records import Streams
@@ -238,20 +239,28 @@ def wants_scene(path: Path, cfg: TopicConfig) -> bool:
     readers: it has tf, a TransformStamped or Odometry, a JointState that is not the profile's
     three joints, several candidates of the kind that would be used, or a wrench whose
     ``header.frame_id`` is not the position's (read from the first message of each)."""
-    first: dict[str, Any] = {}
     try:
         with open_source(path) as source:
-            conns: dict[str, Any] = {}
-            for con in source.connections:
-                conns.setdefault(con.topic, con)
-            types = {t: ros_type(c.msgtype) for t, c in conns.items()}
-            pair = _two_topics(types, cfg)
-            if pair is None:
-                return True
-            for topic in (t for t in pair if t in conns):
-                for con, _ns, raw in source.messages([conns[topic]]):
-                    first[topic] = source.deserialize(raw, con)
-                    break
+            return _wants(source, cfg)
+    except Exception:  # the readers say what is wrong with the file
+        return False
+
+
+def _wants(source: Source, cfg: TopicConfig) -> bool:
+    """wants_scene on an open recording (False where a message cannot be decoded)."""
+    first: dict[str, Any] = {}
+    conns: dict[str, Any] = {}
+    for con in source.connections:
+        conns.setdefault(con.topic, con)
+    types = {t: ros_type(c.msgtype) for t, c in conns.items()}
+    pair = _two_topics(types, cfg)
+    if pair is None:
+        return True
+    try:
+        for topic in (t for t in pair if t in conns):
+            for con, _ns, raw in source.messages([conns[topic]]):
+                first[topic] = source.deserialize(raw, con)
+                break
     except Exception:  # the readers say what is wrong with the file
         return False
     force, position = pair
@@ -265,19 +274,25 @@ def wants_scene(path: Path, cfg: TopicConfig) -> bool:
 
 
 def read_with_frames(path: Path, cfg: TopicConfig) -> Streams | None:
-    """The streams through this module where the recording needs it (``wants_scene``), else None."""
-    if not wants_scene(path, cfg):
-        return None
-    # one pass: tf and the wrenches in bulk, the other topics' log times and frames (enough to
-    # choose); a second pass only for a chosen topic decoded one message at a time (poses, joints)
-    listed = read_scene(path, cfg, full=set())
-    choice = choose(listed, cfg)
-    used = {choice.force.name} | ({choice.position.name} if choice.position is not None else set())
-    missing = {name for name in used if not listed.topics[name].decoded}
-    scene = listed
-    if missing:
-        more = read_scene(path, cfg, full=missing, tf=listed.tf, only=missing)
-        scene = dataclasses.replace(listed, topics={**listed.topics, **more.topics})
+    """The streams through this module where the recording needs it (``wants_scene``), else None.
+    The recording is opened once for the decision and the reading."""
+    with contextlib.ExitStack() as stack:
+        try:
+            source = stack.enter_context(open_source(path))
+        except Exception:  # the readers say what is wrong with the file
+            return None
+        if not _wants(source, cfg):
+            return None
+        # one pass: tf and the wrenches in bulk, the other topics' log times and frames (enough to
+        # choose); a second pass only for a chosen topic decoded one message at a time (poses, joints)
+        listed = read_scene(path, cfg, full=set(), source=source)
+        choice = choose(listed, cfg)
+        used = {choice.force.name} | ({choice.position.name} if choice.position is not None else set())
+        missing = {name for name in used if not listed.topics[name].decoded}
+        scene = listed
+        if missing:
+            more = read_scene(path, cfg, full=missing, tf=listed.tf, only=missing, source=source)
+            scene = dataclasses.replace(listed, topics={**listed.topics, **more.topics})
     force = scene.topics[choice.force.name]
     position = scene.topics[choice.position.name] if choice.position is not None else None
     return scene_streams(scene, dataclasses.replace(choice, force=force, position=position), cfg)

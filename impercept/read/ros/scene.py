@@ -5,6 +5,7 @@ ros/choice.py, ros/frames.py."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
@@ -252,17 +253,19 @@ def read_scene(
     full: set[str] | None = None,
     tf: TfTree | None = None,
     only: set[str] | None = None,
+    source: Source | None = None,
 ) -> Scene:
     """The usable topics of a ROS 1 bag, ROS 2 bag or MCAP file (ros/sources.py).
 
     ``full``: the topics whose every message is decoded (None: all; WrenchStamped topics the
     bulk decoder takes always are); the others are listed with their log times and their first
     message's frames only (choosing among them needs no more). ``tf``: the tree already read
-    (then /tf and /tf_static are not read again). ``only``: read these topics (and tf) only."""
+    (then /tf and /tf_static are not read again). ``only``: read these topics (and tf) only.
+    ``source``: the recording already open (else it is opened here)."""
     try:
-        return _read_scene(path, cfg, full, tf, only, blocks=True)
+        return _read_scene(path, cfg, full, tf, only, source, blocks=True)
     except BlocksUnusableError:  # a topic's rows out of log-time order: every message through rosbags
-        return _read_scene(path, cfg, full, tf, only, blocks=False)
+        return _read_scene(path, cfg, full, tf, only, source, blocks=False)
 
 
 def _read_scene(  # noqa: C901 - one loop, one branch per way a message is taken
@@ -271,6 +274,7 @@ def _read_scene(  # noqa: C901 - one loop, one branch per way a message is taken
     full: set[str] | None,
     tf: TfTree | None,
     only: set[str] | None,
+    opened: Source | None,
     *,
     blocks: bool,
 ) -> Scene:
@@ -279,7 +283,7 @@ def _read_scene(  # noqa: C901 - one loop, one branch per way a message is taken
     build = TfBuilder()
     tf_counts: dict[str, int] = {}
     try:
-        with open_source(path) as source:
+        with open_source(path) if opened is None else contextlib.nullcontext(opened) as source:
             wanted = _connections(source, got, others, read_tf=tf is None, only=only)
             bulk: dict[str, BulkTf | BulkVector | None] = {}
             if blocks:
@@ -354,7 +358,8 @@ def _by_blocks(
 def _topic(name: str, c: _Collect) -> Topic:
     """The collected messages in header-stamp order (a listed-only topic: its log times)."""
     stamps = np.asarray(c.stamps, dtype=np.int64)
-    order = np.argsort(stamps, kind="stable")
+    in_order = bool(np.all(stamps[1:] >= stamps[:-1]))
+    order = slice(None) if in_order else np.argsort(stamps, kind="stable")  # the same order either way
     topic = Topic(name, c.type, stamps[order], c.frame_id or "", c.child, connections=c.connections)
     topic.joint_names = c.names or ()
     if len(c.values) == 0:

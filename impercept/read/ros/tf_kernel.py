@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ["chain_lookup"]
+__all__ = ["chain_lookup", "rotate_rows"]
 
 
 @njit(cache=True, nogil=True)
@@ -170,3 +170,20 @@ def chain_lookup(
         out_p[k] = ps
         out_q[k] = qe
     return out_p, out_q
+
+
+@njit(cache=True, nogil=True)
+def rotate_rows(q: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """R(q_i) v_i for unit quaternions q (N, 4) x y z w and vectors v (N, 3), row by row:
+    v' = v + 2 w (u x v) + 2 u x (u x v), u = (x, y, z) (tf_tree.quat_rotate's formula)."""
+    n = q.shape[0]
+    out = np.empty((n, 3))
+    for i in range(n):
+        ux, uy, uz, w = q[i, 0], q[i, 1], q[i, 2], q[i, 3]
+        vx, vy, vz = v[i, 0], v[i, 1], v[i, 2]
+        cx, cy, cz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx  # u x v
+        dx, dy, dz = uy * cz - uz * cy, uz * cx - ux * cz, ux * cy - uy * cx  # u x (u x v)
+        out[i, 0] = vx + 2.0 * (w * cx + dx)
+        out[i, 1] = vy + 2.0 * (w * cy + dy)
+        out[i, 2] = vz + 2.0 * (w * cz + dz)
+    return out

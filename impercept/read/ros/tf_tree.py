@@ -24,7 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from impercept.errors import InputError
-from impercept.read.ros.tf_kernel import chain_lookup
+from impercept.read.ros.tf_kernel import chain_lookup, rotate_rows
 
 __all__ = [
     "Edge",
@@ -67,6 +67,11 @@ def quat_multiply(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.
 def quat_rotate(q: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
     """R(q) v for unit quaternions q (..., 4) and vectors v (..., 3):
     v' = v + 2 w (u x v) + 2 u x (u x v), u = (x, y, z)."""
+    if q.ndim == 2 and v.ndim == 2 and q.shape[0] == v.shape[0] > 64:
+        rows: NDArray[np.float64] = rotate_rows(
+            np.ascontiguousarray(q, dtype=np.float64), np.ascontiguousarray(v, dtype=np.float64)
+        )
+        return rows
     u = q[..., :3]
     w = q[..., 3:4]
     uv = np.cross(u, v)
