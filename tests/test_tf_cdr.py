@@ -127,3 +127,32 @@ def test_a_cut_off_tf_message_is_flagged() -> None:
     msg, *_rest, ok = decode_tf(buf, s, e, ros1=False)
     assert ok.tolist() == [True, False]
     assert msg.tolist() == [0]
+
+
+def test_transforms_are_grouped_by_their_name_bytes() -> None:
+    """The hash grouping of tf transforms by (frame_id, child_frame_id) agrees with grouping the
+    bytes themselves, and the byte check refuses a grouping that puts different names together."""
+    from impercept.read.ros.bulk import BulkTf  # noqa: PLC0415
+    from impercept.read.ros.tf_cdr import name_hashes, same_names  # noqa: PLC0415
+
+    names = [b"base_link", b"link_1", b"link_2", b"link_10", b"link_1", b"", b"a"]
+    pairs = [(0, 1), (1, 2), (1, 3), (0, 1), (2, 4), (5, 6), (6, 5), (1, 2), (3, 1)]
+    buf_parts, f0, fl, c0, cl, at = [], [], [], [], [], 0
+    for a, b in pairs:
+        for name, starts, lengths in ((names[a], f0, fl), (names[b], c0, cl)):
+            starts.append(at)
+            lengths.append(len(name))
+            buf_parts.append(name)
+            at += len(name)
+    buf = np.frombuffer(b"".join(buf_parts), dtype=np.uint8)
+    arrays = [np.asarray(x, dtype=np.int64) for x in (f0, fl, c0, cl)]
+    hashes = name_hashes(buf, *arrays)
+    _h, first, inverse = np.unique(hashes, return_index=True, return_inverse=True)
+    assert same_names(buf, *arrays, first[inverse.reshape(-1)])
+    _u, first_b, inverse_b = BulkTf._distinct_rows(buf, *arrays)
+    want = [(names[a], names[b]) for a, b in pairs]
+    for grouping in (first[inverse.reshape(-1)], first_b[inverse_b]):
+        got = [want[int(r)] for r in grouping]
+        assert got == want  # each transform's group representative has its very names
+    wrong = np.zeros(len(pairs), dtype=np.int64)  # everything grouped with the first transform
+    assert not same_names(buf, *arrays, wrong)

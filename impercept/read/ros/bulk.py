@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from impercept.read.ros.cdr_fast import decode_messages
-from impercept.read.ros.tf_cdr import decode_tf
+from impercept.read.ros.tf_cdr import decode_tf, name_hashes, same_names
 from impercept.read.ros.tf_tree import TfBuilder
 
 __all__ = ["BLOCK", "BulkTf", "BulkVector"]
@@ -189,11 +189,32 @@ class BulkTf:
         self, buf: NDArray[np.uint8], f0: NDArray[np.int64], fl: NDArray[np.int64], c0: NDArray[np.int64],
         cl: NDArray[np.int64],
     ) -> tuple[NDArray[np.int64], dict[tuple[str, str], int]]:  # fmt: skip
-        """Each transform's edge number (T,) and the edges (parent, child) -> number: the name
-        bytes of all transforms side by side in one matrix, its distinct rows found by np.unique
-        (one Python step per distinct edge, not per transform)."""
+        """Each transform's edge number (T,) and the edges (parent, child) -> number: the
+        transforms grouped by a hash of their name bytes, every member checked byte for byte
+        against its group's first (on a collision, grouped by the bytes themselves); one Python
+        step per distinct edge, not per transform."""
         if f0.shape[0] == 0:
             return np.zeros(0, dtype=np.int64), {}
+        hashes = name_hashes(buf, f0, fl, c0, cl)
+        _h, first, inverse = np.unique(hashes, return_index=True, return_inverse=True)
+        inverse = inverse.reshape(-1)
+        if not same_names(buf, f0, fl, c0, cl, first[inverse]):  # a collision: compare the bytes
+            _h, first, inverse = self._distinct_rows(buf, f0, fl, c0, cl)
+        blob = buf.tobytes() if first.shape[0] else b""
+        edges: dict[tuple[str, str], int] = {}
+        number = np.empty(first.shape[0], dtype=np.int64)
+        for u, i in enumerate(first.tolist()):
+            a, la, b, lb = int(f0[i]), int(fl[i]), int(c0[i]), int(cl[i])
+            edge = (self._name(blob[a : a + la]), self._name(blob[b : b + lb]))
+            number[u] = edges.setdefault(edge, len(edges))
+        return number[inverse], edges
+
+    @staticmethod
+    def _distinct_rows(
+        buf: NDArray[np.uint8], f0: NDArray[np.int64], fl: NDArray[np.int64], c0: NDArray[np.int64],
+        cl: NDArray[np.int64],
+    ) -> tuple[Any, NDArray[np.int64], NDArray[np.int64]]:  # fmt: skip
+        """np.unique over the name bytes themselves, side by side in one matrix."""
         width = int(max(fl.max(), cl.max()))
         cols = np.arange(width)
         last = max(buf.shape[0] - 1, 0)
@@ -205,15 +226,8 @@ class BulkTf:
         lengths = np.column_stack([fl, cl]).astype("<i8").view(np.uint8)
         rows = np.ascontiguousarray(np.column_stack([lengths, names(f0, fl), names(c0, cl)]))
         keyed = rows.view(np.dtype((np.void, rows.shape[1]))).reshape(-1)
-        _uniq, first, inverse = np.unique(keyed, return_index=True, return_inverse=True)
-        blob = buf.tobytes()
-        edges: dict[tuple[str, str], int] = {}
-        number = np.empty(first.shape[0], dtype=np.int64)
-        for u, i in enumerate(first.tolist()):
-            a, la, b, lb = int(f0[i]), int(fl[i]), int(c0[i]), int(cl[i])
-            edge = (self._name(blob[a : a + la]), self._name(blob[b : b + lb]))
-            number[u] = edges.setdefault(edge, len(edges))
-        return number[inverse.reshape(-1)], edges
+        uniq, first, inverse = np.unique(keyed, return_index=True, return_inverse=True)
+        return uniq, first, inverse.reshape(-1)
 
     def _name(self, raw: bytes) -> str:
         name = self.names.get(raw)

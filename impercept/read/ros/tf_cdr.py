@@ -19,7 +19,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["TfArrays", "decode_tf"]
+__all__ = ["TfArrays", "decode_tf", "name_hashes", "same_names"]
 
 _HOST_BIG = sys.byteorder == "big"
 _MIN_TRANSFORM = 8 + 4 + 4 + 56
@@ -140,3 +140,35 @@ def decode_tf(
     ok = np.zeros(starts.shape[0], dtype=np.bool_)
     n = _kernel(buf, starts, ends, ros1, msg, stamp, f0, fl, c0, cl, vals, ok)
     return msg[:n], stamp[:n], f0[:n], fl[:n], c0[:n], cl[:n], vals[:n], ok
+
+
+@numba.njit(cache=True, nogil=True)
+def name_hashes(buf: Any, f0: Any, fl: Any, c0: Any, cl: Any) -> Any:
+    """A 64-bit FNV-1a hash (T,) of each transform's (frame_id, child_frame_id) bytes."""
+    prime = np.uint64(1099511628211)
+    out = np.empty(f0.shape[0], dtype=np.uint64)
+    for i in range(f0.shape[0]):
+        x = np.uint64(14695981039346656037)
+        for j in range(fl[i]):
+            x = (x ^ np.uint64(buf[f0[i] + j])) * prime
+        x = (x ^ np.uint64(256)) * prime  # between the two names (no byte has this value)
+        for j in range(cl[i]):
+            x = (x ^ np.uint64(buf[c0[i] + j])) * prime
+        out[i] = x
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def same_names(buf: Any, f0: Any, fl: Any, c0: Any, cl: Any, rep: Any) -> bool:
+    """Whether each transform i has the very name bytes of transform rep[i] (no hash collision)."""
+    for i in range(f0.shape[0]):
+        r = rep[i]
+        if fl[i] != fl[r] or cl[i] != cl[r]:
+            return False
+        for j in range(fl[i]):
+            if buf[f0[i] + j] != buf[f0[r] + j]:
+                return False
+        for j in range(cl[i]):
+            if buf[c0[i] + j] != buf[c0[r] + j]:
+                return False
+    return True
