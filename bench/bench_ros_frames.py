@@ -181,21 +181,21 @@ def long_run(minutes: float, deserialize: bool) -> None:
     path = build_long(minutes)
     read_log(Path(__file__).resolve().parents[1] / "sample_logs" / "weighing-machine-ros2")  # kernels loaded
     cfg = {"ros": {"base_frame": "base_link"}}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     n = _plain(path, deserialize=False)
-    t_plain = time.perf_counter() - t0
+    t_plain, c_plain = time.perf_counter() - t0, time.process_time() - c0
     t_deser = None
     if deserialize:
         t0 = time.perf_counter()
         _plain(path)
         t_deser = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     rec = read_log(path, cfg)
-    t_read = time.perf_counter() - t0
+    t_read, c_read = time.perf_counter() - t0, time.process_time() - c0
     print(
         f"{minutes:g} min, ROS 2 sqlite3, tf at 100 Hz + wrench at 1 kHz: {n:,} messages ({rec.n_samples:,} "
         f"samples): plain rosbags messages() {t_plain:.2f} s, read_log {t_read:.2f} s: "
-        f"{t_read / t_plain:.2f}x",
+        f"{t_read / t_plain:.2f}x (cpu {c_plain:.2f} s vs {c_read:.2f} s: {c_read / c_plain:.2f}x)",
         flush=True,
     )
     if t_deser is not None:

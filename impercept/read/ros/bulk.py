@@ -110,7 +110,9 @@ class BulkVector:
         self.flush()
         if not self.stamps:
             return np.zeros(0, dtype=np.int64), np.zeros((0, 3))
-        return np.concatenate(self.stamps), np.concatenate(self.values)
+        if len(self.stamps) > 1:  # joined once: a second call costs nothing
+            self.stamps, self.values = [np.concatenate(self.stamps)], [np.concatenate(self.values)]
+        return self.stamps[0], self.values[0]
 
 
 class BulkTf:
