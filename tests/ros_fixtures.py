@@ -3,7 +3,8 @@
 The recording is the weighing machine (impercept.simulate) at 100 Hz: tip positions ``p`` and
 the force ``f`` the tip applies, both in the robot's base frame ``base_link``. It is expressed as
 
-- ``arm``: what a 6-DoF arm with a Net F/T sensor records (ROS 1, ROS 2 sqlite3, ROS 2 mcap):
+- ``arm``: what a 6-DoF arm with a Net F/T sensor records (ROS 1, ROS 2 sqlite3, ROS 2 mcap,
+  MCAP with ROS 1 channels, MCAP with JSON channels):
   ``/joint_states`` (6 joints), ``/tip_pose`` (PoseStamped in base_link), ``/netft_data``
   (WrenchStamped in ``link_ft`` at every sample), ``/forcetorque`` (the same wrench re-published,
   every third message over the middle of the log), ``/tf`` (base_link -> link_1 .. link_6, time
@@ -26,12 +27,14 @@ layout must give the base-frame CSV's numbers up to rounding.
 from __future__ import annotations
 
 import dataclasses
+import json
 import shutil
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from mcap.writer import Writer as McapWriter
 from numpy.typing import NDArray
 from rosbags.rosbag1 import Writer as Writer1
 from rosbags.rosbag2 import StoragePlugin
@@ -42,7 +45,7 @@ from scipy.spatial.transform import Rotation
 from impercept.simulate.log import SimulatedLog
 from impercept.simulate.weighing_machine import simulate_weighing_machine
 
-__all__ = ["ArmScene", "arm_scene", "write_arm_bag", "write_reaction_csv", "write_two_files"]
+__all__ = ["ArmScene", "arm_chain", "arm_scene", "write_arm_bag", "write_reaction_csv", "write_two_files"]
 
 JOINTS = tuple(f"joint_{i}" for i in range(1, 7))
 LINKS = ("base_link", *(f"link_{i}" for i in range(1, 7)))
@@ -85,9 +88,17 @@ class ArmScene:
 def arm_scene(seed: int = 4, period_s: float = 0.01) -> ArmScene:
     """The weighing machine at 100 Hz and a 6-joint chain that puts link_probe at its tip."""
     sim = simulate_weighing_machine(seed, period_s=period_s)
-    t = sim.time_s
+    stamps = np.asarray(np.round(sim.time_s * 1e9), dtype=np.int64) + 1_700_000_000 * 10**9
+    r_ft, poses, q = arm_chain(sim.time_s, sim.p_r_m)
+    return ArmScene(sim, stamps, r_ft, poses, q)
+
+
+def arm_chain(
+    t: NDArray[np.float64], tip: NDArray[np.float64]
+) -> tuple[Rotation, list[tuple[NDArray[np.float64], Rotation]], NDArray[np.float64]]:
+    """(R_base_ft, T_parent_child of base_link -> link_1 .. link_5 -> link_6, joint angles (N, 6))
+    at times ``t`` of a 6-joint chain whose link_probe is at ``tip`` (N, 3) in base_link."""
     n = t.shape[0]
-    stamps = np.asarray(np.round(t * 1e9), dtype=np.int64) + 1_700_000_000 * 10**9
     # the sensor: 180 degrees about x, and a slow turn about its own z
     r_ft = Rotation.from_euler("x", 180, degrees=True) * Rotation.from_rotvec(
         np.column_stack([np.zeros(n), np.zeros(n), 0.3 * np.sin(0.4 * t)])
@@ -104,9 +115,9 @@ def arm_scene(seed: int = 4, period_s: float = 0.01) -> ArmScene:
         p_acc, r_acc = p_acc + r_acc.apply(offsets[k]), r_acc * rot
     # joint 6 closes the chain: T_5_6 = T_base_5^-1 T_base_6, T_base_6 = T_base_ft T_6_ft^-1
     r6 = r_ft * LINK6_TO_FT[1].inv()
-    p6 = sim.p_r_m - r_ft.apply(PROBE_OFFSET) - r6.apply(LINK6_TO_FT[0])
+    p6 = tip - r_ft.apply(PROBE_OFFSET) - r6.apply(LINK6_TO_FT[0])
     poses.append((r_acc.inv().apply(p6 - p_acc), r_acc.inv() * r6))
-    return ArmScene(sim, stamps, r_ft, poses, q)
+    return r_ft, poses, q
 
 
 TF_MSG = "geometry_msgs/TransformStamped[] transforms\n"
@@ -224,11 +235,57 @@ def _arm_messages(scene: ArmScene, layout: str, m: _Msgs) -> Iterator[tuple[str,
             yield "/forcetorque", t, m.wrench(t, "link_ft", wrench[k])
 
 
+def _as_json(msg: Any, *, nsec: bool) -> Any:
+    """A rosbags message as the JSON a bridge writes: objects by field name, arrays as lists;
+    ``nsec``: stamps as {"sec", "nsec"} (ROS 1 bridges), else {"sec", "nanosec"}."""
+    if isinstance(msg, np.ndarray):
+        return msg.tolist()
+    if isinstance(msg, list):
+        return [_as_json(v, nsec=nsec) for v in msg]
+    if not dataclasses.is_dataclass(msg):
+        return msg
+    out = {f.name: _as_json(getattr(msg, f.name), nsec=nsec) for f in dataclasses.fields(msg)}
+    if nsec and "nanosec" in out:
+        out["nsec"] = out.pop("nanosec")
+    return out
+
+
+def _write_mcap(messages: list[tuple[str, int, Any]], path: Path, store: Any, encoding: str) -> Path:
+    """The messages as a standalone MCAP file, ``encoding`` "ros1" (ros1msg schemas from the
+    typestore, ROS 1 serialisation) or "json" (/tf with ROS 1 style nsec stamps, the rest nanosec)."""
+    path.unlink(missing_ok=True)
+    with path.open("wb") as fh:
+        w = McapWriter(fh)
+        w.start(profile="ros1" if encoding == "ros1" else "", library="impercept tests")
+        ids = {}
+        for topic in dict.fromkeys(topic for topic, _t, _msg in messages):
+            typ = _TYPES[topic]
+            name = typ.replace("/msg/", "/")
+            if encoding == "ros1":
+                text, _md5 = store.generate_msgdef(typ, ros_version=1)
+                sid = w.register_schema(name=name, encoding="ros1msg", data=text.encode())
+            else:
+                schema = {"title": name, "type": "object"}
+                sid = w.register_schema(name=name, encoding="jsonschema", data=json.dumps(schema).encode())
+            ids[topic] = w.register_channel(topic=topic, message_encoding=encoding, schema_id=sid)
+        for k, (topic, t, msg) in enumerate(messages):
+            if encoding == "ros1":
+                data = store.serialize_ros1(msg, _TYPES[topic])
+            else:
+                data = json.dumps(_as_json(msg, nsec=topic == "/tf")).encode()
+            w.add_message(ids[topic], log_time=t, publish_time=t, data=data, sequence=k)
+        w.finish()  # type: ignore[no-untyped-call]
+    return path
+
+
 def write_arm_bag(scene: ArmScene, path: Path, *, layout: str = "arm", storage: str = "ros1") -> Path:
-    """The scene as a ROS 1 bag (storage "ros1") or a ROS 2 bag folder ("sqlite3", "mcap")."""
-    store = _store(ros1=storage == "ros1")
+    """The scene as a ROS 1 bag (storage "ros1"), a ROS 2 bag folder ("sqlite3", "mcap"), or a
+    standalone MCAP file with ROS 1 channels ("mcap-ros1") or JSON channels ("mcap-json")."""
+    store = _store(ros1=storage in ("ros1", "mcap-ros1"))
     m = _Msgs(store)
     messages = list(_arm_messages(scene, layout, m))
+    if storage in ("mcap-ros1", "mcap-json"):
+        return _write_mcap(messages, path, store, storage.removeprefix("mcap-"))
     topics = list(dict.fromkeys(topic for topic, _t, _msg in messages))
     if storage == "ros1":
         path.unlink(missing_ok=True)

@@ -1,7 +1,8 @@
 """A ROS recording as a robot records it: several candidate streams, frames and a tf tree, turned
 into one force stream and one position stream in one base frame.
 
-Every topic of a type impercept understands is decoded (rosbags, any ROS 1 or ROS 2 file), its
+Every topic of a type impercept understands is decoded (ros/sources.py: a ROS 1 or ROS 2 bag, an
+MCAP file with CDR, ROS 1 or JSON channels), its
 connections merged, its messages taken in header-stamp order:
 
 - force: geometry_msgs/WrenchStamped (the force ON the sensor, negated unless ``force_sign = 1``);
@@ -28,21 +29,22 @@ alternatives and the config lines that fix it go to the warnings (stderr and rep
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from rosbags.highlevel import AnyReader
 
 from impercept.errors import InputError
 from impercept.read.align import streams_from_topics
 from impercept.read.ros.choice import Choice, choose
 from impercept.read.ros.config import TopicConfig
 from impercept.read.ros.scene import ENCODERS, JOINTS, TF, WRENCH, Scene, Topic, read_scene
+from impercept.read.ros.sources import Source, open_source
 from impercept.read.ros.tf_tree import Edge, TfTree, frame_name
-from impercept.read.ros.types import ros_type, typestore
+from impercept.read.ros.types import ros_type
 from impercept.records import Streams
 
 __all__ = ["frame_lines", "read_with_frames", "scene_streams", "wants_scene"]
@@ -102,8 +104,17 @@ def _from_tf(scene: Scene, choice: Choice, warnings: list[str]) -> _Pair:
             f"to {hi / 1e9:.6f} s, where topic {force.name!r} has {int(inside.sum())} messages"
         )
     f_stamps, f_values = f_stamps[inside], f_values[inside]
-    p_values = tree.lookup(choice.base_frame, choice.tip_frame, f_stamps, origin_ns=lo).translation
-    f_values, info = _turn(scene, tree, None, force.frame_id, choice.base_frame, f_stamps, f_values, warnings)
+    base, tip, wframe = choice.base_frame, choice.tip_frame, force.frame_id
+    if wframe and wframe != base and wframe in tree and tree.span_ns(wframe, tip) is None:
+        # the tip is fixed in the wrench's frame (static edges between): one lookup through the
+        # moving chain, T_base_tip = T_base_wrench T_wrench_tip, serves the positions and the force
+        t_bw = tree.lookup(base, wframe, f_stamps, origin_ns=lo)
+        p_wt = tree.lookup(wframe, tip, f_stamps[:1]).translation
+        p_values = t_bw.apply(np.repeat(p_wt, f_stamps.shape[0], axis=0))
+        f_values, info = t_bw.rotate(f_values), {"from": wframe, "to": base, "how": "tf"}
+    else:
+        p_values = tree.lookup(base, tip, f_stamps, origin_ns=lo).translation
+        f_values, info = _turn(scene, tree, None, wframe, base, f_stamps, f_values, warnings)
     return _Pair(
         f_stamps, f_values, f_stamps, p_values,
         {"position_topic": f"tf {choice.base_frame} <- {choice.tip_frame}", "position_type": "tf",
@@ -151,6 +162,7 @@ def scene_streams(scene: Scene, choice: Choice, cfg: TopicConfig) -> Streams:
         scene.path, choice.force.name, (pair.f_stamps, pair.f_values),
         pair.details["position_topic"], (pair.p_stamps, pair.p_values),
         force_sign=cfg.force_sign, q_unit=pair.q_unit, force_frame=pair.force_frame, in_place=False,
+        limits=cfg.limits,
         details={"reader": "rosbag (frames and tf)", "force_topic": choice.force.name, **pair.details,
                  "time": cfg.time_note},
     )  # fmt: skip
@@ -227,40 +239,60 @@ def wants_scene(path: Path, cfg: TopicConfig) -> bool:
     readers: it has tf, a TransformStamped or Odometry, a JointState that is not the profile's
     three joints, several candidates of the kind that would be used, or a wrench whose
     ``header.frame_id`` is not the position's (read from the first message of each)."""
-    first: dict[str, Any] = {}
     try:
-        with AnyReader([path], default_typestore=typestore()) as reader:
-            conns: dict[str, Any] = {}
-            for con in reader.connections:
-                conns.setdefault(con.topic, con)
-            types = {t: ros_type(c.msgtype) for t, c in conns.items()}
-            pair = _two_topics(types, cfg)
-            if pair is None:
-                return True
-            for topic in (t for t in pair if t in conns):
-                for con, _ns, raw in reader.messages(connections=[conns[topic]]):
-                    first[topic] = reader.deserialize(raw, con.msgtype)
-                    break
+        with open_source(path) as source:
+            return _wants(source, cfg)
+    except Exception:  # the readers say what is wrong with the file
+        return False
+
+
+def _wants(source: Source, cfg: TopicConfig) -> bool:
+    """wants_scene on an open recording (False where a message cannot be decoded)."""
+    first: dict[str, Any] = {}
+    conns: dict[str, Any] = {}
+    for con in source.connections:
+        conns.setdefault(con.topic, con)
+    types = {t: ros_type(c.msgtype) for t, c in conns.items()}
+    pair = _two_topics(types, cfg)
+    if pair is None:
+        return True
+    try:
+        for topic in (t for t in pair if t in conns):
+            for con, _ns, raw in source.messages([conns[topic]]):
+                first[topic] = source.deserialize(raw, con)
+                break
     except Exception:  # the readers say what is wrong with the file
         return False
     force, position = pair
     if force not in first or position not in first:
         return False  # the two-topic readers say what is missing
     if types[position] in (JOINTS, ENCODERS):
-        return types[position] == JOINTS and cfg.joints is None and len(first[position].name) != 3
-    w = frame_name(str(first[force].header.frame_id))
-    p = frame_name(str(first[position].header.frame_id))
+        names = getattr(first[position], "name", ())
+        return types[position] == JOINTS and cfg.joints is None and len(names) != 3
+    w, p = (frame_name(str(getattr(getattr(first[t], "header", None), "frame_id", ""))) for t in pair)
     return bool(w) and bool(p) and w != p
 
 
 def read_with_frames(path: Path, cfg: TopicConfig) -> Streams | None:
-    """The streams through this module where the recording needs it (``wants_scene``), else None."""
-    if not wants_scene(path, cfg):
-        return None
-    listed = read_scene(path, cfg, full=set())  # log times and frames: enough to choose
-    choice = choose(listed, cfg)
-    used = {choice.force.name} | ({choice.position.name} if choice.position is not None else set())
-    scene = read_scene(path, cfg, full=used, tf=listed.tf)
+    """The streams through this module where the recording needs it (``wants_scene``), else None.
+    The recording is opened once for the decision and the reading."""
+    with contextlib.ExitStack() as stack:
+        try:
+            source = stack.enter_context(open_source(path))
+        except Exception:  # the readers say what is wrong with the file
+            return None
+        if not _wants(source, cfg):
+            return None
+        # one pass: tf and the wrenches in bulk, the other topics' log times and frames (enough to
+        # choose); a second pass only for a chosen topic decoded one message at a time (poses, joints)
+        listed = read_scene(path, cfg, full=set(), source=source)
+        choice = choose(listed, cfg)
+        used = {choice.force.name} | ({choice.position.name} if choice.position is not None else set())
+        missing = {name for name in used if not listed.topics[name].decoded}
+        scene = listed
+        if missing:
+            more = read_scene(path, cfg, full=missing, tf=listed.tf, only=missing, source=source)
+            scene = dataclasses.replace(listed, topics={**listed.topics, **more.topics})
     force = scene.topics[choice.force.name]
     position = scene.topics[choice.position.name] if choice.position is not None else None
     return scene_streams(scene, dataclasses.replace(choice, force=force, position=position), cfg)

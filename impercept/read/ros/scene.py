@@ -1,9 +1,11 @@
-"""A ROS recording's usable topics and tf tree, every message decoded by rosbags (any ROS 1 or
-ROS 2 file, ROS-encoded MCAP), connections of one topic merged, messages in header-stamp order
-(log time where a stamp is unset); how they are chosen and used: ros/choice.py, ros/frames.py."""
+"""A ROS recording's usable topics and tf tree, every message decoded through ros/sources.py (any
+ROS 1 or ROS 2 bag; MCAP with CDR, ROS 1 or JSON channels), connections of one topic merged,
+messages in header-stamp order (log time where a stamp is unset); how they are chosen and used:
+ros/choice.py, ros/frames.py."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from collections.abc import Sequence
 from pathlib import Path
@@ -11,14 +13,15 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from rosbags.highlevel import AnyReader
 
 from impercept.errors import InputError
 from impercept.read.ros.bulk import BulkTf, BulkVector
 from impercept.read.ros.cdr_fast import fast_kind
 from impercept.read.ros.config import TopicConfig
+from impercept.read.ros.sources import Connection, Source, open_source
+from impercept.read.ros.sqlite_blocks import BlocksUnusableError
 from impercept.read.ros.tf_tree import TfBuilder, TfTree, frame_name
-from impercept.read.ros.types import ros_type, typestore
+from impercept.read.ros.types import ros_type
 
 __all__ = ["ENCODERS", "JOINTS", "POSE_TYPES", "TF", "WRENCH", "Scene", "Topic", "read_scene"]
 
@@ -58,6 +61,11 @@ class Topic:
     joints: NDArray[np.float64] | None = None
     """(N, J) JointState positions or (N, 3) encoder counts."""
     connections: int = 1
+
+    @property
+    def decoded(self) -> bool:
+        """Every message's values read (not only listed: log times and the first frames)."""
+        return self.vector is not None or self.joints is not None
 
     @property
     def count(self) -> int:
@@ -168,19 +176,22 @@ def _add_tf(tf: TfBuilder, msg: Any, log_ns: int, static: bool) -> None:
 
 
 def _bulk_for(
-    path: Path, reader: Any, con: Any, c: _Collect, cfg: TopicConfig, build: TfBuilder, full: set[str] | None
+    path: Path, source: Source, con: Connection, c: _Collect, cfg: TopicConfig, build: TfBuilder
 ) -> BulkTf | BulkVector | None:
-    """The bulk decoder for a topic's messages (tf, or a fully decoded vector topic of a layout
-    cdr_fast knows), None where rosbags decodes each message."""
-    ros1 = not reader.is2
+    """The bulk decoder for a topic's messages (tf, or a WrenchStamped of a layout cdr_fast knows,
+    ROS 1 or CDR, decoded in full whether listed or not: it costs little more than its log times),
+    None where each message is decoded on its own (JSON too)."""
+    if con.encoding not in ("ros1", "cdr"):
+        return None
+    ros1 = con.encoding == "ros1"
 
     def deserialize(raw: bytes) -> Any:
-        return reader.deserialize(raw, con.msgtype)
+        return source.deserialize(raw, con)
 
     if c.type == TF:
         static = con.topic.rstrip("/").endswith("tf_static")
         return BulkTf(build, static, ros1, deserialize, lambda b, msg, t: _add_tf(b, msg, t, static))
-    if c.type != WRENCH or not (full is None or con.topic in full):
+    if c.type != WRENCH:
         return None
     fields = cfg.force_field or _VALUE[WRENCH][0]
     layout = fast_kind(WRENCH, fields, None)
@@ -200,11 +211,14 @@ def _bulk_for(
 
 
 def _connections(
-    reader: Any, got: dict[str, _Collect], others: dict[str, str], *, read_tf: bool
-) -> list[Any]:
-    """The connections to read (usable types; tf unless ``read_tf`` is False), the others listed."""
+    source: Source, got: dict[str, _Collect], others: dict[str, str], *, read_tf: bool, only: set[str] | None
+) -> list[Connection]:
+    """The connections to read (usable types, those in ``only`` where given; tf unless ``read_tf``
+    is False), the others listed."""
     wanted = []
-    for con in reader.connections:
+    for con in source.connections:
+        if only is not None and con.topic not in only and not (read_tf and ros_type(con.msgtype) == TF):
+            continue
         kind = ros_type(con.msgtype)
         if kind not in _VALUE and kind not in (ENCODERS, JOINTS, TF):
             others[con.topic] = kind
@@ -233,41 +247,70 @@ def _one(path: Path, topic: str, c: _Collect, msg: Any, log_ns: int, cfg: TopicC
 
 
 def read_scene(
-    path: Path, cfg: TopicConfig, *, full: set[str] | None = None, tf: TfTree | None = None
+    path: Path,
+    cfg: TopicConfig,
+    *,
+    full: set[str] | None = None,
+    tf: TfTree | None = None,
+    only: set[str] | None = None,
+    source: Source | None = None,
 ) -> Scene:
-    """The usable topics of a ROS 1 bag, ROS 2 bag or ROS-encoded MCAP, through rosbags.
+    """The usable topics of a ROS 1 bag, ROS 2 bag or MCAP file (ros/sources.py).
 
-    ``full``: the topics whose every message is decoded (None: all); the others are listed with
-    their log times and their first message's frames only (choosing among them needs no more).
-    ``tf``: the tree already read (then /tf and /tf_static are not read again)."""
+    ``full``: the topics whose every message is decoded (None: all; WrenchStamped topics the
+    bulk decoder takes always are); the others are listed with their log times and their first
+    message's frames only (choosing among them needs no more). ``tf``: the tree already read
+    (then /tf and /tf_static are not read again). ``only``: read these topics (and tf) only.
+    ``source``: the recording already open (else it is opened here)."""
+    try:
+        return _read_scene(path, cfg, full, tf, only, source, blocks=True)
+    except BlocksUnusableError:  # a topic's rows out of log-time order: every message through rosbags
+        return _read_scene(path, cfg, full, tf, only, source, blocks=False)
+
+
+def _read_scene(  # noqa: C901 - one loop, one branch per way a message is taken
+    path: Path,
+    cfg: TopicConfig,
+    full: set[str] | None,
+    tf: TfTree | None,
+    only: set[str] | None,
+    opened: Source | None,
+    *,
+    blocks: bool,
+) -> Scene:
     got: dict[str, _Collect] = {}
     others: dict[str, str] = {}
     build = TfBuilder()
     tf_counts: dict[str, int] = {}
     try:
-        with AnyReader([path], default_typestore=typestore()) as reader:
-            wanted = _connections(reader, got, others, read_tf=tf is None)
+        with open_source(path) if opened is None else contextlib.nullcontext(opened) as source:
+            wanted = _connections(source, got, others, read_tf=tf is None, only=only)
             bulk: dict[str, BulkTf | BulkVector | None] = {}
-            for con, log_ns, raw in reader.messages(connections=wanted):
+            if blocks:
+                wanted = _by_blocks(path, source, wanted, got, bulk, build, tf_counts, cfg)
+            for con, log_ns, raw in source.messages(wanted):
                 c = got[con.topic]
                 if con.topic not in bulk:
-                    bulk[con.topic] = _bulk_for(path, reader, con, c, cfg, build, full)
+                    bulk[con.topic] = _bulk_for(path, source, con, c, cfg, build)
                 fast = bulk[con.topic]
                 if c.type == TF:
                     tf_counts[con.topic] = tf_counts.get(con.topic, 0) + 1
                 if fast is not None:
                     fast.add(raw, log_ns)
+                elif c.type == TF:  # a tf topic no bulk decoder takes (JSON): one message at a time
+                    static = con.topic.rstrip("/").endswith("tf_static")
+                    _add_tf(build, source.deserialize(raw, con), log_ns, static)
                 elif full is None or con.topic in full:
-                    _one(path, con.topic, c, reader.deserialize(raw, con.msgtype), log_ns, cfg)
+                    _one(path, con.topic, c, source.deserialize(raw, con), log_ns, cfg)
                 else:  # listed only: log times, and the frames of the first message
                     if c.frame_id is None:
-                        _first(c, reader.deserialize(raw, con.msgtype))
+                        _first(c, source.deserialize(raw, con))
                     c.stamps.append(log_ns)
             _finish(bulk, got)
-    except InputError:
+    except (InputError, BlocksUnusableError):
         raise
     except Exception as exc:  # rosbags raises many kinds; each is a file it cannot read
-        raise InputError(f"{path}: cannot read it as a ROS bag: {exc}") from None
+        raise InputError(f"{path}: cannot read it as a ROS recording: {exc}") from None
     others.update(
         {n: f"{c.type}, no messages" for n, c in got.items() if c.type != TF and len(c.stamps) == 0}
     )
@@ -276,10 +319,47 @@ def read_scene(
     return Scene(path, topics, others, tree, tf_counts)
 
 
+def _by_blocks(
+    path: Path, source: Source, wanted: list[Connection], got: dict[str, _Collect],
+    bulk: dict[str, BulkTf | BulkVector | None], build: TfBuilder, tf_counts: dict[str, int],
+    cfg: TopicConfig,
+) -> list[Connection]:  # fmt: skip
+    """The topics a bulk decoder takes and the source gives as byte blocks (a ROS 2 sqlite3 bag),
+    read so, with no Python object per message; the connections left for ``messages``."""
+    rest = []
+    for con in wanted:
+        c = got[con.topic]
+        fast = _bulk_for(path, source, con, c, cfg, build)
+        if isinstance(fast, BulkVector) and cfg.time == "header":
+            # header stamps all set and strictly rising in row order sort the same whatever the
+            # log times: these are not fetched (else the topic is read again with them)
+            quick = source.blocks(con, log_times=False)
+            if quick is not None:
+                for buf, starts, ends, logs in quick:
+                    fast.add_block(buf, starts, ends, logs)
+                stamps, _values = fast.arrays()
+                if stamps.shape[0] == 0 or (stamps[0] > 0 and np.all(stamps[1:] > stamps[:-1])):
+                    bulk[con.topic] = fast
+                    continue
+                c.frame_id = None
+                fast = _bulk_for(path, source, con, c, cfg, build)
+        blocks = source.blocks(con) if fast is not None else None
+        if fast is None or blocks is None:
+            rest.append(con)
+            continue
+        bulk[con.topic] = fast
+        for buf, starts, ends, logs in blocks:
+            fast.add_block(buf, starts, ends, logs)
+            if c.type == TF:
+                tf_counts[con.topic] = tf_counts.get(con.topic, 0) + int(starts.shape[0])
+    return rest
+
+
 def _topic(name: str, c: _Collect) -> Topic:
     """The collected messages in header-stamp order (a listed-only topic: its log times)."""
     stamps = np.asarray(c.stamps, dtype=np.int64)
-    order = np.argsort(stamps, kind="stable")
+    in_order = bool(np.all(stamps[1:] >= stamps[:-1]))
+    order = slice(None) if in_order else np.argsort(stamps, kind="stable")  # the same order either way
     topic = Topic(name, c.type, stamps[order], c.frame_id or "", c.child, connections=c.connections)
     topic.joint_names = c.names or ()
     if len(c.values) == 0:
