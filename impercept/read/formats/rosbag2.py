@@ -25,7 +25,6 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 from ruamel.yaml import YAML
@@ -44,6 +43,7 @@ from impercept.read.ros.fast import (
 from impercept.read.ros.frames import read_with_frames
 from impercept.read.ros.generic import list_streams, read_generic
 from impercept.read.ros.mcap_bulk import read_mcap_bulk
+from impercept.read.ros.sqlite_blocks import parse_ints
 from impercept.read.ros.topics import choose_topic, ros_streams, stamps_where_set
 from impercept.read.ros.types import ros_type, typestore
 from impercept.records import Streams
@@ -301,7 +301,7 @@ def _sqlite_blocks(
             end = start + int(shortest)
         else:
             (length_text,) = con.execute(lengths_query, args).fetchone()
-            end = np.cumsum(_parse_ints(np.frombuffer(length_text, dtype=np.uint8), int(n)))
+            end = np.cumsum(parse_ints(np.frombuffer(length_text, dtype=np.uint8), int(n)))
             start = np.concatenate(([0], end[:-1]))
         if end[-1] != buf.shape[0]:
             raise NeedsGenericError
@@ -312,34 +312,12 @@ def _sqlite_blocks(
             last = int(head[-1])
             out.append(head, vals)
             continue
-        log_ns = _parse_ints(np.frombuffer(stamp_text, dtype=np.uint8), int(n))
+        log_ns = parse_ints(np.frombuffer(stamp_text, dtype=np.uint8), int(n))
         if np.any(log_ns[1:] < log_ns[:-1]) or (out.n and log_ns[0] < last):
             raise NeedsGenericError  # not in time order: rosbags sorts them by log time
         last = int(log_ns[-1])
         out.append(stamps_where_set(head, log_ns, time_source), vals)
     return out.arrays()
-
-
-@numba.njit(cache=True, nogil=True)
-def _parse_ints(text: NDArray[np.uint8], n: int) -> NDArray[np.int64]:
-    """n comma-separated decimal integers (SQLite's group_concat of an integer column)."""
-    out = np.zeros(n, dtype=np.int64)
-    k = 0
-    v = 0
-    neg = False
-    for c in text:
-        if c == 44:  # ','
-            out[k] = -v if neg else v
-            k += 1
-            v = 0
-            neg = False
-        elif c == 45:  # '-'
-            neg = True
-        else:
-            v = v * 10 + (c - 48)
-    if k < n:
-        out[k] = -v if neg else v
-    return out
 
 
 def _joined(
