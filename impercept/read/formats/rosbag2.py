@@ -43,7 +43,7 @@ from impercept.read.ros.fast import (
 from impercept.read.ros.frames import read_with_frames
 from impercept.read.ros.generic import list_streams, read_generic
 from impercept.read.ros.mcap_bulk import read_mcap_bulk
-from impercept.read.ros.sqlite_blocks import parse_ints
+from impercept.read.ros.sqlite_blocks import BlocksUnusableError, parse_ints, row_blocks
 from impercept.read.ros.topics import choose_topic, ros_streams, stamps_where_set
 from impercept.read.ros.types import ros_type, typestore
 from impercept.records import Streams
@@ -247,10 +247,6 @@ def _sqlite_definition(con: sqlite3.Connection, tables: set[str], full: str) -> 
     return None if row is None else parse_definition(str(row[0]), str(row[1]), full)
 
 
-_BLOCK = 1 << 18
-"""Message ids per query: one query hands over the blobs of up to this many rows as one buffer."""
-
-
 def _sqlite_messages(
     con: sqlite3.Connection, topic_id: int, kind: int, time_source: str, expected: int
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
@@ -276,47 +272,24 @@ def _sqlite_blocks(
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]] | None:
     """One topic block by block; ``time_source`` None: header stamps only (None where they are
     not all set and strictly rising), else with the log times (stamps as ``_stamps`` chooses)."""
-    lo, hi = con.execute("SELECT min(id), max(id) FROM messages").fetchone()
     out = StampedValues(expected)
-    if lo is None:
-        return out.arrays()
-    stamps_sql = "CAST(group_concat(timestamp, ',') AS BLOB)" if time_source is not None else "NULL"
-    query = (
-        f"SELECT CAST(group_concat(data, '') AS BLOB), {stamps_sql}, min(length(data)), max(length(data)), "
-        "count(*) FROM messages WHERE id >= ? AND id < ? AND topic_id = ?"
-    )
-    lengths_query = (
-        "SELECT CAST(group_concat(length(data), ',') AS BLOB) FROM messages "
-        "WHERE id >= ? AND id < ? AND topic_id = ?"
-    )
     last = 0
-    for first in range(int(lo), int(hi) + 1, _BLOCK):
-        args = (first, first + _BLOCK, topic_id)
-        blob, stamp_text, shortest, longest, n = con.execute(query, args).fetchone()
-        if not n:
-            continue
-        buf = np.frombuffer(blob, dtype=np.uint8)
-        if shortest == longest:
-            start = np.arange(n, dtype=np.int64) * int(shortest)
-            end = start + int(shortest)
-        else:
-            (length_text,) = con.execute(lengths_query, args).fetchone()
-            end = np.cumsum(parse_ints(np.frombuffer(length_text, dtype=np.uint8), int(n)))
-            start = np.concatenate(([0], end[:-1]))
-        if end[-1] != buf.shape[0]:
-            raise NeedsGenericError
-        head, vals = decode_all(buf, start, end, kind)
-        if time_source is None:
-            if not (head[0] > last and np.all(head[1:] > head[:-1])):
-                return None  # a stamp unset (0) or not rising: the log times are needed
-            last = int(head[-1])
-            out.append(head, vals)
-            continue
-        log_ns = parse_ints(np.frombuffer(stamp_text, dtype=np.uint8), int(n))
-        if np.any(log_ns[1:] < log_ns[:-1]) or (out.n and log_ns[0] < last):
-            raise NeedsGenericError  # not in time order: rosbags sorts them by log time
-        last = int(log_ns[-1])
-        out.append(stamps_where_set(head, log_ns, time_source), vals)
+    try:
+        for buf, start, end, stamp_text, n in row_blocks(con, topic_id, log_times=time_source is not None):
+            head, vals = decode_all(buf, start, end, kind)
+            if time_source is None:
+                if not (head[0] > last and np.all(head[1:] > head[:-1])):
+                    return None  # a stamp unset (0) or not rising: the log times are needed
+                last = int(head[-1])
+                out.append(head, vals)
+                continue
+            log_ns = parse_ints(np.frombuffer(stamp_text or b"", dtype=np.uint8), n)
+            if np.any(log_ns[1:] < log_ns[:-1]) or (out.n and log_ns[0] < last):
+                raise NeedsGenericError  # not in time order: rosbags sorts them by log time
+            last = int(log_ns[-1])
+            out.append(stamps_where_set(head, log_ns, time_source), vals)
+    except BlocksUnusableError:  # the lengths do not add up: rosbags reads it
+        raise NeedsGenericError from None
     return out.arrays()
 
 

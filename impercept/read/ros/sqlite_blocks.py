@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 from ruamel.yaml import YAML
 
-__all__ = ["Block", "BlocksUnusableError", "parse_ints", "sqlite_files", "topic_blocks"]
+__all__ = ["Block", "BlocksUnusableError", "parse_ints", "row_blocks", "sqlite_files", "topic_blocks"]
 
 Block = tuple[NDArray[np.uint8], NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]
 """(buffer, starts, ends, log times [ns]) of a block of messages."""
@@ -76,19 +76,8 @@ def topic_blocks(files: list[Path], topic: str, *, log_times: bool = True) -> It
         raise BlocksUnusableError from None
 
 
-def _blocks(  # noqa: C901, PLR0912 - one walk through the files and their blocks
-    files: list[Path], topic: str, log_times: bool
-) -> Iterator[Block]:
+def _blocks(files: list[Path], topic: str, log_times: bool) -> Iterator[Block]:
     last = None
-    stamps_sql = "CAST(group_concat(timestamp, ',') AS BLOB)" if log_times else "NULL"
-    query = (
-        f"SELECT CAST(group_concat(data, '') AS BLOB), {stamps_sql}, min(length(data)), max(length(data)), "
-        "count(*) FROM messages WHERE id >= ? AND id < ? AND topic_id = ?"
-    )
-    lengths_query = (
-        "SELECT CAST(group_concat(length(data), ',') AS BLOB) FROM messages "
-        "WHERE id >= ? AND id < ? AND topic_id = ?"
-    )
     for f in files:
         con = sqlite3.connect(f"file:{f}?mode=ro&immutable=1", uri=True)
         try:
@@ -99,31 +88,51 @@ def _blocks(  # noqa: C901, PLR0912 - one walk through the files and their block
                 raise BlocksUnusableError
             if not ids:
                 continue
-            lo, hi = con.execute("SELECT min(id), max(id) FROM messages").fetchone()
-            if lo is None:
-                continue
-            for first in range(int(lo), int(hi) + 1, ROWS):
-                args = (first, first + ROWS, ids[0])
-                blob, stamp_text, shortest, longest, n = con.execute(query, args).fetchone()
-                if not n:
-                    continue
-                buf = np.frombuffer(blob, dtype=np.uint8)
-                if shortest == longest:
-                    starts = np.arange(n, dtype=np.int64) * int(shortest)
-                    ends = starts + int(shortest)
-                else:
-                    (length_text,) = con.execute(lengths_query, args).fetchone()
-                    ends = np.cumsum(parse_ints(np.frombuffer(length_text, dtype=np.uint8), int(n)))
-                    starts = np.concatenate((np.zeros(1, dtype=np.int64), ends[:-1]))
-                if ends[-1] != buf.shape[0]:
-                    raise BlocksUnusableError
+            for buf, starts, ends, stamp_text, n in row_blocks(con, ids[0], log_times=log_times):
                 if not log_times:
-                    yield buf, starts, ends, np.zeros(int(n), dtype=np.int64)
+                    yield buf, starts, ends, np.zeros(n, dtype=np.int64)
                     continue
-                log_ns = parse_ints(np.frombuffer(stamp_text, dtype=np.uint8), int(n))
+                log_ns = parse_ints(np.frombuffer(stamp_text or b"", dtype=np.uint8), n)
                 if np.any(log_ns[1:] < log_ns[:-1]) or (last is not None and log_ns[0] < last):
                     raise BlocksUnusableError  # rosbags sorts rows by log time: leave it to rosbags
                 last = int(log_ns[-1])
                 yield buf, starts, ends, log_ns
         finally:
             con.close()
+
+
+def row_blocks(
+    con: sqlite3.Connection, topic_id: int, *, log_times: bool
+) -> Iterator[tuple[NDArray[np.uint8], NDArray[np.int64], NDArray[np.int64], bytes | None, int]]:
+    """One topic's rows of an open ROS 2 database, ROWS ids at a time in id order: the messages
+    joined into one buffer, each message's start and end in it, the log times as text (comma
+    separated, where ``log_times``, else None) and the count. BlocksUnusableError where the
+    lengths do not add up to the buffer."""
+    stamps_sql = "CAST(group_concat(timestamp, ',') AS BLOB)" if log_times else "NULL"
+    query = (
+        f"SELECT CAST(group_concat(data, '') AS BLOB), {stamps_sql}, min(length(data)), max(length(data)), "
+        "count(*) FROM messages WHERE id >= ? AND id < ? AND topic_id = ?"
+    )
+    lengths_query = (
+        "SELECT CAST(group_concat(length(data), ',') AS BLOB) FROM messages "
+        "WHERE id >= ? AND id < ? AND topic_id = ?"
+    )
+    lo, hi = con.execute("SELECT min(id), max(id) FROM messages").fetchone()
+    if lo is None:
+        return
+    for first in range(int(lo), int(hi) + 1, ROWS):
+        args = (first, first + ROWS, topic_id)
+        blob, stamp_text, shortest, longest, n = con.execute(query, args).fetchone()
+        if not n:
+            continue
+        buf = np.frombuffer(blob, dtype=np.uint8)
+        if shortest == longest:  # one length: no second query
+            starts = np.arange(n, dtype=np.int64) * int(shortest)
+            ends = starts + int(shortest)
+        else:
+            (length_text,) = con.execute(lengths_query, args).fetchone()
+            ends = np.cumsum(parse_ints(np.frombuffer(length_text, dtype=np.uint8), int(n)))
+            starts = np.concatenate((np.zeros(1, dtype=np.int64), ends[:-1]))
+        if ends[-1] != buf.shape[0]:
+            raise BlocksUnusableError
+        yield buf, starts, ends, stamp_text, int(n)
