@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import os
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -65,3 +66,32 @@ def test_process_executor_fails_only_the_job_that_kills_its_worker() -> None:
         assert fut.result() == k
     with pytest.raises(WorkerCrashedError, match="exited with status 3, also when run again alone"):
         crash.result()
+
+
+_UNRAISABLE = """
+import sys
+from impercept.batch import executor
+sys.unraisablehook = executor._stop_where_unraisable  # as _worker_init sets it
+class Job:
+    def __del__(self):  # an exception Python cannot pass on, like one raised in a C callback
+        raise {exc}
+Job()
+print("went on")
+"""
+
+
+@pytest.mark.parametrize(
+    ("exc", "status", "went_on"),
+    [('executor.JobStoppedError("stopped by SIGTERM")', 128 + 15, False), ('ValueError("other")', 0, True)],
+)
+def test_a_stop_python_cannot_raise_ends_the_worker_quietly(exc: str, status: int, went_on: bool) -> None:
+    """SIGTERM reaching a worker inside numba's compiler (a ctypes callback) printed "Exception
+    ignored ... Traceback" into the batch's stderr and the job went on; now the worker ends as
+    the signal meant, without a word. Other unraisable exceptions keep Python's own report."""
+    run = subprocess.run(
+        [sys.executable, "-c", _UNRAISABLE.format(exc=exc)], env=ENV, capture_output=True, text=True,
+        check=False, timeout=60,
+    )  # fmt: skip
+    assert run.returncode == status, run.stderr
+    assert ("went on" in run.stdout) == went_on
+    assert ("Exception ignored" in run.stderr) == went_on, run.stderr

@@ -26,6 +26,7 @@ import os
 import queue
 import shutil
 import signal
+import sys
 import tempfile
 import threading
 import time
@@ -143,9 +144,20 @@ def _watch_parent(pid: int) -> None:
     os._exit(70)  # the batch was killed outright: stop too (its next run sweeps what we leave)
 
 
+def _stop_where_unraisable(args: Any) -> None:
+    """sys.unraisablehook in a worker: a JobStoppedError raised where Python cannot pass it on
+    (SIGTERM arriving inside a C callback, such as numba compiling) ends the worker at once, as
+    the signal would have, instead of printing "Exception ignored" and a traceback and going on;
+    anything else goes to Python's own hook."""
+    if isinstance(args.exc_value, JobStoppedError):
+        os._exit(128 + signal.SIGTERM)
+    sys.__unraisablehook__(args)
+
+
 def _worker_init(batch_pid: int) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _on_sigterm)
+    sys.unraisablehook = _stop_where_unraisable
     threading.Thread(target=_watch_parent, args=(batch_pid,), daemon=True, name="impercept-watch").start()
 
 
