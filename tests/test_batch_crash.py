@@ -64,7 +64,10 @@ def test_process_executor_fails_only_the_job_that_kills_its_worker() -> None:
     assert len(done) == 9 and set(done) == {*futures, crash}
     for fut, k in futures.items():
         assert fut.result() == k
-    with pytest.raises(WorkerCrashedError, match="exited with status 3, also when run again alone"):
+    # the status itself, or the forkserver's word that it could not read it (executor._STATUS_LOST)
+    lost = r"ended abruptly \(its exit status could not be read\)"
+    said = rf"(exited with status 3|{lost}), also when run again alone"
+    with pytest.raises(WorkerCrashedError, match=said):
         crash.result()
 
 

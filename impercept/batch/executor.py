@@ -191,7 +191,15 @@ def _exit_reason(exitcode: int | None) -> str:
         if -exitcode == signal.SIGKILL:
             return f"was killed by {name} (the out-of-memory killer does this)"
         return f"was killed by {name}"
+    if exitcode == _STATUS_LOST:
+        return "ended abruptly (its exit status could not be read)"
     return f"exited with status {exitcode}"
+
+
+_STATUS_LOST = 255
+"""What multiprocessing's forkserver reports where it could not read a child's exit status
+(popen_forkserver: the status pipe closed first), seen under load for a worker that called
+os._exit(3); a worker's own exit(255) reads the same."""
 
 
 @dataclasses.dataclass
