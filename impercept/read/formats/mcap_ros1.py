@@ -4,7 +4,7 @@ the ``[ros]`` table (or, without one, the ``[mcap]`` table)."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -17,8 +17,8 @@ from impercept.read.mcap_container import channel_encodings, is_mcap, list_mcap_
 from impercept.read.ros.config import TopicConfig
 from impercept.read.ros.fast import full_type_name
 from impercept.read.ros.frames import read_with_frames
-from impercept.read.ros.topics import choose_topic, ros_streams, value_of
-from impercept.read.ros.types import field_path, message_stamp_ns, ros_type
+from impercept.read.ros.topics import choose_topic, collect_topics, ros_streams
+from impercept.read.ros.types import ros_type
 from impercept.records import Streams
 
 __all__ = ["READER", "McapRos1Reader"]
@@ -74,25 +74,11 @@ class McapRos1Reader:
                 names[ch.topic] = full
             force = choose_topic(path, types, cfg, "force")
             pos = choose_topic(path, types, cfg, "position")
-            data: dict[str, tuple[list[int], list[Sequence[float]]]] = {force: ([], []), pos: ([], [])}
-            for _schema, channel, message in reader.iter_messages(topics=[force, pos]):
-                stamps, values = data[channel.topic]
-                msg = store.deserialize_ros1(message.data, names[channel.topic])
-                kind = types[channel.topic]
-                role = "force" if channel.topic == force else "position"
-                values.append(
-                    value_of(
-                        path,
-                        channel.topic,
-                        len(values) + 1,
-                        kind,
-                        msg,
-                        cfg.joints,
-                        field_path(kind, cfg.field(role)),
-                    )
-                )
-                head = message_stamp_ns(msg) if cfg.time == "header" else None
-                stamps.append(head if head is not None else message.log_time)
+            decoded = (
+                (channel.topic, message.log_time, store.deserialize_ros1(message.data, names[channel.topic]))
+                for _schema, channel, message in reader.iter_messages(topics=[force, pos])
+            )
+            data = collect_topics(path, cfg, types, force, pos, decoded)
         return ros_streams(
             path, cfg, force, data[force], pos, data[pos], types[pos], reader="mcap (ROS 1 channels)"
         )

@@ -4,7 +4,6 @@ its topics for ``impercept inspect``."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -13,8 +12,8 @@ from rosbags.highlevel import AnyReader
 from impercept.errors import InputError
 from impercept.read.base import StreamInfo
 from impercept.read.ros.config import TopicConfig
-from impercept.read.ros.topics import choose_topic, ros_streams, value_of
-from impercept.read.ros.types import field_path, message_stamp_ns, ros_type, typestore
+from impercept.read.ros.topics import choose_topic, collect_topics, ros_streams
+from impercept.read.ros.types import ros_type, typestore
 from impercept.records import Streams
 
 __all__ = ["list_streams", "read_generic"]
@@ -28,25 +27,11 @@ def read_generic(path: Path, cfg: TopicConfig) -> Streams:
             types = {t: ros_type(c.msgtype) for t, c in conns.items()}
             force = choose_topic(path, types, cfg, "force")
             pos = choose_topic(path, types, cfg, "position")
-            data: dict[str, tuple[list[int], list[Sequence[float]]]] = {force: ([], []), pos: ([], [])}
-            for con, log_ns, raw in reader.messages(connections=[conns[force], conns[pos]]):
-                stamps, values = data[con.topic]
-                msg = reader.deserialize(raw, con.msgtype)
-                kind = types[con.topic]
-                role = "force" if con.topic == force else "position"
-                values.append(
-                    value_of(
-                        path,
-                        con.topic,
-                        len(values) + 1,
-                        kind,
-                        msg,
-                        cfg.joints,
-                        field_path(kind, cfg.field(role)),
-                    )
-                )
-                head = message_stamp_ns(msg) if cfg.time == "header" else None
-                stamps.append(head if head is not None else log_ns)
+            decoded = (
+                (con.topic, log_ns, reader.deserialize(raw, con.msgtype))
+                for con, log_ns, raw in reader.messages(connections=[conns[force], conns[pos]])
+            )
+            data = collect_topics(path, cfg, types, force, pos, decoded)
             counts = {t: _listed(reader, conns[t]) for t in (force, pos)}
     except InputError:
         raise

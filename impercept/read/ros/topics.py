@@ -3,7 +3,7 @@ and turning the two topics into Streams (the part every ROS reader shares)."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -14,10 +14,26 @@ from impercept.errors import InputError
 from impercept.read.align import StampedData, streams_from_topics
 from impercept.read.conventions import force_frame
 from impercept.read.ros.config import TopicConfig
-from impercept.read.ros.types import FORCE_TYPES, JOINT_TYPES, POSITION_TYPES, VALUE_PATHS, attr_path
+from impercept.read.ros.types import (
+    FORCE_TYPES,
+    JOINT_TYPES,
+    POSITION_TYPES,
+    VALUE_PATHS,
+    attr_path,
+    field_path,
+    message_stamp_ns,
+)
 from impercept.records import Streams
 
-__all__ = ["POSITION_KINDS", "choose_topic", "ros_streams", "stamps_where_set", "topic_list", "value_of"]
+__all__ = [
+    "POSITION_KINDS",
+    "choose_topic",
+    "collect_topics",
+    "ros_streams",
+    "stamps_where_set",
+    "topic_list",
+    "value_of",
+]
 
 POSITION_KINDS = JOINT_TYPES + POSITION_TYPES
 """Position types, in the order they are preferred."""
@@ -94,6 +110,30 @@ def value_of(
         )
     angles: list[float] = pos.tolist()
     return angles
+
+
+def collect_topics(
+    path: Path,
+    cfg: TopicConfig,
+    types: Mapping[str, str],
+    force: str,
+    pos: str,
+    messages: Iterable[tuple[str, int, Any]],
+) -> dict[str, tuple[list[int], list[Sequence[float]]]]:
+    """The stamps [ns] and values of the force and position topics, from decoded messages
+    ``(topic, log time [ns], message)`` in receipt order: the header stamp where ``[ros] time``
+    says so and it is set, else the log time (the generic path of every ROS reader)."""
+    data: dict[str, tuple[list[int], list[Sequence[float]]]] = {force: ([], []), pos: ([], [])}
+    for topic, log_ns, msg in messages:
+        stamps, values = data[topic]
+        kind = types[topic]
+        role = "force" if topic == force else "position"
+        values.append(
+            value_of(path, topic, len(values) + 1, kind, msg, cfg.joints, field_path(kind, cfg.field(role)))
+        )
+        head = message_stamp_ns(msg) if cfg.time == "header" else None
+        stamps.append(head if head is not None else log_ns)
+    return data
 
 
 def stamps_where_set(
