@@ -26,6 +26,7 @@ layout must give the base-frame CSV's numbers up to rounding.
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 import json
 import shutil
@@ -350,3 +351,29 @@ def base_csv(scene: ArmScene, path: Path) -> Path:
     """The base-frame CSV every layout is compared with (INTERFACE.md's columns)."""
     scene.sim.write_csv(path)
     return path
+
+
+def assert_same_segment_tables(got_csv: str, want_csv: str, rtol: float) -> None:
+    """Two segments.csv texts: the same header, the same empty cells, the same infinities (k_env
+    of a rigid direction), every other number within ``rtol`` relative."""
+
+    def numbers(text: str) -> tuple[list[str], NDArray[np.float64]]:
+        rows = list(csv.reader(text.splitlines()))
+
+        def num(x: str) -> float:
+            try:
+                return float(x)
+            except ValueError:
+                return float("nan")
+
+        return rows[0], np.array([[num(x) for x in r] for r in rows[1:]])
+
+    head_g, g = numbers(got_csv)
+    head_w, w = numbers(want_csv)
+    assert head_g == head_w
+    assert g.shape == w.shape
+    np.testing.assert_array_equal(np.isnan(g), np.isnan(w))
+    np.testing.assert_array_equal(g[np.isinf(w)], w[np.isinf(w)])
+    ok = np.isfinite(w)
+    rel = np.abs(g[ok] - w[ok]) / np.maximum(np.abs(w[ok]), 1e-9)
+    assert rel.max() <= rtol, f"max relative difference {rel.max():.3g}"

@@ -3,7 +3,6 @@ layout, gives the base-frame CSV's detections and segment table."""
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import re
@@ -13,8 +12,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from numpy.typing import NDArray
-from ros_fixtures import ArmScene, arm_scene, base_csv, write_arm_bag, write_reaction_csv, write_two_files
+from ros_fixtures import (
+    ArmScene,
+    arm_scene,
+    assert_same_segment_tables,
+    base_csv,
+    write_arm_bag,
+    write_reaction_csv,
+    write_two_files,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGE = ROOT / "docs" / "your-own-logs.md"
@@ -36,18 +42,6 @@ def _analyze(log: Path, out: Path, config: Path | None = None) -> dict[str, obje
     report: dict[str, object] = json.loads((folder / "report.json").read_text(encoding="utf-8"))
     report["_segments"] = (folder / "segments.csv").read_text(encoding="utf-8")
     return report
-
-
-def _numbers(text: str) -> tuple[list[str], NDArray[np.float64]]:
-    rows = list(csv.reader(text.splitlines()))
-
-    def num(x: str) -> float:
-        try:
-            return float(x)
-        except ValueError:
-            return float("nan")
-
-    return rows[0], np.array([[num(x) for x in r] for r in rows[1:]])
 
 
 def test_the_page_has_the_four_configs() -> None:
@@ -86,13 +80,6 @@ def test_each_config_on_the_page_gives_the_base_frame_numbers(
     want_dets = [(d["t_detected_s"], d["t_change_s"]) for d in reference["detections"]]  # type: ignore[attr-defined]
     got_dets = [(d["t_detected_s"], d["t_change_s"]) for d in got["detections"]]  # type: ignore[attr-defined]
     np.testing.assert_allclose(np.array(got_dets), np.array(want_dets), rtol=1e-12)
-    head_g, g = _numbers(str(got["_segments"]))
-    head_w, w = _numbers(str(reference["_segments"]))
-    assert head_g == head_w and g.shape == w.shape
-    np.testing.assert_array_equal(np.isnan(g), np.isnan(w))
-    np.testing.assert_array_equal(g[np.isinf(w)], w[np.isinf(w)])  # k_env of a rigid direction: inf
-    ok = np.isfinite(w)
-    rel = np.abs(g[ok] - w[ok]) / np.maximum(np.abs(w[ok]), 1e-9)
-    assert rel.max() <= 1e-6, rel.max()
+    assert_same_segment_tables(str(got["_segments"]), str(reference["_segments"]), 1e-6)
     warnings = [n["message"] for n in got.get("warnings", [])]  # type: ignore[attr-defined]
     assert not [w for w in warnings if "looks reversed" in w or "neither tf" in w], warnings

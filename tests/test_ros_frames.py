@@ -3,15 +3,19 @@ the base-frame CSV's detections and segment table, and say which streams and fra
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
-from numpy.typing import NDArray
-from ros_fixtures import ArmScene, arm_scene, base_csv, write_arm_bag, write_two_files
+from ros_fixtures import (
+    ArmScene,
+    arm_scene,
+    assert_same_segment_tables,
+    base_csv,
+    write_arm_bag,
+    write_two_files,
+)
 
 from impercept.errors import InputError
 from impercept.pipeline import Analysis, analyze_log
@@ -38,18 +42,6 @@ def reference(scene: ArmScene, folder: Path) -> Analysis:
     return analyze_log(base_csv(scene, folder / "base.csv"))
 
 
-def _table(a: Analysis) -> tuple[list[str], NDArray[np.float64]]:
-    rows = list(csv.reader(io.StringIO(segments_csv(a.segments))))
-
-    def num(x: str) -> float:
-        try:
-            return float(x)
-        except ValueError:
-            return float("nan")
-
-    return rows[0], np.array([[num(x) for x in r] for r in rows[1:]])
-
-
 def assert_same_analysis(got: Analysis, want: Analysis) -> None:
     """Same detections and the same segment table, every number to RTOL."""
     np.testing.assert_array_equal(got.result.detections.k_c, want.result.detections.k_c)
@@ -57,15 +49,7 @@ def assert_same_analysis(got: Analysis, want: Analysis) -> None:
     np.testing.assert_allclose(
         got.result.detections.t_change_s, want.result.detections.t_change_s, rtol=1e-12
     )
-    head_g, g = _table(got)
-    head_w, w = _table(want)
-    assert head_g == head_w
-    assert g.shape == w.shape
-    np.testing.assert_array_equal(np.isnan(g), np.isnan(w))
-    np.testing.assert_array_equal(g[np.isinf(w)], w[np.isinf(w)])  # k_env of a rigid direction: inf
-    ok = np.isfinite(w)
-    rel = np.abs(g[ok] - w[ok]) / np.maximum(np.abs(w[ok]), 1e-9)
-    assert rel.max() <= RTOL, f"max relative difference {rel.max():.3g}"
+    assert_same_segment_tables(segments_csv(got.segments), segments_csv(want.segments), RTOL)
 
 
 def _bag(scene: ArmScene, folder: Path, layout: str, storage: str) -> Path:
