@@ -192,12 +192,7 @@ def _write_ros2(
         for k, stamp in enumerate(ns.tolist()):
             w.write(c_point, stamp, point[k].tobytes())
             w.write(c_wrench, stamp, wrench[k].tobytes())
-    for f in tmp.iterdir():  # the storage file is named after the folder it was written in
-        if f.name.startswith(tmp.name):
-            f.rename(tmp / f.name.replace(tmp.name, folder.name, 1))
-    meta = tmp / "metadata.yaml"
-    meta.write_text(meta.read_text().replace(tmp.name, folder.name))
-    tmp.rename(folder)
+    place_bag(tmp, folder)
 
 
 # What each measured child process runs; {path} is the log.
@@ -244,6 +239,17 @@ _FLOOR = {
         "print(est.n_seen)",
     ),
 }
+
+
+def place_bag(tmp: Path, folder: Path) -> None:
+    """Move a ROS 2 bag folder written aside (``tmp``) into place as ``folder``: its storage file
+    is named after the folder it was written in, and metadata.yaml says so."""
+    for f in tmp.iterdir():
+        if f.name.startswith(tmp.name):
+            f.rename(tmp / f.name.replace(tmp.name, folder.name, 1))
+    meta = tmp / "metadata.yaml"
+    meta.write_text(meta.read_text().replace(tmp.name, folder.name))
+    tmp.rename(folder)
 
 
 def measure(argv: list[str]) -> tuple[float, float, float, int, str]:

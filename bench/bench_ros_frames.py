@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 from rosbags.highlevel import AnyReader
 
-from bench.bench_long import CACHE, EPOCH_NS, _recording
+from bench.bench_long import CACHE, EPOCH_NS, _recording, place_bag
 from impercept.read import read_log
 from impercept.read.ros.types import typestore
 
@@ -167,12 +167,7 @@ def build_long(minutes: float) -> Path:
                 w.write(conns["/tf"], stamp, tf_blobs[tf_at].tobytes())
                 tf_at += 1
             w.write(conns["/netft_data"], stamp, w_blobs[i].tobytes())
-    for f in tmp.iterdir():  # the storage file is named after the folder it was written in
-        if f.name.startswith(tmp.name):
-            f.rename(tmp / f.name.replace(tmp.name, folder.name, 1))
-    meta = tmp / "metadata.yaml"
-    meta.write_text(meta.read_text().replace(tmp.name, folder.name))
-    tmp.rename(folder)
+    place_bag(tmp, folder)
     print(f"wrote {folder} in {time.perf_counter() - t0:.1f} s", flush=True)
     return folder
 
