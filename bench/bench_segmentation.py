@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 from impercept import Params, estimate
 from impercept.estimate.result import EstimationResult
 from impercept.segment import segment_log
+from impercept.segment.directions import k_env_band
 from impercept.segment.score import Score, score_boundaries, total
 from impercept.segment.table import Segment
 from impercept.simulate.board_sponge import sponge_force
@@ -90,17 +91,7 @@ def stiffness_checks(case: Case) -> list[tuple[float, float, float]]:
     for seg in case.segments:
         if seg.batch is None:
             continue
-        phases, counts = np.unique(case.sim.phase[seg.k_start : seg.k_end + 1], return_counts=True)
-        phase = str(phases[np.argmax(counts)])
-        truth = case.sim.phase_stiffness_N_per_m.get(phase, math.nan)
-        if case.sponge is not None and phase == "C":
-            # the sponge is nonlinear: its truth over this segment is the least-squares slope of
-            # its own force against its indentation over the segment's samples
-            depth, force = (x[seg.k_start : seg.k_end + 1] for x in case.sponge)
-            inside = depth > 0
-            if np.count_nonzero(inside) < 10:
-                continue
-            truth = float(np.polyfit(depth[inside], force[inside], 1)[0])
+        phase, truth = _majority_truth(case, seg)
         if not (math.isfinite(truth) and truth > 0):
             continue
         a = _axis(case.scenario.family, phase)
@@ -109,12 +100,14 @@ def stiffness_checks(case: Case) -> list[tuple[float, float, float]]:
         if not k < kv:
             continue
         k_env = k * kv / (kv - k)
-        band_env = band * kv * kv / (kv - k) ** 2
-        out.append((truth, k_env, band_env / abs(k_env)))
+        out.append((truth, k_env, k_env_band(k, band, kv) / abs(k_env)))
     return out
 
 
-def _majority_truth(case: Case, seg: Segment) -> float:
+def _majority_truth(case: Case, seg: Segment) -> tuple[str, float]:
+    """The phase covering most of the segment and its true stiffness [N/m]: the sponge is
+    nonlinear, so its truth over the segment is the least-squares slope of its own force against
+    its indentation over the segment's samples (NaN with fewer than 10 inside)."""
     phases, counts = np.unique(case.sim.phase[seg.k_start : seg.k_end + 1], return_counts=True)
     phase = str(phases[np.argmax(counts)])
     truth = case.sim.phase_stiffness_N_per_m.get(phase, math.nan)
@@ -126,7 +119,7 @@ def _majority_truth(case: Case, seg: Segment) -> float:
             if np.count_nonzero(inside) >= 10
             else math.nan
         )
-    return truth
+    return phase, truth
 
 
 def normal_checks(case: Case) -> list[tuple[float, float, float]]:
@@ -137,7 +130,7 @@ def normal_checks(case: Case) -> list[tuple[float, float, float]]:
         env = seg.env
         if env is None or env.normal_dir is None or env.normal_dir.k_env_N_per_m is None:
             continue
-        truth = _majority_truth(case, seg)
+        _, truth = _majority_truth(case, seg)
         k = env.normal_dir.k_env_N_per_m
         if not (
             math.isfinite(truth) and truth > 0 and math.isfinite(k) and env.k_env_normal_band is not None
