@@ -24,8 +24,8 @@ from numpy.typing import NDArray
 from impercept.simulate.family_c import stepping as stp
 from impercept.simulate.family_c.encoders import tip_through_encoders
 from impercept.simulate.family_c.hand import min_jerk, tremor_m
-from impercept.simulate.family_c.sensor import low_pass, offset_N
-from impercept.simulate.family_c.sponge import depth_for_force, sponge_static_N
+from impercept.simulate.family_c.sensor import low_pass, sensor_offset
+from impercept.simulate.family_c.sponge import depth_for_force, sponge_static
 from impercept.simulate.family_c.truth import SLIP_M_PER_S, contact_levels, debounce, truth_changes
 from impercept.simulate.log import SimulatedLog
 
@@ -220,7 +220,7 @@ def run_c(sc: ScenarioC) -> RunC:
     period = 1.0 / sc.rate_hz
     dt = period / sub
     n = int(via_s[-1] / period)
-    t_fine = np.arange(n * sub) * dt
+    t_fine = np.arange(n * sub, dtype=np.float64) * dt
     x_ref, v_ref = min_jerk(t_fine, via_s, via_m)
     trem_x, trem_v = tremor_m(t_fine.size, dt, rng, sc.tremor_hz, sc.tremor_N / sc.hand_N_per_m)
     xs, vs, fs, st = stp.integrate_c(x_ref + trem_x, v_ref + trem_v, via_m[0].copy(), _params(sc), dt)
@@ -228,8 +228,8 @@ def run_c(sc: ScenarioC) -> RunC:
     acc = np.diff(np.vstack([np.zeros((1, 3)), vs]), axis=0) / dt
     felt = low_pass(np.ascontiguousarray(fs + ph.tool_kg * acc), dt, sc.bandwidth_hz)
     idx = np.arange(n) * sub + (sub - 1)  # each sample at the end of its period
-    time_s = (idx + 1) * dt  # the time after the sample's step
-    f = felt[idx] + offset_N(n, period, rng, 0.2, 0.03, ph.drift_tau_s)
+    time_s = (idx + 1).astype(np.float64) * dt  # the time after the sample's step
+    f = felt[idx] + sensor_offset(n, period, rng, 0.2, 0.03, ph.drift_tau_s)
     f = f + sc.noise_N * rng.standard_normal((n, 3))
     p_true = np.asarray(ORIGIN_M[sc.family]) + xs[idx]
     p_r, counts = tip_through_encoders(p_true)
@@ -238,7 +238,7 @@ def run_c(sc: ScenarioC) -> RunC:
     slipping = debounce(((st[:, stp.SLIP_SPEED] > SLIP_M_PER_S) & (raw > 0)).astype(np.int64), dt)[idx] > 0
     letters, changes = truth_changes(sc.family, time_s, level, slipping)
     depth = st[idx, stp.SPONGE_D]
-    static = sponge_static_N(depth, sc.env_N_per_m, ph.sponge_d0_m)
+    static = sponge_static(depth, sc.env_N_per_m, ph.sponge_d0_m)
     stiff: dict[str, float] = {}
     for letter, lev in zip(letters.tolist(), level.tolist(), strict=True):
         if letter in stiff:

@@ -5,12 +5,12 @@ with speed, exponentially (Stribeck exponent 1; family B's LuGre uses a Gaussian
 
     mu(v) = mu_c + (mu_s - mu_c) exp(-|v| / v_s)
 
-In a step of a time-stepping scheme the tip's tangential velocity before friction is v*. The
-impulse that would stop it is -m v*; friction can give at most mu(|v*|) times the normal
-impulse. If that is enough the tip sticks (v = 0 exactly: the discrete Karnopp model, where in
-its stick band the friction takes whatever holds the tip, up to the static limit); else it
-slips, the friction impulse opposing v* at its limit. Friction therefore never does positive
-work on the tip.
+In a step of a time-stepping scheme the tip's tangential velocity before friction is v* (its
+sliding speed at the start of the step, v0). The impulse that would stop it is -m v*; friction
+can give at most mu(|v0|) times the normal impulse (mu_s from rest). If that is enough the tip
+sticks (v = 0 exactly: the discrete Karnopp model, where in its stick band the friction takes
+whatever holds the tip, up to the static limit); else it slips, the friction impulse opposing
+v* at its limit. Friction therefore never does positive work on the tip.
 """
 
 from __future__ import annotations
@@ -30,12 +30,14 @@ def stribeck_mu(speed: float, mu_s: float, mu_c: float, v_s: float) -> float:
 
 @njit(cache=True)
 def friction_impulse(
-    vx: float, vy: float, mass: float, normal_impulse: float, mu_s: float, mu_c: float, v_s: float
+    vx: float, vy: float, sliding: float, mass: float, normal_impulse: float, mu_s: float, mu_c: float,
+    v_s: float,
 ) -> tuple[float, float, bool]:
     """(px, py, sticking): the tangential friction impulse [N s] on a point mass [kg] whose
-    tangential velocity before friction is (vx, vy) [m/s], pressed with ``normal_impulse`` [N s]."""
+    tangential velocity before friction is (vx, vy) [m/s], sliding at ``sliding`` [m/s] at the
+    step's start, pressed with ``normal_impulse`` [N s]."""
     speed = math.sqrt(vx * vx + vy * vy)
-    limit = stribeck_mu(speed, mu_s, mu_c, v_s) * normal_impulse  # |p| <= mu(v) lambda_n
+    limit = stribeck_mu(sliding, mu_s, mu_c, v_s) * normal_impulse  # |p| <= mu(v0) lambda_n
     need = mass * speed  # |p| that stops the tip in this step
     if need <= limit:
         return -mass * vx, -mass * vy, True  # stick: v+ = v* + p / m = 0

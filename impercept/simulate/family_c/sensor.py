@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ["low_pass", "offset_N"]
+__all__ = ["low_pass", "sensor_offset"]
 
 
 @njit(cache=True)
@@ -32,7 +32,7 @@ def low_pass(u: NDArray[np.float64], dt: float, bandwidth_hz: float) -> NDArray[
     return y
 
 
-def offset_N(
+def sensor_offset(
     n: int, period_s: float, rng: np.random.Generator, bias_N: float, drift_N: float, drift_tau_s: float
 ) -> NDArray[np.float64]:
     """(n, 3) [N]: a constant offset uniform in +-bias_N per axis plus an exact discretisation

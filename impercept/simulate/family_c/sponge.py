@@ -26,10 +26,10 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ["depth_for_force", "sponge_static_N", "sponge_step"]
+__all__ = ["depth_for_force", "sponge_static", "sponge_step"]
 
 
-def sponge_static_N(u_m: NDArray[np.float64], k0: float, d0: float) -> NDArray[np.float64]:
+def sponge_static(u_m: NDArray[np.float64], k0: float, d0: float) -> NDArray[np.float64]:
     """F_s(u) = k0 d0 (exp(u / d0) - 1) [N] at indentations u [m] (0 where u <= 0)."""
     u = np.maximum(u_m, 0.0)
     out: NDArray[np.float64] = k0 * d0 * np.expm1(u / d0)
@@ -46,12 +46,12 @@ def sponge_step(d: float, d_rate: float, u: float, k0: float, d0: float, tau: fl
                 ) -> tuple[float, float]:  # fmt: skip
     """(force on the tip [N] along the sponge's outward normal, the face's indentation u after
     the step [m]) for the tip's indentation d [m] and its rate [m/s], the face at u before."""
-    if d > 0.0 and d >= u:  # the tip is at (or has pressed past) the face: the face follows it
+    free = u
+    if u > 0.0:  # where the face gets to on its own in this step, creeping back with F = 0
+        free = max(0.0, u - dt * (d0 / tau) * (1.0 - math.exp(-u / d0)))
+    if d > 0.0 and d >= free:  # the tip is at (or has pressed past) the face: the face follows it
         k = k0 * math.exp(d / d0)
         force = k0 * d0 * (math.exp(d / d0) - 1.0) + tau * k * d_rate  # F_s + tau k dd/dt
         if force > 0.0:
             return force, d
-        u = d  # pulling: the face separates here and recovers on its own
-    if u > 0.0:
-        u = max(0.0, u - dt * (d0 / tau) * (1.0 - math.exp(-u / d0)))  # creep back, F = 0
-    return 0.0, u
+    return 0.0, free

@@ -60,7 +60,7 @@ def solve_lcp2(m11: float, m12: float, m22: float, q1: float, q2: float) -> tupl
     return (-q1 * m22 + q2 * m12) / det, (-q2 * m11 + q1 * m12) / det
 
 
-@njit(cache=True)
+@njit(cache=False)  # not cached: a cache would keep stale copies of friction.py and sponge.py's kernels
 def integrate_c(  # noqa: PLR0915 - one time step reads best in one place
     x_ref: NDArray[np.float64], v_ref: NDArray[np.float64], x0: NDArray[np.float64],
     prm: NDArray[np.float64], dt: float,
@@ -109,7 +109,10 @@ def integrate_c(  # noqa: PLR0915 - one time step reads best in one place
         v_star[2] += l1 / m
         px, py, stick = 0.0, 0.0, False
         if l1 > 0.0:
-            px, py, stick = friction_impulse(v_star[0], v_star[1], m, l1, prm[MU_S], prm[MU_C], prm[V_S])
+            sliding = np.sqrt(v[0] ** 2 + v[1] ** 2)
+            px, py, stick = friction_impulse(
+                v_star[0], v_star[1], sliding, m, l1, prm[MU_S], prm[MU_C], prm[V_S]
+            )
         v_new = v_star.copy()
         v_new[0] += px / m
         v_new[1] += py / m

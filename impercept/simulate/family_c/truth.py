@@ -67,6 +67,7 @@ def truth_changes(
         letters[k] = chr(65 + letter)
     for k in (np.flatnonzero(slipping[1:] != slipping[:-1]) + 1).tolist():
         ph = str(letters[k])
-        changes.append(Change(float(time_s[k]), "slip" if slipping[k] else "stick", ph, ph, kind="stick-slip"))
+        event = "slip" if slipping[k] else "stick"
+        changes.append(Change(float(time_s[k]), event, ph, ph, kind="stick-slip"))
     changes.sort(key=lambda c: c.t_s)
     return letters, changes
