@@ -1,7 +1,8 @@
 """Contact phases (phases.csv) against the truth: simulated onsets and releases within 0.15 s,
 tuned-on and held-out seeds side by side, and the real wiping demonstrations within 0.5 s.
 
-python -m bench.bench_phases [--held-out full|small] [--no-real] [--out docs/generated/phases.md]
+python -m bench.bench_phases [--held-out full|small] [--no-real] [--c-takes 12]
+    [--out docs/generated/phases.md]
 
 Simulated truth: an onset is a constraint change from a free phase (true stiffness 0) to a
 contact, a release the reverse; an edge is found when a contact phase starts (ends) within
@@ -10,7 +11,9 @@ chosen on the tuned-on seeds only: the first 12 scenarios of each family of the 
 Held out: every scenario of the full suite (100 per family) whose seed is not among those.
 Simulator family B (impercept/simulate/family_b, written independently for issue 11: penalty
 contact, LuGre friction, a hysteretic sponge, an impedance hand, a drifting quantised sensor):
-24 takes per experiment, all held out.
+24 takes per experiment, all held out. Simulator family C (impercept/simulate/family_c: rigid
+LCP contacts, Coulomb-Stribeck friction, a Kelvin-Voigt exponential sponge, encoder positions, a
+low-passed sensor, 100 Hz to 1 kHz; the held-out set nobody tunes on): --c-takes per experiment.
 
 Real demonstrations (../shared/data/real-demos): contacts from the force alone
 (bench/real_edges.py, as tests/test_real_demos.py), 0.5 s tolerance, next to the final
@@ -40,6 +43,7 @@ from impercept.read.records import Recording
 from impercept.segment import segment_log
 from impercept.segment.phases import Phase, PhaseParams, find_phases
 from impercept.simulate.family_b.experiments import B_FAMILIES, suite_b
+from impercept.simulate.family_c.experiments import C_FAMILIES, suite_c
 from impercept.simulate.log import SimulatedLog
 from impercept.simulate.scenarios import FAMILIES, suite
 
@@ -47,6 +51,7 @@ SIM_TOL_S = 0.15
 REAL_TOL_S = 0.5
 TUNED = 12
 B_TAKES = 24
+C_TAKES = 12
 ROOT = Path(__file__).resolve().parent.parent
 REAL = ROOT.parent / "shared" / "data" / "real-demos"
 
@@ -116,7 +121,7 @@ def score_sim(sim: SimulatedLog, prm: PhaseParams) -> Tally:
     return Tally(n1 + n2, len(on) + len(off), f1 + f2, 1)
 
 
-def sim_table(held_out: str, prm: PhaseParams) -> list[tuple[str, str, Tally, Tally]]:
+def sim_table(held_out: str, prm: PhaseParams, c_takes: int = C_TAKES) -> list[tuple[str, str, Tally, Tally]]:
     """(simulator, experiment, tuned-on tally, held-out tally) rows."""
     rows = []
     for fam in FAMILIES:
@@ -134,6 +139,11 @@ def sim_table(held_out: str, prm: PhaseParams) -> list[tuple[str, str, Tally, Ta
         for scb in suite_b(fam, B_TAKES):
             held.add(score_sim(scb.simulate(), prm))
         rows.append(("B", fam, Tally(), held))
+    for fam in C_FAMILIES:  # the held-out family nobody tunes on
+        held = Tally()
+        for scc in suite_c(fam, c_takes):
+            held.add(score_sim(scc.simulate(), prm))
+        rows.append(("C (held-out)", fam, Tally(), held))
     return rows
 
 
@@ -257,11 +267,12 @@ def main(argv: Sequence[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--held-out", choices=("small", "full"), default="full")
     ap.add_argument("--no-real", action="store_true")
+    ap.add_argument("--c-takes", type=int, default=C_TAKES, help="takes per experiment of simulator C")
     ap.add_argument("--out", type=Path, default=ROOT / "docs" / "generated" / "phases.md")
     args = ap.parse_args(argv)
     prm = PhaseParams()
     t0 = time.perf_counter()
-    rows = sim_table(args.held_out, prm)
+    rows = sim_table(args.held_out, prm, args.c_takes)
     real: list[dict[str, RealRow]] = []
     if not args.no_real and REAL.is_dir():
         for path in sorted(REAL.glob("*.csv")):

@@ -2,11 +2,13 @@
 and ruptures' Pelt on the same regressors (its penalty the best on the suite), side by side.
 
 python -m bench.bench_segmentation [--size small|full] [--peer-subset 12] [--no-peer] [--b-takes 12]
+    [--c-takes 12]
 
 Sets, per experiment: simulator A's tuning split (even positions of the suite: the only data
-any default was chosen on), A's held-out split (odd positions), and simulator B (simulate/
-family_b: independent physics, never tuned on). Tuned-on and held-out are printed side by side
-and written as a markdown table to docs/generated/segmentation.md.
+any default was chosen on), A's held-out split (odd positions), simulator B (simulate/family_b:
+independent physics, since used in development) and simulator C (simulate/family_c: a third
+independent physics, the held-out set nobody tunes on). Tuned-on and held-out are printed side
+by side and written as a markdown table to docs/generated/segmentation.md.
 
 A boundary counts when within 0.15 s of a true change not already matched (gains and losses
 of contact, the spring bottoming out); near a stick/slip switch it counts neither way
@@ -34,6 +36,7 @@ from impercept.segment.score import Score, score_boundaries, total
 from impercept.segment.table import Segment
 from impercept.simulate.board_sponge import sponge_force
 from impercept.simulate.family_b.experiments import ScenarioB, suite_b
+from impercept.simulate.family_c.experiments import ScenarioC, run_c, suite_c
 from impercept.simulate.log import SimulatedLog
 from impercept.simulate.mousepad_sponge import run_mousepad_sponge
 from impercept.simulate.scenarios import FAMILIES, Scenario, suite
@@ -44,7 +47,7 @@ PENALTIES = (10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0, 10000.0, 30000.0)
 class Case:
     """One simulated log with its on-line run and its refined segments."""
 
-    def __init__(self, scenario: Scenario | ScenarioB, params: Params) -> None:
+    def __init__(self, scenario: Scenario | ScenarioB | ScenarioC, params: Params) -> None:
         self.scenario = scenario
         self.sponge: tuple[NDArray[np.float64], NDArray[np.float64]] | None = None
         if (
@@ -58,6 +61,10 @@ class Case:
             self.sim: SimulatedLog = run.log
             depth = run.true.sponge_depth_m
             self.sponge = (depth, sponge_force(run.surface, depth))
+        elif isinstance(scenario, ScenarioC) and scenario.family == "mousepad-sponge":
+            run_of_c = run_c(scenario)  # the sponge's static force at its true indentation
+            self.sim = run_of_c.log
+            self.sponge = (run_of_c.sponge_depth_m, run_of_c.sponge_static_N)
         else:
             self.sim = scenario.simulate()
         sim = self.sim
@@ -192,14 +199,15 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
     ap.add_argument("--peer-subset", type=int, default=4, help="logs of each A split for Pelt")
     ap.add_argument("--no-peer", action="store_true")
     ap.add_argument("--b-takes", type=int, default=12, help="takes per experiment of simulator B")
+    ap.add_argument("--c-takes", type=int, default=12, help="takes per experiment of simulator C")
     ap.add_argument("--markdown", default="docs/generated/segmentation.md")
     args = ap.parse_args(argv)
     params = Params()
     estimate(np.arange(100) * 1e-3, np.zeros((100, 3)), np.zeros((100, 3)), params)  # compile outside timing
     md = [
         f"Segmentation F1 (tolerance 0.15 s; stick/slip neither way): simulator A {args.size} suite split by "
-        f"position (even: tuned on, odd: held out), simulator B {args.b_takes} takes per experiment "
-        "(never tuned on).",
+        f"position (even: tuned on, odd: held out), simulator B {args.b_takes} takes per experiment, "
+        f"simulator C {args.c_takes} takes per experiment (never tuned on).",
         "",
         "| experiment | set | logs | on-line F1 | refined F1 | refined tp / fp / miss "
         "| k_env normal within 5 % (band < 5 %) | worst | k_env axis within 5 % (band < 5 %) | worst |",
@@ -211,6 +219,7 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
             "A tuned-on": [Case(sc, params) for sc in a_all[0::2]],
             "A held-out": [Case(sc, params) for sc in a_all[1::2]],
             "B (held-out)": [Case(sc, params) for sc in suite_b(family, args.b_takes)],
+            "C (held-out)": [Case(sc, params) for sc in suite_c(family, args.c_takes)],
         }
         for name, cases in sets.items():
             n = sum(c.result.n_samples for c in cases)
