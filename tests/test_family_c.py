@@ -3,10 +3,17 @@ against the simulated contact geometry, determinism, rates and the encoders."""
 
 from __future__ import annotations
 
+import json
 import math
+import os
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import ROOT
 
 from impercept.kinematics import forward, load_profile
 from impercept.kinematics.inverse import inverse
@@ -239,3 +246,29 @@ def test_positions_come_through_floor_counts_and_the_forward_kinematics() -> Non
     assert np.max(np.linalg.norm(log.p_r_m - true, axis=1)) < 2e-4  # a count is ~0.1 mm at the tip
     again = inverse(prof, log.p_r_m) / (2 * np.pi) * prof.counts_per_rev
     assert np.allclose(again, log.counts, rtol=0, atol=1e-6)  # counts -> position -> counts
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, "-m", "impercept.cli", *args], capture_output=True, text=True,
+                          env=env, check=False)  # fmt: skip
+
+
+def test_cli_simulates_a_c_take_and_analyzes_its_encoder_counts(tmp_path: Path) -> None:
+    """impercept simulate --family c writes the log (as encoder counts) and its truth; impercept
+    analyze reads it through the kinematic profile at the rate asked for."""
+    log = tmp_path / "c.csv"
+    out = _cli("simulate", "mousepad-sponge", "-o", str(log), "--family", "c", "--seed", "2", "--rate", "100",
+               "--format", "csv-encoders")  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    assert "family c, seed 2, 100 Hz" in out.stderr
+    sim = replace(suite_c("mousepad-sponge", 3)[2], rate_hz=100.0).simulate()
+    truth = (tmp_path / "c.truth.csv").read_text().splitlines()
+    assert truth[0] == "t_s,event,from,to,kind" and len(truth) == 1 + len(sim.changes)
+    assert [r.split(",")[1] for r in truth[1:]] == [c.event for c in sim.changes]
+    done = _cli("analyze", str(log), "-o", str(tmp_path / "r"))
+    assert done.returncode == 0, done.stderr
+    report = json.loads((tmp_path / "r" / "c" / "report.json").read_text())
+    assert report["sample_period_s"] == pytest.approx(0.01, rel=1e-9)
+    assert report["counts"]["samples"] == sim.time_s.size
+    assert report["input"]["kinematics"]["joint_input"] == "counts"

@@ -285,8 +285,18 @@ def inspect(log: Path, kinematics: Path | None, config_path: Path | None) -> Non
     show_default=True,
     help="Sample rate [Hz].",
 )
+@click.option(
+    "--family",
+    type=click.Choice(["a", "b", "c"]),
+    default="a",
+    show_default=True,
+    help="Simulator family: a (the paper's numbers), b or c (independent physics; --seed picks a take "
+    "of that family's suite). docs/simulator.md describes each.",
+)
 @quiet_option
-def simulate(scenario: str, out: Path, fmt: str | None, seed: int, rate_hz: float, quiet: bool) -> None:
+def simulate(
+    scenario: str, out: Path, fmt: str | None, seed: int, rate_hz: float, family: str, quiet: bool
+) -> None:
     """Simulate one of the paper's experiments as a log with ground truth.
 
     weighing-machine: Experiment I. Free approach, a 312 N/m spring that bottoms out at 4.9 N
@@ -300,24 +310,28 @@ def simulate(scenario: str, out: Path, fmt: str | None, seed: int, rate_hz: floa
     lists the true changes (t_s,event,from,to,kind): kind "constraint" where the set of contacts
     changes, "stick-slip" where friction starts or stops slipping.
 
+    --family b and c simulate the same experiments with other physics (stiffness, hand and
+    noise drawn per take): c is the held-out family nobody tunes on.
+
     \b
     Example:
       impercept simulate weighing-machine -o wm.csv --seed 3
       impercept simulate mousepad-sponge -o ms.csv --rate 500
+      impercept simulate mousepad-sponge -o c.csv --family c --seed 2 --rate 100
     """
-    from impercept.simulate.mousepad_sponge import simulate_mousepad_sponge  # noqa: PLC0415
-    from impercept.simulate.weighing_machine import simulate_weighing_machine  # noqa: PLC0415
+    from impercept.simulate.families import simulate_take  # noqa: PLC0415
 
     rep = Reporter(quiet)
     try:
-        sim = simulate_mousepad_sponge if scenario == "mousepad-sponge" else simulate_weighing_machine
-        log = sim(seed, period_s=1.0 / rate_hz)
+        log = simulate_take(family, scenario, seed, rate_hz)
         truth = log.write(out, fmt)
     except ImperceptError as exc:
         rep.error(str(exc))
         sys.exit(1)
+    which = "" if family == "a" else f"family {family}, "
+    rate = 1.0 / float(log.time_s[1] - log.time_s[0])  # family b rounds to whole steps of 0.1 ms
     rep.info(
-        f"{scenario} (seed {seed}, {rate_hz:g} Hz): written, {len(log.time_s)} samples, "
+        f"{scenario} ({which}seed {seed}, {rate:g} Hz): written, {len(log.time_s)} samples, "
         f"{len(log.changes)} true changes -> {out} (truth: {truth})"
     )
 

@@ -1,9 +1,8 @@
 """Simulator family C: the two experiments (weighing machine, mousepad-sponge), physics written
 apart from families A and B, as the held-out set nobody tunes on.
 
-Rigid unilateral contacts solved as an LCP per step (stepping.py), Coulomb-Stribeck friction
-as a per-step impulse (friction.py), a Kelvin-Voigt sponge with an exponential static curve
-(sponge.py), a minimum-jerk PD hand with a position tremor (hand.py), a low-passed force sensor
+Rigid unilateral contacts solved as an LCP per step and Coulomb-Stribeck friction as a per-step
+impulse (stepping.py), a Kelvin-Voigt sponge with an exponential static curve (sponge.py), a minimum-jerk PD hand with a position tremor (hand.py), a low-passed force sensor
 with a wandering offset (sensor.py), positions through the Mini-Robot's encoders (encoders.py).
 100 Hz to 1 kHz. Truth (truth.py) in family B's conventions.
 

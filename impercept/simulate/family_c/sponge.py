@@ -1,5 +1,5 @@
 """The sponge of family C: a Kelvin-Voigt solid with an exponential static curve, touching the
-tip through a unilateral contact.
+tip through a unilateral contact (the step is stepping.sponge_step; here the static curve).
 
 Static curve (the force at rest at an indentation u >= 0; tangent stiffness k0 at u = 0,
 growing e-fold every d0 of indentation, as foams and soft tissue stiffen):
@@ -23,10 +23,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ["depth_for_force", "sponge_static", "sponge_step"]
+__all__ = ["depth_for_force", "sponge_static"]
 
 
 def sponge_static(u_m: NDArray[np.float64], k0: float, d0: float) -> NDArray[np.float64]:
@@ -39,19 +38,3 @@ def sponge_static(u_m: NDArray[np.float64], k0: float, d0: float) -> NDArray[np.
 def depth_for_force(force_N: float, k0: float, d0: float) -> float:
     """The static indentation [m] at which the sponge pushes with ``force_N``: F_s^-1."""
     return d0 * math.log1p(force_N / (k0 * d0))
-
-
-@njit(cache=True)
-def sponge_step(d: float, d_rate: float, u: float, k0: float, d0: float, tau: float, dt: float,
-                ) -> tuple[float, float]:  # fmt: skip
-    """(force on the tip [N] along the sponge's outward normal, the face's indentation u after
-    the step [m]) for the tip's indentation d [m] and its rate [m/s], the face at u before."""
-    free = u
-    if u > 0.0:  # where the face gets to on its own in this step, creeping back with F = 0
-        free = max(0.0, u - dt * (d0 / tau) * (1.0 - math.exp(-u / d0)))
-    if d > 0.0 and d >= free:  # the tip is at (or has pressed past) the face: the face follows it
-        k = k0 * math.exp(d / d0)
-        force = k0 * d0 * (math.exp(d / d0) - 1.0) + tau * k * d_rate  # F_s + tau k dd/dt
-        if force > 0.0:
-            return force, d
-    return 0.0, free

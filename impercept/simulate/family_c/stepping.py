@@ -13,21 +13,36 @@ at -travel, with g1 = z_tip - z_plate and g2 = z_plate + travel:
 
 M is positive definite, so the LCP has one solution; with two contacts it is found by trying
 the four active sets. The mouse pad (z >= 0) is one such contact against the ground. Friction
-(friction.py) follows the normal impulse; the sponge (sponge.py) is a force, not a constraint.
+follows the normal impulse; the sponge (sponge.py) is a force, not a constraint.
+
+Friction: Coulomb with a Stribeck curve, solved per step as an impulse. The coefficient falls
+from its static value at rest to the Coulomb (kinetic) value with speed, exponentially (Stribeck
+exponent 1; family B's LuGre uses a Gaussian):
+
+    mu(v) = mu_c + (mu_s - mu_c) exp(-|v| / v_s)
+
+In a step of a time-stepping scheme the tip's tangential velocity before friction is v* (its
+sliding speed at the start of the step, v0). The impulse that would stop it is -m v*; friction
+can give at most mu(|v0|) times the normal impulse (mu_s from rest). If that is enough the tip
+sticks (v = 0 exactly: the discrete Karnopp model, where in its stick band the friction takes
+whatever holds the tip, up to the static limit); else it slips, the friction impulse opposing
+v* at its limit. Friction therefore never does positive work on the tip.
+
+Every kernel is here, in one file, so that numba's cache (which watches only the file of the
+function it compiled) never keeps a stale copy of one inside another.
 
 All forces are per step: an impulse p gives the force p / dt over it.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from impercept.simulate.family_c.friction import friction_impulse
-from impercept.simulate.family_c.sponge import sponge_step
-
-__all__ = ["N_PRM", "N_STATE", "integrate_c", "solve_lcp2"]
+__all__ = ["N_PRM", "N_STATE", "friction_impulse", "integrate_c", "solve_lcp2", "sponge_step", "stribeck_mu"]
 
 # parameter vector layout (``integrate_c``'s ``prm``)
 TIP_KG, HAND_K, HAND_B, MU_S, MU_C, V_S = range(6)
@@ -60,7 +75,45 @@ def solve_lcp2(m11: float, m12: float, m22: float, q1: float, q2: float) -> tupl
     return (-q1 * m22 + q2 * m12) / det, (-q2 * m11 + q1 * m12) / det
 
 
-@njit(cache=False)  # not cached: a cache would keep stale copies of friction.py and sponge.py's kernels
+@njit(cache=True)
+def stribeck_mu(speed: float, mu_s: float, mu_c: float, v_s: float) -> float:
+    """mu(v) = mu_c + (mu_s - mu_c) exp(-|v| / v_s) [-] at a tangential speed [m/s]."""
+    return mu_c + (mu_s - mu_c) * math.exp(-abs(speed) / v_s)
+
+
+@njit(cache=True)
+def friction_impulse(
+    vx: float, vy: float, sliding: float, mass: float, normal_impulse: float, mu_s: float, mu_c: float,
+    v_s: float,
+) -> tuple[float, float, bool]:
+    """(px, py, sticking): the tangential friction impulse [N s] on a point mass [kg] whose
+    tangential velocity before friction is (vx, vy) [m/s], sliding at ``sliding`` [m/s] at the
+    step's start, pressed with ``normal_impulse`` [N s]."""
+    speed = math.sqrt(vx * vx + vy * vy)
+    limit = stribeck_mu(sliding, mu_s, mu_c, v_s) * normal_impulse  # |p| <= mu(v0) lambda_n
+    need = mass * speed  # |p| that stops the tip in this step
+    if need <= limit:
+        return -mass * vx, -mass * vy, True  # stick: v+ = v* + p / m = 0
+    return -limit * vx / speed, -limit * vy / speed, False  # slip: p = -mu(v) lambda_n v / |v|
+
+
+@njit(cache=True)
+def sponge_step(d: float, d_rate: float, u: float, k0: float, d0: float, tau: float, dt: float,
+                ) -> tuple[float, float]:  # fmt: skip
+    """(force on the tip [N] along the sponge's outward normal, the face's indentation u after
+    the step [m]) for the tip's indentation d [m] and its rate [m/s], the face at u before."""
+    free = u
+    if u > 0.0:  # where the face gets to on its own in this step, creeping back with F = 0
+        free = max(0.0, u - dt * (d0 / tau) * (1.0 - math.exp(-u / d0)))
+    if d > 0.0 and d >= free:  # the tip is at (or has pressed past) the face: the face follows it
+        k = k0 * math.exp(d / d0)
+        force = k0 * d0 * (math.exp(d / d0) - 1.0) + tau * k * d_rate  # F_s + tau k dd/dt
+        if force > 0.0:
+            return force, d
+    return 0.0, free
+
+
+@njit(cache=True)
 def integrate_c(  # noqa: PLR0915 - one time step reads best in one place
     x_ref: NDArray[np.float64], v_ref: NDArray[np.float64], x0: NDArray[np.float64],
     prm: NDArray[np.float64], dt: float,
