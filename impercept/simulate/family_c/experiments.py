@@ -73,9 +73,10 @@ class ScenarioC:
     noise_N: float = 0.02
     speed: float = 1.0
     """Time scale of the hand's moves (2: twice as fast)."""
-    tremor_N: float = 0.15
-    """RMS per axis of the tremor's pull [N]: its displacement is tremor_N / hand_N_per_m (a stiff
-    grip shakes less), 0.02 to 0.5 mm over the suite."""
+    tremor_N: float = 0.06
+    """RMS per axis of the tremor's pull [N] through the hand's stiffness: its displacement is
+    tremor_N / hand_N_per_m (a stiff grip shakes less; 0.01 to 0.17 mm over the suite), and the
+    hand's damping passes its velocity on too."""
     tremor_hz: float = 10.0
     bandwidth_hz: float = 200.0
     physics: PhysicsC = PhysicsC()
@@ -101,7 +102,7 @@ def take_c(family: str, i: int) -> ScenarioC:
         rate_hz=C_RATES_HZ[i % len(C_RATES_HZ)],
         noise_N=float(np.exp(rng.uniform(np.log(0.005), np.log(0.05)))),
         speed=float(rng.uniform(0.7, 1.4)),
-        tremor_N=float(rng.uniform(0.05, 0.3)),
+        tremor_N=float(rng.uniform(0.02, 0.1)),
         tremor_hz=float(rng.uniform(8.0, 12.0)),
         bandwidth_hz=float(rng.uniform(100.0, 300.0)),
     )
