@@ -2,8 +2,9 @@
 apart from families A and B, as the held-out set nobody tunes on.
 
 Rigid unilateral contacts solved as an LCP per step and Coulomb-Stribeck friction as a per-step
-impulse (stepping.py), a Kelvin-Voigt sponge with an exponential static curve (sponge.py), a minimum-jerk PD hand with a position tremor (hand.py), a low-passed force sensor
-with a wandering offset (sensor.py), positions through the Mini-Robot's encoders (encoders.py).
+impulse (stepping.py), a Kelvin-Voigt sponge with an exponential static curve (sponge.py), a
+minimum-jerk PD hand with a position tremor (hand.py), a low-passed force sensor with a
+wandering offset (sensor.py), positions through the Mini-Robot's encoders (encoders.py).
 100 Hz to 1 kHz. Truth (truth.py) in family B's conventions.
 
 ``phase_stiffness_N_per_m``: z on the plate's spring (its k), inf on the stop and the pad
