@@ -185,7 +185,10 @@ def test_contacts_push_only_and_friction_only_takes_energy(family: str) -> None:
         zp = st[:, stp.PLATE_Z]
         vp = np.diff(np.concatenate([[0.0], zp])) / dt
         stored = 0.5 * sc.env_N_per_m * zp**2 + 0.5 * prm[stp.PLATE_KG] * vp**2
-        assert np.all(work >= stored - 1e-3 * stored.max())  # passive: no more out than went in
+    else:  # the sponge's elastic energy: the integral of F_s over its face's indentation
+        u, k0, d0 = st[:, stp.SPONGE_U], sc.env_N_per_m, sc.physics.sponge_d0_m
+        stored = k0 * d0 * (d0 * np.expm1(u / d0) - u)
+    assert np.all(work >= stored - 1e-3 * stored.max())  # passive: no more out than went in
     assert work[-1] > 0  # a take from rest to rest leaves energy in the environment
 
 
