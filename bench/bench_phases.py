@@ -12,8 +12,9 @@ Simulator family B (impercept/simulate/family_b, written independently for issue
 contact, LuGre friction, a hysteretic sponge, an impedance hand, a drifting quantised sensor):
 24 takes per experiment, all held out.
 
-Real demonstrations (../shared/data/real-demos): contacts from the force alone
-(bench/real_edges.py, as tests/test_real_demos.py), 0.5 s tolerance, next to the final
+Real demonstrations (../shared/data/real-demos, the six with a live sensor): contacts from the
+force alone by the project's one ruler (bench/real_edges.py, as bench_real_demos and
+tests/test_real_demos.py), 0.5 s tolerance, next to the final
 segments' boundaries (any boundary within 0.5 s of the edge); "one phase per contact": every
 force-derived contact overlaps exactly one contact phase and no contact phase two contacts.
 Never tuned on.
@@ -25,18 +26,16 @@ import argparse
 import dataclasses
 import math
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
 
-from bench import bench_real_demos as seg_bench
-from bench.real_edges import contacts_s, edges_s, is_live
+from bench.real_edges import DATA, DEMOS, contacts, counted_edges
 from impercept import Params, estimate
 from impercept.errors import ImperceptError
 from impercept.read import read_log
 from impercept.read.levels import force_noise
-from impercept.read.records import Recording
 from impercept.segment import segment_log
 from impercept.segment.phases import Phase, PhaseParams, find_phases
 from impercept.simulate.family_b.experiments import B_FAMILIES, suite_b
@@ -48,7 +47,7 @@ REAL_TOL_S = 0.5
 TUNED = 12
 B_TAKES = 24
 ROOT = Path(__file__).resolve().parent.parent
-REAL = ROOT.parent / "shared" / "data" / "real-demos"
+REAL = DATA
 
 
 @dataclasses.dataclass
@@ -149,34 +148,12 @@ class RealRow:
     one_per_contact: bool
 
 
-Contacts = Callable[[Recording], list[tuple[float, float]]]
-
-
-def _seg_bench_edges(rec: Recording) -> tuple[list[float], list[float]]:
-    """Onsets and releases of the segmentation benchmark's contacts, as its measure counts them
-    (an edge before the sensor comes alive is not counted; nor, here, one at the log's end)."""
-    live, end = seg_bench.live_from_s(rec), float(rec.time_s[-1]) - rec.period_s
-    cs = seg_bench.contacts(rec)
-    return [a for a, _ in cs if a > live], [b for _, b in cs if live < b < end]
-
-
-RULES: dict[str, tuple[Contacts, Callable[[Recording], tuple[list[float], list[float]]]]] = {
-    "this bench (bench/real_edges.py)": (contacts_s, lambda rec: tuple(e.tolist() for e in edges_s(rec))),  # type: ignore[dict-item]
-    "the segmentation bench (bench/bench_real_demos.py)": (seg_bench.contacts, _seg_bench_edges),
-}
-"""Two force-derived rules: the lifted-off level from the log's end only (the segmentation
-bench: wiping-rim-6 ends in contact, so its 'contacts' are where the push exceeds 20 N) or the
-larger of its first and last 0.5 s with a live sensor (this bench)."""
-
-
-def score_real(path: Path, prm: PhaseParams) -> dict[str, RealRow] | None:
-    """One live demonstration's row per rule; None where the reader refuses it or the sensor is
-    not live."""
+def score_real(path: Path, prm: PhaseParams) -> RealRow | None:
+    """One live demonstration's row, by the project's one force-derived ruler (bench/real_edges.py);
+    None where the reader refuses it."""
     try:
         rec = read_log(path)
     except ImperceptError:
-        return None
-    if not is_live(rec):
         return None
     used, _ = Params().for_period(rec.period_s)
     res = estimate(rec.time_s, rec.p_r_m, rec.f_N, used)
@@ -186,21 +163,17 @@ def score_real(path: Path, prm: PhaseParams) -> dict[str, RealRow] | None:
     contact = [p for p in phases if p.is_contact]
     last = rec.time_s.shape[0] - 1
     bounds = np.array([s.t_start_s for s in segments[1:]])
-    out = {}
-    for rule, (contacts_of, edges_of) in RULES.items():
-        on, off = edges_of(rec)
-        n1, f1 = match(on, [p.t_start_s for p in contact if p.k_start > 0], REAL_TOL_S)
-        n2, f2 = match(off, [p.t_end_s for p in contact if p.k_end < last], REAL_TOL_S)
-        seg_found = sum(
-            int(bounds.size > 0 and float(np.min(np.abs(bounds - e))) <= REAL_TOL_S) for e in [*on, *off]
-        )
-        truth = contacts_of(rec)
-        per_contact = [sum(_overlaps(a, b, p.t_start_s, p.t_end_s) for p in contact) for a, b in truth]
-        per_phase = [sum(_overlaps(a, b, p.t_start_s, p.t_end_s) for a, b in truth) for p in contact]
-        one = all(c == 1 for c in per_contact) and all(c <= 1 for c in per_phase)
-        out[rule] = RealRow(path.stem, len(truth), len(contact), len(on) + len(off), n1 + n2, seg_found,
-                            f1 + f2, one)  # fmt: skip
-    return out
+    on, off = counted_edges(rec)
+    n1, f1 = match(on, [p.t_start_s for p in contact if p.k_start > 0], REAL_TOL_S)
+    n2, f2 = match(off, [p.t_end_s for p in contact if p.k_end < last], REAL_TOL_S)
+    seg_found = sum(
+        int(bounds.size > 0 and float(np.min(np.abs(bounds - e))) <= REAL_TOL_S) for e in [*on, *off]
+    )
+    truth = contacts(rec)
+    per_contact = [sum(_overlaps(a, b, p.t_start_s, p.t_end_s) for p in contact) for a, b in truth]
+    per_phase = [sum(_overlaps(a, b, p.t_start_s, p.t_end_s) for a, b in truth) for p in contact]
+    one = all(c == 1 for c in per_contact) and all(c <= 1 for c in per_phase)
+    return RealRow(path.stem, len(truth), len(contact), len(on) + len(off), n1 + n2, seg_found, f1 + f2, one)
 
 
 def _overlaps(a0: float, a1: float, b0: float, b1: float) -> bool:
@@ -208,7 +181,7 @@ def _overlaps(a0: float, a1: float, b0: float, b1: float) -> bool:
 
 
 def markdown(
-    rows: list[tuple[str, str, Tally, Tally]], real: list[dict[str, RealRow]], held_out: str, secs: float
+    rows: list[tuple[str, str, Tally, Tally]], real: list[RealRow], held_out: str, secs: float
 ) -> str:
     lines = [
         "# Contact phases against the truth",
@@ -222,18 +195,16 @@ def markdown(
     ]
     for sim, fam, tuned, held in rows:
         lines.append(f"| {sim} | {fam} | {tuned.cell() if tuned.logs else '-'} | {held.cell()} |")
-    for rule in RULES:
-        rr = [r[rule] for r in real]
-        if not rr:
-            continue
+    if real:
+        rr = real
         tot_e = sum(r.edges for r in rr)
         tot_p = sum(r.found_phases for r in rr)
         tot_s = sum(r.found_segments for r in rr)
         ones = sum(r.one_per_contact for r in rr)
         lines += [
             "",
-            f"Real wiping demonstrations (live sensor), contact edges from the force by {rule},",
-            f"within {REAL_TOL_S} s; never tuned on:",
+            "Real wiping demonstrations (live sensor), contact edges from the force by the project's ruler",
+            f"(bench/real_edges.py, as bench_real_demos), within {REAL_TOL_S} s; never tuned on:",
             "",
             "| demonstration | contacts | contact phases | edges | found by phases | false phase edges "
             "| found by segment boundaries | one phase per contact |",
@@ -262,10 +233,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     prm = PhaseParams()
     t0 = time.perf_counter()
     rows = sim_table(args.held_out, prm)
-    real: list[dict[str, RealRow]] = []
+    real: list[RealRow] = []
     if not args.no_real and REAL.is_dir():
-        for path in sorted(REAL.glob("*.csv")):
-            row = score_real(path, prm)
+        for name in DEMOS:
+            row = score_real(REAL / f"wiping-{name}.csv", prm)
             if row is not None:
                 real.append(row)
     text = markdown(rows, real, args.held_out, time.perf_counter() - t0)

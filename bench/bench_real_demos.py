@@ -6,12 +6,12 @@ python -m bench.bench_real_demos [--param NAME=VALUE ...] [--markdown docs/gener
 The table and the totals are printed and, with the shipped defaults (no --param), written to
 docs/generated/real-demos.md, which docs/segmentation.md includes (``make docs``).
 
-Contact edges come from the force alone, independently of the estimator (the rule of
-tests/test_real_demos.py, extended to several contacts): the tool is in contact where fz is more
-than 8 N below its lifted-off value (the median of fz over the log's last 0.5 s); runs of contact
-closer than 1 s are one contact, contacts shorter than 0.5 s are dropped; each contact has an
-onset and a release. An edge counts as found when a boundary lies within 0.5 s of it; an edge
-before the sensor comes alive (rim-4 repeats one value for its first 3.9 s) is not counted.
+Contact edges come from the force alone, independently of the estimator (bench/real_edges.py,
+the one ruler bench_phases and tests/test_real_demos.py use too): the tool is in contact where fz
+is more than 8 N below its lifted-off value (the median of fz over the log's last 0.5 s); runs of
+contact closer than 1 s are one contact, contacts shorter than 0.5 s are dropped; each contact
+has an onset and a release. An edge counts as found when a boundary lies within 0.5 s of it; an
+edge before the sensor comes alive (rim-4 repeats one value for its first 3.9 s) is not counted.
 "Boundaries per contact" counts every boundary from 0.5 s before an onset to 0.5 s after its
 release (the two edges included: 2 is perfect). The live demonstrations are the six whose
 sensor is neither flat-lined (fender-2) nor sample-and-hold over 90% of samples (fender-1, rim-5).
@@ -26,67 +26,27 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from bench.real_edges import DATA, DEMOS, TOLERANCE_S, contacts, counted_edges
 from impercept import Params, estimate
 from impercept.params import parse_param_overrides
 from impercept.read import read_log
 from impercept.read.records import Recording
 from impercept.segment import segment_log
 
-DEMOS = ("fender-3", "rim-1", "rim-2", "rim-3", "rim-4", "rim-6")
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "real-demos"
-PUSH_N = 8.0
-MERGE_GAP_S = 1.0
-MIN_CONTACT_S = 0.5
-TOLERANCE_S = 0.5
 GENERATED = Path(__file__).resolve().parents[1] / "docs" / "generated" / "real-demos.md"
-
-
-def contacts(rec: Recording) -> list[tuple[float, float]]:
-    """(onset, release) [s] of each contact, from the force (module doc)."""
-    fz = rec.f_N[:, 2]
-    t = rec.time_s
-    free = float(np.median(fz[-int(0.5 / rec.period_s) :]))
-    inside = fz < free - PUSH_N
-    edges = np.flatnonzero(np.diff(inside.astype(np.int8))) + 1
-    starts = [0, *edges.tolist()] if inside[0] else edges.tolist()
-    runs = []
-    for s in starts:
-        if not inside[s]:
-            continue
-        e = s
-        while e + 1 < len(inside) and inside[e + 1]:
-            e += 1
-        runs.append([float(t[s]), float(t[e])])
-    merged: list[list[float]] = []
-    for r in runs:
-        if merged and r[0] - merged[-1][1] < MERGE_GAP_S:
-            merged[-1][1] = r[1]
-        else:
-            merged.append(r)
-    return [(a, b) for a, b in merged if b - a >= MIN_CONTACT_S]
-
-
-def live_from_s(rec: Recording) -> float:
-    """When the force first changes."""
-    moved = np.flatnonzero(np.any(rec.f_N[1:] != rec.f_N[:-1], axis=1))
-    return float(rec.time_s[moved[0] + 1])
 
 
 def measure(
     rec: Recording, boundaries_s: NDArray[np.float64]
 ) -> tuple[int, int, int, int]:  # fmt: skip
     """(edges found, edges, boundaries around contacts, contacts)."""
-    found = edges = around = 0
-    live = live_from_s(rec)
+    on, off = counted_edges(rec)
+    edges = [*on, *off]
+    found = sum(int(boundaries_s.size > 0 and np.min(np.abs(boundaries_s - e)) <= TOLERANCE_S) for e in edges)
     cs = contacts(rec)
-    for a, b in cs:
-        for edge in (a, b):
-            if edge <= live:
-                continue
-            edges += 1
-            found += int(boundaries_s.size > 0 and np.min(np.abs(boundaries_s - edge)) <= TOLERANCE_S)
-        around += int(np.count_nonzero((boundaries_s >= a - TOLERANCE_S) & (boundaries_s <= b + TOLERANCE_S)))
-    return found, edges, around, len(cs)
+    near = [(boundaries_s >= a - TOLERANCE_S) & (boundaries_s <= b + TOLERANCE_S) for a, b in cs]
+    around = sum(int(np.count_nonzero(m)) for m in near)
+    return found, len(edges), around, len(cs)
 
 
 def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) -> None:

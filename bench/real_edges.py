@@ -1,71 +1,82 @@
-"""Contact edges of the real wiping demonstrations from the force alone, independent of the estimator.
+"""The project's force-derived contact edges of the shared real wiping demonstrations: the one
+ruler that bench/bench_real_demos.py, bench/bench_phases.py and tests/test_real_demos.py use.
 
-As tests/test_real_demos.py: in contact where fz is more than PUSH_N below its lifted-off value
-(the tool pushes down: fz < 0); here for several contacts per log. The lifted-off value is the
-larger of the medians of fz over the first and the last 0.5 s with a live sensor (a log may end,
-or its live part begin, in contact); samples in contact separated by less than GAP_S belong to
-one contact (a stroke that briefly eases off); the contact runs from its first to its last such
-sample. Logs whose sensor holds its value over most samples (sample-and-hold) or never changes
-are not live and have no edges.
+Independent of the estimator: the tool is in contact where fz is more than PUSH_N below its
+lifted-off value, the median of fz over the log's last WINDOW_S (pushing down shows as fz < 0);
+runs of contact closer than MERGE_GAP_S are one contact, contacts shorter than MIN_CONTACT_S are
+dropped; each contact has an onset (its first sample) and a release (its last). An edge at or
+before the instant the sensor comes alive (wiping-rim-4 repeats one value for its first 3.9 s)
+is not counted. The live demonstrations (DEMOS) are the six whose sensor is neither flat-lined
+(fender-2) nor sample-and-hold over 90% of samples (fender-1, rim-5).
+
+(wiping-rim-6 ends in contact, so its lifted-off value is about -12 N and its contacts are where
+the push exceeds about 20 N: a property of this ruler, kept as it is.)
 """
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
-from numpy.typing import NDArray
 
 from impercept.read.records import Recording
 
-__all__ = ["GAP_S", "HELD_FRACTION", "PUSH_N", "contacts_s", "edges_s", "is_live", "live_from_s"]
+__all__ = [
+    "DATA",
+    "DEMOS",
+    "MERGE_GAP_S",
+    "MIN_CONTACT_S",
+    "PUSH_N",
+    "TOLERANCE_S",
+    "WINDOW_S",
+    "contacts",
+    "counted_edges",
+    "live_from_s",
+]
 
+DEMOS = ("fender-3", "rim-1", "rim-2", "rim-3", "rim-4", "rim-6")
+DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "real-demos"
 PUSH_N = 8.0
-GAP_S = 2.0
-HELD_FRACTION = 0.5
+MERGE_GAP_S = 1.0
+MIN_CONTACT_S = 0.5
 WINDOW_S = 0.5
+TOLERANCE_S = 0.5
+"""An edge counts as found when a boundary (phase edge) lies within this of it."""
+
+
+def contacts(rec: Recording) -> list[tuple[float, float]]:
+    """(onset, release) [s] of each contact, from the force (module doc)."""
+    fz = rec.f_N[:, 2]
+    t = rec.time_s
+    free = float(np.median(fz[-int(WINDOW_S / rec.period_s) :]))
+    inside = fz < free - PUSH_N
+    edges = np.flatnonzero(np.diff(inside.astype(np.int8))) + 1
+    starts = [0, *edges.tolist()] if inside[0] else edges.tolist()
+    runs = []
+    for s in starts:
+        if not inside[s]:
+            continue
+        e = s
+        while e + 1 < len(inside) and inside[e + 1]:
+            e += 1
+        runs.append([float(t[s]), float(t[e])])
+    merged: list[list[float]] = []
+    for r in runs:
+        if merged and r[0] - merged[-1][1] < MERGE_GAP_S:
+            merged[-1][1] = r[1]
+        else:
+            merged.append(r)
+    return [(a, b) for a, b in merged if b - a >= MIN_CONTACT_S]
 
 
 def live_from_s(rec: Recording) -> float:
-    """When the force first changes (rim-4's sensor repeats one value for its first 3.9 s)."""
+    """When the force first changes."""
     moved = np.flatnonzero(np.any(rec.f_N[1:] != rec.f_N[:-1], axis=1))
-    return float(rec.time_s[moved[0] + 1]) if moved.size else float(rec.time_s[-1])
+    return float(rec.time_s[moved[0] + 1])
 
 
-def is_live(rec: Recording) -> bool:
-    """False where the force repeats its previous sample in more than HELD_FRACTION of samples."""
-    held = np.all(rec.f_N[1:] == rec.f_N[:-1], axis=1)
-    return bool(np.mean(held) <= HELD_FRACTION)
-
-
-def contacts_s(rec: Recording) -> list[tuple[float, float]]:
-    """(first, last) contact instant [s] of each contact, in time order."""
-    t = rec.time_s
-    fz = rec.f_N[:, 2]
-    live = t >= live_from_s(rec)
-    w = max(1, int(WINDOW_S / rec.period_s))
-    fz_live = fz[live]
-    free = max(float(np.median(fz_live[:w])), float(np.median(fz_live[-w:])))
-    idx = np.flatnonzero(live & (fz < free - PUSH_N))
-    if idx.size == 0:
-        return []
-    out: list[tuple[float, float]] = []
-    start = prev = int(idx[0])
-    for k in idx[1:].tolist():
-        if t[k] - t[prev] > GAP_S:
-            out.append((float(t[start]), float(t[prev])))
-            start = k
-        prev = k
-    out.append((float(t[start]), float(t[prev])))
-    return out
-
-
-def edges_s(rec: Recording) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(onsets, releases) [s] that lie strictly inside the live part of the log (a contact under
-    way when the sensor comes alive, or still on at the log's end, has no edge there)."""
-    live0, t_end = live_from_s(rec), float(rec.time_s[-1])
-    on, off = [], []
-    for a, b in contacts_s(rec):
-        if a > live0 + rec.period_s:
-            on.append(a)
-        if b < t_end - rec.period_s:
-            off.append(b)
-    return np.array(on), np.array(off)
+def counted_edges(rec: Recording) -> tuple[list[float], list[float]]:
+    """(onsets, releases) [s] of the contacts that are counted: those after the sensor comes alive."""
+    live = live_from_s(rec)
+    cs = contacts(rec)
+    return [a for a, _ in cs if a > live], [b for _, b in cs if b > live]

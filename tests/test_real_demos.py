@@ -1,7 +1,8 @@
 """The real wiping demonstrations (tests/data/shared/real-demos): approach, contact, retreat.
 
-The contact is found here from the force alone, independently of the estimator: fz more than
-8 N below its value over the last 0.5 s (the tool lifted off), first to last such sample.
+The contact is found here from the force alone, independently of the estimator, by the project's
+one ruler (bench/real_edges.py): fz more than 8 N below its value over the last 0.5 s (the tool
+lifted off); each of these four demonstrations has one contact by it.
 """
 
 from __future__ import annotations
@@ -11,26 +12,19 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from bench.real_edges import contacts, live_from_s
 from impercept import Params, estimate
 from impercept.read import read_log
 from impercept.read.records import Recording
 from impercept.segment import segment_log
 
 SINGLE_CONTACT = ("rim-1", "rim-2", "rim-3", "rim-4")
-PUSH_N = 8.0
 
 
 def _contact_s(rec: Recording) -> tuple[float, float]:
-    fz = rec.f_N[:, 2]
-    free = float(np.median(fz[-int(0.5 / rec.period_s) :]))
-    idx = np.flatnonzero(fz < free - PUSH_N)
-    return float(rec.time_s[idx[0]]), float(rec.time_s[idx[-1]])
-
-
-def _live_from_s(rec: Recording) -> float:
-    """When the force first changes (rim-4's sensor repeats one value for its first 3.9 s)."""
-    moved = np.flatnonzero(np.any(rec.f_N[1:] != rec.f_N[:-1], axis=1))
-    return float(rec.time_s[moved[0] + 1])
+    """The demonstration's one contact by the project's ruler (bench/real_edges.py)."""
+    (only,) = contacts(rec)
+    return only
 
 
 Demos = dict[str, tuple[Recording, np.ndarray, np.ndarray]]
@@ -52,7 +46,7 @@ def demos(shared_data: Path) -> Demos:
 def test_few_boundaries_inside_the_contact(demos: Demos) -> None:
     for name, (rec, boundaries, online) in demos.items():
         t0, t1 = _contact_s(rec)
-        live = _live_from_s(rec)
+        live = live_from_s(rec)
         inside = [b for b in boundaries if t0 + 1 < b < t1 - 1 and abs(b - live) > 0.05]
         online_inside = [d for d in online if t0 + 1 < d < t1 - 1]
         assert len(inside) <= 3, (name, (t0, t1), inside)
@@ -64,7 +58,7 @@ def test_the_contact_begins_and_ends_at_boundaries(demos: Demos) -> None:
     for rec, boundaries, _ in demos.values():
         t0, t1 = _contact_s(rec)
         for edge in (t0, t1):
-            if edge <= _live_from_s(rec):
+            if edge <= live_from_s(rec):
                 continue  # rim-4's contact begins while its sensor is stuck
             edges += 1
             edges_found += int(np.min(np.abs(boundaries - edge)) <= 0.7)
