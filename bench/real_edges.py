@@ -18,6 +18,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+from numpy.typing import NDArray
 
 from impercept.read.records import Recording
 
@@ -30,6 +31,7 @@ __all__ = [
     "TOLERANCE_S",
     "WINDOW_S",
     "contacts",
+    "contacts_of",
     "counted_edges",
     "live_from_s",
 ]
@@ -46,9 +48,14 @@ TOLERANCE_S = 0.5
 
 def contacts(rec: Recording) -> list[tuple[float, float]]:
     """(onset, release) [s] of each contact, from the force (module doc)."""
-    fz = rec.f_N[:, 2]
-    t = rec.time_s
-    free = float(np.median(fz[-int(WINDOW_S / rec.period_s) :]))
+    return contacts_of(rec.time_s, rec.f_N[:, 2], rec.period_s)
+
+
+def contacts_of(
+    t: NDArray[np.float64], fz: NDArray[np.float64], period_s: float
+) -> list[tuple[float, float]]:
+    """The same from time [s] and fz [N] (for a simulated demonstration's noiseless force)."""
+    free = float(np.median(fz[-int(WINDOW_S / period_s) :]))
     inside = fz < free - PUSH_N
     edges = np.flatnonzero(np.diff(inside.astype(np.int8))) + 1
     starts = [0, *edges.tolist()] if inside[0] else edges.tolist()

@@ -60,13 +60,26 @@ class PhaseParams:
     """An edge is where the normal force comes within this many noise sigma of the free level ..."""
     edge_spread: float = 4.0
     """... or within this many robust spreads (1.4826 MAD) of the free phase's own normal force."""
+    level_spread: float = 3.0
+    """... and never tighter than this many times the free level's own variation over the log
+    (the largest |median f - f0| of a free segment): a hand-held tool's sensor offset moves by
+    newtons as the tool tilts, so its free level is known no better; a segment is in contact
+    only beyond it too."""
     edge_window_s: float = 1.0
     """An edge is searched this far [s] outside the contact's first/last segment boundary."""
+    local_level_s: float = 1.0
+    """The free level an edge is refined against is the median normal force over this long [s]
+    beyond the force's crossing of half the contact's mean (leaving level_skip_s of ramp out),
+    within the search: where the force has come down to, whatever the sensor's offset there
+    (a hand tilts the tool). 0: the neighbouring free phase's level."""
     level_skip_s: float = 0.3
     """The free level is taken from the free phase without its last/first this many seconds
     next to the contact (where a late boundary leaves part of the ramp)."""
     min_lift_s: float = 0.5
-    """A contact is cut in two where its normal force stays at the free level this long [s]."""
+    """A contact is cut in two where its normal force stays at the free level this long [s] ..."""
+    lift_share: float = 0.2
+    """... the free level there known no better than this share of the contact's mean normal
+    force (the tool's offset shifts as the hand lifts and tilts it)."""
     kind_share: float = 0.1
     """A stiffness kind counts for a phase's kind when its segments hold this share of the
     phase's determined samples."""
@@ -206,6 +219,7 @@ def _segment_contact(
     free_index: int,
     noise: NDArray[np.float64],
     prm: PhaseParams,
+    floor_N: float = 0.0,
 ) -> list[bool]:
     """Whether each segment is in contact: its median force stands off the free level by more
     than contact_fraction of the log's force scale, contact_sigmas of the noise along it and
@@ -214,7 +228,7 @@ def _segment_contact(
     says which side of the cut is the contact."""
     rel = f_N - f0
     dev_all = np.linalg.norm(rel, axis=1)
-    scale = float(np.percentile(dev_all, 98)) if dev_all.size else 0.0
+    scale = _force_scale(f_N, f0)
     base = segments[free_index]
     free_dev = dev_all[base.k_start : base.k_end + 1]
     spread = 1.4826 * float(np.median(np.abs(free_dev - np.median(free_dev))))
@@ -227,10 +241,29 @@ def _segment_contact(
             continue
         sigma_n = float(np.sqrt(np.sum((n * noise) ** 2)))
         threshold = max(
-            prm.contact_fraction * scale, prm.contact_sigmas * sigma_n, prm.contact_spread * spread
+            prm.contact_fraction * scale, prm.contact_sigmas * sigma_n, prm.contact_spread * spread, floor_N
         )
         out.append(float(np.linalg.norm(m)) > threshold)
     return out
+
+
+def _free_variation(
+    f_N: NDArray[np.float64], segments: Sequence[Segment], contact: Sequence[bool], f0: NDArray[np.float64]
+) -> float:
+    """How far the free level wanders over the log [N]: the largest |median f - f0| of a free
+    segment (0 where none is free)."""
+    devs = [
+        float(np.linalg.norm(np.median(f_N[s.k_start : s.k_end + 1], axis=0) - f0))
+        for s, c in zip(segments, contact, strict=True)
+        if not c
+    ]
+    return max(devs, default=0.0)
+
+
+def _force_scale(f_N: NDArray[np.float64], f0: NDArray[np.float64]) -> float:
+    """The log's force scale [N]: the 98th percentile of |f - f0|."""
+    dev = np.linalg.norm(f_N - f0, axis=1)
+    return float(np.percentile(dev, 98)) if dev.size else 0.0
 
 
 def _runs(flags: Sequence[bool]) -> list[tuple[int, int, bool]]:
@@ -244,11 +277,12 @@ def _runs(flags: Sequence[bool]) -> list[tuple[int, int, bool]]:
     return runs
 
 
-def _level(dev: NDArray[np.float64], sigma_n: float, prm: PhaseParams) -> tuple[float, float]:
-    """(median, tolerance) of a free phase's normal force: edge_sigmas sigma or edge_spread MADs."""
+def _level(dev: NDArray[np.float64], sigma_n: float, floor_N: float, prm: PhaseParams) -> tuple[float, float]:
+    """(median, tolerance) of a free phase's normal force: edge_sigmas sigma or edge_spread MADs,
+    at least floor_N (level_spread times the free level's variation)."""
     med = float(np.median(dev))
     mad = 1.4826 * float(np.median(np.abs(dev - med)))
-    return med, max(prm.edge_sigmas * sigma_n, prm.edge_spread * mad)
+    return med, max(prm.edge_sigmas * sigma_n, prm.edge_spread * mad, floor_N)
 
 
 def _side(
@@ -259,19 +293,19 @@ def _side(
     prm: PhaseParams,
     period_s: float,
     is_before: bool,
-) -> tuple[int, int, NDArray[np.float64]]:
+) -> tuple[int, int, NDArray[np.float64], bool]:
     """(first, last) sample of the free run beside a contact and the force samples that give its
     level: the run without level_skip_s next to the contact; without a run on that side, the
     log up to (from) the contact and the free-level segment's samples."""
     if run is None:
         base = segments[free_index]
         ref = f_N[base.k_start : base.k_end + 1]
-        return (0, 0, ref) if is_before else (f_N.shape[0] - 1, f_N.shape[0] - 1, ref)
+        return (0, 0, ref, False) if is_before else (f_N.shape[0] - 1, f_N.shape[0] - 1, ref, False)
     a, b = segments[run[0]].k_start, segments[run[1]].k_end
     skip = max(0, round(prm.level_skip_s / period_s))
     if b - a <= 2 * skip:
-        return a, b, f_N[a : b + 1]
-    return a, b, (f_N[a : b + 1 - skip] if is_before else f_N[a + skip : b + 1])
+        return a, b, f_N[a : b + 1], True
+    return a, b, (f_N[a : b + 1 - skip] if is_before else f_N[a + skip : b + 1]), True
 
 
 def _edges(
@@ -279,12 +313,13 @@ def _edges(
     period_s: float,
     lo: int,
     hi: int,
-    before: tuple[int, int, NDArray[np.float64]],
-    after: tuple[int, int, NDArray[np.float64]],
+    before: tuple[int, int, NDArray[np.float64], bool],
+    after: tuple[int, int, NDArray[np.float64], bool],
     n: NDArray[np.float64],
     f0: NDArray[np.float64],
     sigma_n: float,
     crit_N: float,
+    floor_N: float,
     prm: PhaseParams,
 ) -> tuple[int, int]:
     """Onset and release (first and last contact sample) of a contact spanning the segments'
@@ -294,19 +329,25 @@ def _edges(
     the free level there (the neighbouring free phase, or the free-level segment where the
     contact has none on that side); the search reaches at most edge_window_s past lo (hi)."""
     win = max(1, round(prm.edge_window_s / period_s))
+    skip = max(0, round(prm.level_skip_s / period_s))
+    local = round(prm.local_level_s / period_s)
     dev = (f_N - f0) @ n
-    a, _, ref = before
-    med, tol = _level((ref - f0) @ n, sigma_n, prm)
+    a, _, ref, own = before
+    med, tol = _level((ref - f0) @ n, sigma_n, floor_N, prm)
     start = max(a, lo - win)
     above = np.flatnonzero(dev[start : hi + 1] - med > crit_N)
     k1 = start + int(above[0]) if above.size else lo
+    if not own and local > 0 and k1 - skip - start >= 2:  # where the force comes up from, just before
+        med, tol = _level(dev[max(start, k1 - skip - local) : k1 - skip], sigma_n, floor_N, prm)
     quiet = np.flatnonzero(dev[start:k1] - med <= tol)
     onset = start + int(quiet[-1]) + 1 if quiet.size else start
-    _, b, ref = after
-    med, tol = _level((ref - f0) @ n, sigma_n, prm)
+    _, b, ref, own = after
+    med, tol = _level((ref - f0) @ n, sigma_n, floor_N, prm)
     stop = min(b, hi + win)
     above = np.flatnonzero(dev[lo : stop + 1] - med > crit_N)
     k2 = lo + int(above[-1]) if above.size else hi
+    if not own and local > 0 and stop - (k2 + skip) >= 2:  # where the force comes down to, just after
+        med, tol = _level(dev[k2 + skip + 1 : min(stop, k2 + skip + local) + 1], sigma_n, floor_N, prm)
     quiet = np.flatnonzero(dev[k2 + 1 : stop + 1] - med <= tol)
     release = k2 + int(quiet[0]) if quiet.size else stop
     return onset, max(onset, release)
@@ -332,6 +373,37 @@ def _split_lifts(
     return pieces or [(on, off)]
 
 
+def _contact_pieces(
+    f_N: NDArray[np.float64],
+    period_s: float,
+    segments: Sequence[Segment],
+    i0: int,
+    i1: int,
+    sides: tuple[tuple[int, int, NDArray[np.float64], bool], tuple[int, int, NDArray[np.float64], bool]],
+    f0: NDArray[np.float64],
+    free_index: int,
+    noise: NDArray[np.float64],
+    floor_N: float,
+    prm: PhaseParams,
+) -> list[tuple[int, int]]:
+    """(onset, release) of the contact(s) of the run of contact segments i0 .. i1: its edges
+    refined (``_edges``), then cut where the normal force rests at the free level (within its
+    tolerance, or lift_share of the contact's mean normal force) for min_lift_s."""
+    lo, hi = segments[i0].k_start, segments[i1].k_end
+    seg_f = f_N[lo : hi + 1] - f0
+    n = _unit(np.mean(seg_f, axis=0))
+    if n is None:
+        return []
+    sigma_n = float(np.sqrt(np.sum((n * noise) ** 2)))
+    mean_n = float(np.mean(seg_f @ n))
+    crit = max(prm.edge_sigmas * sigma_n, 0.5 * mean_n)
+    on, off = _edges(f_N, period_s, lo, hi, sides[0], sides[1], n, f0, sigma_n, crit, floor_N, prm)
+    base = segments[free_index]
+    med, tol = _level((f_N[base.k_start : base.k_end + 1] - f0) @ n, sigma_n, floor_N, prm)
+    min_len = max(1, round(prm.min_lift_s / period_s))
+    return _split_lifts((f_N - f0) @ n - med, on, off, max(tol, prm.lift_share * mean_n), min_len)
+
+
 def find_phases(
     time_s: NDArray[np.float64],
     f_N: NDArray[np.float64],
@@ -355,29 +427,21 @@ def find_phases(
     noise = np.nan_to_num(np.asarray(force_noise_N, dtype=np.float64))
     f0, free_index = free_level(f_N, segments)
     contact = _segment_contact(f_N, segments, f0, free_index, noise, prm)
+    floor = prm.level_spread * _free_variation(f_N, segments, contact, f0)
+    if floor > 0.0:  # the free level known no better than it varies: classify again against it
+        contact = _segment_contact(f_N, segments, f0, free_index, noise, prm, floor)
     runs = _runs(contact)
     # contact spans (sample ranges) with their refined edges
     spans: list[tuple[int, int, int, int]] = []  # (onset, release, first seg, last seg)
     for r, (i0, i1, is_c) in enumerate(runs):
         if not is_c:
             continue
-        lo, hi = segments[i0].k_start, segments[i1].k_end
         before = runs[r - 1] if r > 0 else None
         after = runs[r + 1] if r + 1 < len(runs) else None
-        seg_f = f_N[lo : hi + 1] - f0
-        n = _unit(np.mean(seg_f, axis=0))
-        if n is None:
-            continue
-        sigma_n = float(np.sqrt(np.sum((n * noise) ** 2)))
-        mean_n = float(np.mean(seg_f @ n))
-        crit = max(prm.edge_sigmas * sigma_n, 0.5 * mean_n)
-        on, off = _edges(f_N, period_s, lo, hi, _side(f_N, segments, before, free_index, prm, period_s, True),
-                         _side(f_N, segments, after, free_index, prm, period_s, False), n, f0, sigma_n, crit,
-                         prm)  # fmt: skip
-        base = segments[free_index]
-        med, tol = _level((f_N[base.k_start : base.k_end + 1] - f0) @ n, sigma_n, prm)
-        min_len = max(1, round(prm.min_lift_s / period_s))
-        for a, b in _split_lifts((f_N - f0) @ n - med, on, off, tol, min_len):
+        sides = (_side(f_N, segments, before, free_index, prm, period_s, True),
+                 _side(f_N, segments, after, free_index, prm, period_s, False))  # fmt: skip
+        pieces = _contact_pieces(f_N, period_s, segments, i0, i1, sides, f0, free_index, noise, floor, prm)
+        for a, b in pieces:
             if spans and a <= spans[-1][1] + 1:  # refined edges met: one contact
                 spans[-1] = (spans[-1][0], max(b, spans[-1][1]), spans[-1][2], i1)
             else:
