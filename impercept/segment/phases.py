@@ -440,8 +440,8 @@ def find_phases(
         after = runs[r + 1] if r + 1 < len(runs) else None
         sides = (_side(f_N, segments, before, free_index, prm, period_s, True),
                  _side(f_N, segments, after, free_index, prm, period_s, False))  # fmt: skip
-        pieces = _contact_pieces(f_N, period_s, segments, i0, i1, sides, f0, free_index, noise, floor, prm)
-        for a, b in pieces:
+        found = _contact_pieces(f_N, period_s, segments, i0, i1, sides, f0, free_index, noise, floor, prm)
+        for a, b in found:
             if spans and a <= spans[-1][1] + 1:  # refined edges met: one contact
                 spans[-1] = (spans[-1][0], max(b, spans[-1][1]), spans[-1][2], i1)
             else:
