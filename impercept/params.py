@@ -78,6 +78,11 @@ class RefineParams:
         only. On A's tuning split both gave 0.990 / 0.946; on the real demonstrations 1 keeps a
         hand's strokes apart (rim-4: 7 boundaries around its contact against 4, 4 inside it
         against tests/test_real_demos.py's 3), so it stays off.
+    PHASE_CUTS: 1 (the default): the final segments are cut at each contact phase's onset and
+        release (segment/phase_cuts.py: a contact's edge is a constraint change, so no segment
+        straddles one); 0: not.
+    PHASE_SNAP_S: a boundary within this many seconds of a contact phase's edge moves onto it
+        instead of a new boundary being added beside it [s].
     """
 
     LOOSE_E: float = 0.5
@@ -97,6 +102,8 @@ class RefineParams:
     PLACE_ALPHA: float = 0.01
     PASSIVE_DETERMINED: float = 0.0
     LR_ROWS_PER_U: float = 60.0
+    PHASE_CUTS: float = 1.0
+    PHASE_SNAP_S: float = 0.3
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

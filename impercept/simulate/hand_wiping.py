@@ -92,7 +92,7 @@ def hand_wiping(
 ) -> HandWiping:
     """The demonstration (module doc); time 0 .. duration_s at period_s."""
     rng = np.random.default_rng(seed)
-    t = np.arange(round(duration_s / period_s)) * period_s
+    t: NDArray[np.float64] = np.arange(round(duration_s / period_s), dtype=np.float64) * period_s
     push = np.zeros_like(t)
     for s in strokes:
         push = np.maximum(push, _push(t, s, wobble, ease_N, ease_len_s))
