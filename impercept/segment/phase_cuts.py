@@ -6,7 +6,9 @@ sample and its last are then boundaries: the nearest boundary within
 ``RefineParams.PHASE_SNAP_S`` of an edge moves onto it (each boundary serves one edge), and an
 edge with none that near becomes a boundary of its own. The pieces' batch estimates are refitted
 with the same functions as every segment (segment/table.segments_from_boundaries); a moved or
-added boundary has no on-line detection instant (NaN) unless it kept its own.
+added boundary has no on-line detection instant (NaN) unless it kept its own. The phases of the
+cut segments are found again and cut again (at most ROUNDS times): their edges may move by a few
+samples once the segments beside them are refitted.
 """
 
 from __future__ import annotations
@@ -20,7 +22,10 @@ from impercept.segment.factor import RowBlocks
 from impercept.segment.phases import Phase, find_phases
 from impercept.segment.table import Segment, segments_from_boundaries
 
-__all__ = ["cut_at_phases", "phase_edges", "snap_edges"]
+__all__ = ["ROUNDS", "cut_at_phases", "phase_edges", "snap_edges"]
+
+ROUNDS = 3
+"""Cut rounds at most: the phases of the cut segments are found again, and their edges cut."""
 
 
 def phase_edges(phases: tuple[Phase, ...], n_samples: int) -> list[int]:
@@ -71,19 +76,33 @@ def cut_at_phases(
 ) -> tuple[Segment, ...]:
     """``segments`` (cut at ``boundaries``, detected on-line at ``t_detected_s``) cut again at
     their contact phases' edges (module doc); unchanged where every edge is a boundary already."""
+    for _ in range(ROUNDS):  # the phases of the cut segments may move their edges a little
+        cut = _cut_once(result, segments, boundaries, t_detected_s, blocks)
+        if cut is None:
+            break
+        segments, boundaries, t_detected_s = cut
+    return segments
+
+
+def _cut_once(
+    result: EstimationResult,
+    segments: tuple[Segment, ...],
+    boundaries: NDArray[np.int64],
+    t_detected_s: NDArray[np.float64],
+    blocks: RowBlocks | None,
+) -> tuple[tuple[Segment, ...], NDArray[np.int64], NDArray[np.float64]] | None:
+    """One round: the segments, boundaries and detection instants cut at the phases' edges;
+    None where every edge is a boundary already."""
     prm = result.params
-    snap_s = prm.refinement.PHASE_SNAP_S
     phases = find_phases(result.time_s, result.f_N, segments, force_noise(result.f_N), kv=prm.Kv,
                          a_param=prm.A)  # fmt: skip
     edges = phase_edges(phases, result.n_samples)
-    if not edges:
-        return segments
-    snap = max(0, round(snap_s / result.period_s))
+    snap = max(0, round(prm.refinement.PHASE_SNAP_S / result.period_s))
     new, unmoved = snap_edges(boundaries, edges, snap)
-    if np.array_equal(new, np.asarray(boundaries, dtype=np.int64)):
-        return segments
+    if not edges or np.array_equal(new, np.asarray(boundaries, dtype=np.int64)):
+        return None
     at = np.asarray(t_detected_s, dtype=np.float64)
     detected = {int(b): float(t) for b, t in zip(boundaries, at, strict=True)}
     pairs = zip(new, unmoved, strict=True)
     t_det = np.array([detected.get(int(b), np.nan) if keep else np.nan for b, keep in pairs])
-    return segments_from_boundaries(result, new, t_det, blocks=blocks)
+    return segments_from_boundaries(result, new, t_det, blocks=blocks), new, t_det
