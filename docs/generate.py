@@ -33,13 +33,12 @@ import tomllib  # noqa: E402
 
 from impercept.batch.task import OK, LogResult  # noqa: E402
 from impercept.cli.analyze_batch import log_line  # noqa: E402
-from impercept.params import Params, RefineParams  # noqa: E402
+from impercept.params import Params, PhaseParams, RefineParams  # noqa: E402
 from impercept.pipeline import Analysis, analyze_to_folder  # noqa: E402
 from impercept.read.validate import Limits  # noqa: E402
 from impercept.report.files import ESTIMATE_COLUMNS, segment_columns  # noqa: E402
 from impercept.report.units import ELEMENT_UNITS, PARAMETER_UNITS, SUMMARY_LEAD, unit_of  # noqa: E402
 from impercept.segment.directions import Direction  # noqa: E402
-from impercept.segment.phases import PhaseParams  # noqa: E402
 from impercept.segment.table import Segment  # noqa: E402
 from impercept.simulate import mousepad_sponge as mp  # noqa: E402
 from impercept.simulate import scenarios  # noqa: E402
@@ -212,7 +211,7 @@ def _attribute_docs(path: Path, cls: str) -> dict[str, str]:
 
 def _phase_table() -> str:
     """segment.phases.PhaseParams: each constant of phase grouping, its default and meaning."""
-    doc = _attribute_docs(ROOT / "impercept" / "segment" / "phases.py", "PhaseParams")
+    doc = _attribute_docs(ROOT / "impercept" / "params.py", "PhaseParams")
     lines = ["| `PhaseParams` field | default | meaning |", "| --- | --- | --- |"]
     lines += [
         f"| `{f.name}` | {_num(getattr(PhaseParams(), f.name))} | {_cell(doc.get(f.name, ''))} |"

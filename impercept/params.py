@@ -29,7 +29,7 @@ from typing import Any
 
 from impercept.errors import ParameterError
 
-__all__ = ["Params", "RefineParams", "load_config", "parse_param_overrides"]
+__all__ = ["Params", "PhaseParams", "RefineParams", "load_config", "parse_param_overrides"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,6 +83,8 @@ class RefineParams:
         straddles one); 0: not.
     PHASE_SNAP_S: a boundary within this many seconds of a contact phase's edge moves onto it
         instead of a new boundary being added beside it [s].
+    PHASE_ROUNDS: cut rounds at most (the cut segments' phases are found again, and cut again
+        where an edge moved).
     """
 
     LOOSE_E: float = 0.5
@@ -104,6 +106,7 @@ class RefineParams:
     LR_ROWS_PER_U: float = 60.0
     PHASE_CUTS: float = 1.0
     PHASE_SNAP_S: float = 0.3
+    PHASE_ROUNDS: float = 3.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
@@ -125,6 +128,58 @@ class RefineParams:
 
 
 @dataclasses.dataclass(frozen=True)
+class PhaseParams:
+    """The constants of phase grouping (segment/phases.py), in one place.
+
+    Reachable as ``--param phases.NAME=VALUE``, as ``[params.phases]`` in a config file and by
+    ``tune`` (dotted names). The defaults were chosen on simulator A's tuning split and the
+    simulated hand-guided wiping demonstrations (simulate/hand_wiping.py, seeds 0-23) only."""
+
+    contact_fraction: float = 0.05
+    """A segment is in contact when its median normal force exceeds this fraction of the log's
+    force scale (98th percentile of |f - free level|) ..."""
+    contact_sigmas: float = 10.0
+    """... and this many force-noise standard deviations along the normal ..."""
+    contact_spread: float = 4.0
+    """... and this many robust spreads (1.4826 MAD) of the force in the free-level segment."""
+    edge_sigmas: float = 5.0
+    """An edge is where the normal force comes within this many noise sigma of the free level ..."""
+    edge_spread: float = 4.0
+    """... or within this many robust spreads (1.4826 MAD) of the free phase's own normal force."""
+    level_spread: float = 3.0
+    """... and never tighter than this many times the free level's own variation over the log
+    (the largest |median f - f0| of a free segment): a hand-held tool's sensor offset moves by
+    newtons as the tool tilts, so its free level is known no better; a segment is in contact
+    only beyond it too."""
+    edge_window_s: float = 1.0
+    """An edge is searched this far [s] outside the contact's first/last segment boundary."""
+    local_level_s: float = 1.0
+    """The free level an edge is refined against is the median normal force over this long [s]
+    beyond the force's crossing of half the contact's mean (leaving level_skip_s of ramp out),
+    within the search: where the force has come down to, whatever the sensor's offset there
+    (a hand tilts the tool). 0: the neighbouring free phase's level."""
+    level_skip_s: float = 0.3
+    """The free level is taken from the free phase without its last/first this many seconds
+    next to the contact (where a late boundary leaves part of the ramp)."""
+    min_lift_s: float = 0.5
+    """A contact is cut in two where its normal force stays at the free level this long [s] ..."""
+    lift_share: float = 0.2
+    """... the free level there known no better than this share of the contact's mean normal
+    force (the tool's offset shifts as the hand lifts and tilts it)."""
+    kind_share: float = 0.1
+    """A stiffness kind counts for a phase's kind when its segments hold this share of the
+    phase's determined samples."""
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise ParameterError(
+                    f"parameter phases.{f.name}={value!r} is out of range: expected a finite number >= 0"
+                )
+
+
+@dataclasses.dataclass(frozen=True)
 class Params:
     """Design parameters of the estimator; names and units as in ALGORITHM.md.
 
@@ -141,6 +196,8 @@ class Params:
     TH_samples: a half-life spans at least this many samples (``for_period``); 0: TH as given.
     refinement: the offline refinement's constants (``RefineParams``), by dotted names
         ("refinement.MERGE_FACTOR").
+    phases: the contact phases' constants (``PhaseParams``), by dotted names
+        ("phases.level_spread").
     """
 
     Kv: float = 700.0
@@ -154,6 +211,7 @@ class Params:
     refine: bool = True
     TH_samples: float = 50.0
     refinement: RefineParams = RefineParams()
+    phases: PhaseParams = PhaseParams()
 
     def for_period(self, period_s: float) -> tuple[Params, dict[str, Any]]:
         """The parameters used for a log of this sample period, and what was derived from it.
@@ -188,56 +246,67 @@ class Params:
 
     def as_dict(self) -> dict[str, float | bool]:
         """The parameters by name, as written to report.json (the refinement's as
-        "refinement.NAME"); ``from_mapping`` reads it back."""
+        "refinement.NAME", the phases' as "phases.NAME"); ``from_mapping`` reads it back."""
         out: dict[str, float | bool] = {
-            f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "refinement"
+            f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in _GROUPS
         }
-        for f in dataclasses.fields(RefineParams):
-            out[f"refinement.{f.name}"] = getattr(self.refinement, f.name)
+        for group, kind in _GROUPS.items():
+            for f in dataclasses.fields(kind):
+                out[f"{group}.{f.name}"] = getattr(getattr(self, group), f.name)
         return out
 
     def get(self, name: str) -> float | bool:
-        """A parameter by name, the refinement's by "refinement.NAME"."""
-        _, dot, tail = name.partition(".")
+        """A parameter by name, the refinement's by "refinement.NAME", the phases' by "phases.NAME"."""
+        head, dot, tail = name.partition(".")
         if dot:
-            return float(getattr(self.refinement, tail))
+            return float(getattr(getattr(self, head), tail))
         value: float | bool = getattr(self, name)
         return value
 
     def replace(self, **changes: Any) -> Params:
-        """A copy with some parameters changed (validated again); "refinement.NAME" keys (pass
-        them as ``**{"refinement.NAME": v}``) change one refinement constant."""
-        dotted = {k.partition(".")[2]: v for k, v in changes.items() if k.startswith("refinement.")}
-        plain = {k: v for k, v in changes.items() if not k.startswith("refinement.")}
-        if dotted:
-            plain["refinement"] = dataclasses.replace(plain.get("refinement", self.refinement), **dotted)
+        """A copy with some parameters changed (validated again); "refinement.NAME" and
+        "phases.NAME" keys (pass them as ``**{"refinement.NAME": v}``) change one constant of
+        the group."""
+        plain = {k: v for k, v in changes.items() if k.partition(".")[0] not in _GROUPS}
+        for group in _GROUPS:
+            dotted = {k.partition(".")[2]: v for k, v in changes.items() if k.startswith(group + ".")}
+            if dotted:
+                plain[group] = dataclasses.replace(plain.get(group, getattr(self, group)), **dotted)
         return dataclasses.replace(self, **plain)
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any], *, source: str = "parameters") -> Params:
         """Parameters from a mapping of ALGORITHM.md names; unknown names are refused."""
-        fields = {f.name: f for f in dataclasses.fields(cls) if f.name != "refinement"}
-        ref_fields = [f.name for f in dataclasses.fields(RefineParams)]
+        fields = {f.name: f for f in dataclasses.fields(cls) if f.name not in _GROUPS}
+        group_fields = {g: [f.name for f in dataclasses.fields(k)] for g, k in _GROUPS.items()}
         flat: dict[str, Any] = {}
         for name, raw in values.items():
-            if name == "refinement" and isinstance(raw, Mapping):  # [params.refinement] in TOML
-                flat.update({f"refinement.{k}": v for k, v in raw.items()})
+            if name in _GROUPS and isinstance(raw, Mapping):  # [params.refinement] in TOML
+                flat.update({f"{name}.{k}": v for k, v in raw.items()})
             else:
                 flat[name] = raw
         kwargs: dict[str, Any] = {}
-        ref: dict[str, Any] = {}
+        grouped: dict[str, dict[str, Any]] = {}
         for name, raw in flat.items():
             head, dot, tail = name.partition(".")
-            if dot and head == "refinement" and tail in ref_fields:
-                ref[tail] = _coerce(name, raw, float, source)
+            if dot and tail in group_fields.get(head, ()):
+                grouped.setdefault(head, {})[tail] = _coerce(name, raw, float, source)
                 continue
             if name not in fields:
-                known = ", ".join([*fields, *(f"refinement.{r}" for r in ref_fields)])
+                dotted = [f"{g}.{r}" for g, names in group_fields.items() for r in names]
+                known = ", ".join([*fields, *dotted])
                 raise ParameterError(f"{source}: unknown parameter {name!r}; known parameters: {known}")
             kwargs[name] = _coerce(name, raw, bool if name in {"reseed", "refine"} else float, source)
-        if ref:
-            kwargs["refinement"] = RefineParams(**ref)
+        for group, values_of in grouped.items():
+            kwargs[group] = _GROUPS[group](**values_of)
         return cls(**kwargs)
+
+
+_GROUPS: dict[str, type[RefineParams] | type[PhaseParams]] = {
+    "refinement": RefineParams,
+    "phases": PhaseParams,
+}
+"""The parameter groups reachable by dotted names: group name -> its dataclass."""
 
 
 def _coerce(name: str, raw: Any, kind: type, source: str) -> float | bool:

@@ -65,7 +65,7 @@ class Analysis:
         """The segments grouped into free motion and contact phases (segment/phases.py)."""
         res = self.result
         return find_phases(res.time_s, res.f_N, self.segments, force_noise(res.f_N),
-                           kv=res.params.Kv, a_param=res.params.A)  # fmt: skip
+                           kv=res.params.Kv, a_param=res.params.A, params=res.params.phases)  # fmt: skip
 
     def figure_data(self, max_points: int = MAX_POINTS) -> FigureData:
         """What the figure draws: the kept rows, thinned to at most ``max_points`` per line."""

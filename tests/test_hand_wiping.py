@@ -11,6 +11,7 @@ import pytest
 from bench.bench_phases import match
 from bench.real_edges import contacts_of
 from impercept import Params, estimate
+from impercept.errors import ParameterError
 from impercept.read.levels import force_noise
 from impercept.segment import segment_log
 from impercept.segment.phase_cuts import snap_edges
@@ -74,12 +75,32 @@ def test_no_final_segment_straddles_a_contact_edge(seed: int) -> None:
 def test_snap_edges_moves_the_nearest_boundary_or_adds_one() -> None:
     old = np.array([100, 205, 400, 410])
     # 200 takes 205 (5 away); 395 takes 400, not 410; 700 has none within 20: added
-    new, unmoved = snap_edges(old, [200, 395, 700], 20)
+    new, source = snap_edges(old, [200, 395, 700], 20)
     assert new.tolist() == [100, 200, 395, 410, 700]
-    assert unmoved.tolist() == [True, False, False, True, False]
+    assert source.tolist() == [0, 1, 2, 3, -1]
     # an edge already a boundary: nothing moves
-    new, unmoved = snap_edges(old, [205], 20)
-    assert new.tolist() == old.tolist() and unmoved.all()
+    new, source = snap_edges(old, [205], 20)
+    assert new.tolist() == old.tolist() and source.tolist() == [0, 1, 2, 3]
     # two edges, one boundary near both: the nearer edge takes it, the other is added
     new, _ = snap_edges(np.array([300]), [290, 305], 20)
     assert new.tolist() == [290, 300 + 5]
+
+
+def test_phase_constants_are_reachable_as_parameters() -> None:
+    prm = Params.from_mapping({"phases.level_spread": "0", "refinement.PHASE_SNAP_S": "0.1"})
+    assert prm.phases.level_spread == 0.0 and prm.refinement.PHASE_SNAP_S == 0.1
+    assert prm.phases.lift_share == Params().phases.lift_share  # the rest at their defaults
+    assert Params.from_mapping(prm.as_dict()) == prm  # report.json's parameters read back
+    assert Params.from_mapping({"phases": {"min_lift_s": 2}}).phases.min_lift_s == 2.0  # [params.phases]
+    assert prm.replace(**{"phases.min_lift_s": 1.0}).phases.min_lift_s == 1.0
+    with pytest.raises(ParameterError, match=r"phases\.min_lift_s"):
+        Params.from_mapping({"phases.min_lift_s": "-1"})
+
+
+def test_switching_the_phase_cuts_off_leaves_the_refined_boundaries() -> None:
+    strokes, duration = random_strokes(101)
+    sim = hand_wiping(strokes, duration_s=duration, seed=101)
+    used, _ = Params().replace(**{"refinement.PHASE_CUTS": 0.0}).for_period(0.01)
+    segments, ref = segment_log(estimate(sim.time_s, sim.p_r_m, sim.f_N, used))
+    assert ref is not None
+    assert [s.k_start for s in segments[1:]] == ref.boundaries.tolist()

@@ -5,10 +5,11 @@ The phases (segment/phases.py) are found from the refined segments; each contact
 sample and its last are then boundaries: the nearest boundary within
 ``RefineParams.PHASE_SNAP_S`` of an edge moves onto it (each boundary serves one edge), and an
 edge with none that near becomes a boundary of its own. The pieces' batch estimates are refitted
-with the same functions as every segment (segment/table.segments_from_boundaries); a moved or
-added boundary has no on-line detection instant (NaN) unless it kept its own. The phases of the
-cut segments are found again and cut again (at most ROUNDS times): their edges may move by a few
-samples once the segments beside them are refitted.
+with the same functions as every segment (segment/table.segments_from_boundaries); a moved
+boundary keeps its on-line detection instant (as a boundary the refinement places does), an
+added one has none (NaN). The phases of the
+cut segments are found again and cut again (at most ``RefineParams.PHASE_ROUNDS`` times): their
+edges may move by a few samples once the segments beside them are refitted.
 """
 
 from __future__ import annotations
@@ -22,10 +23,7 @@ from impercept.segment.factor import RowBlocks
 from impercept.segment.phases import Phase, find_phases
 from impercept.segment.table import Segment, segments_from_boundaries
 
-__all__ = ["ROUNDS", "cut_at_phases", "phase_edges", "snap_edges"]
-
-ROUNDS = 3
-"""Cut rounds at most: the phases of the cut segments are found again, and their edges cut."""
+__all__ = ["cut_at_phases", "phase_edges", "snap_edges"]
 
 
 def phase_edges(phases: tuple[Phase, ...], n_samples: int) -> list[int]:
@@ -44,10 +42,10 @@ def phase_edges(phases: tuple[Phase, ...], n_samples: int) -> list[int]:
 
 def snap_edges(
     boundaries: NDArray[np.int64], edges: list[int], snap: int
-) -> tuple[NDArray[np.int64], NDArray[np.bool_]]:
-    """(new boundaries, whether each is one of the old ones unmoved): each edge takes the
-    nearest old boundary within ``snap`` samples not yet taken (nearest pairs first), or is
-    added; the rest stay. Sorted, unique."""
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """(new boundaries, for each the index of the old boundary it is, moved or not, or -1 where
+    it was added): each edge takes the nearest old boundary within ``snap`` samples not yet
+    taken (nearest pairs first), or is added; the rest stay. Sorted, unique."""
     old = [int(b) for b in boundaries]
     near = [(abs(b - e), i, j) for i, b in enumerate(old) for j, e in enumerate(edges)]
     pairs = sorted(x for x in near if x[0] <= snap)
@@ -60,10 +58,12 @@ def snap_edges(
         taken_b.add(i)
         taken_e.add(j)
         moved[i] = edges[j]
-    kept = {old[i] for i in range(len(old)) if i not in moved or moved[i] == old[i]}
-    added = [e for j, e in enumerate(edges) if j not in taken_e]
-    new = sorted({*(moved.get(i, b) for i, b in enumerate(old)), *added})
-    return np.asarray(new, dtype=np.int64), np.array([b in kept for b in new], dtype=bool)
+    source = {moved.get(i, b): i for i, b in enumerate(old)}
+    for j, e in enumerate(edges):
+        if j not in taken_e:
+            source.setdefault(e, -1)
+    new = sorted(source)
+    return np.asarray(new, dtype=np.int64), np.array([source[b] for b in new], dtype=np.int64)
 
 
 def cut_at_phases(
@@ -76,7 +76,7 @@ def cut_at_phases(
 ) -> tuple[Segment, ...]:
     """``segments`` (cut at ``boundaries``, detected on-line at ``t_detected_s``) cut again at
     their contact phases' edges (module doc); unchanged where every edge is a boundary already."""
-    for _ in range(ROUNDS):  # the phases of the cut segments may move their edges a little
+    for _ in range(int(result.params.refinement.PHASE_ROUNDS)):  # the cut segments' phases may move a little
         cut = _cut_once(result, segments, boundaries, t_detected_s, blocks)
         if cut is None:
             break
@@ -95,14 +95,12 @@ def _cut_once(
     None where every edge is a boundary already."""
     prm = result.params
     phases = find_phases(result.time_s, result.f_N, segments, force_noise(result.f_N), kv=prm.Kv,
-                         a_param=prm.A)  # fmt: skip
+                         a_param=prm.A, params=prm.phases)  # fmt: skip
     edges = phase_edges(phases, result.n_samples)
     snap = max(0, round(prm.refinement.PHASE_SNAP_S / result.period_s))
-    new, unmoved = snap_edges(boundaries, edges, snap)
+    new, source = snap_edges(boundaries, edges, snap)
     if not edges or np.array_equal(new, np.asarray(boundaries, dtype=np.int64)):
         return None
     at = np.asarray(t_detected_s, dtype=np.float64)
-    detected = {int(b): float(t) for b, t in zip(boundaries, at, strict=True)}
-    pairs = zip(new, unmoved, strict=True)
-    t_det = np.array([detected.get(int(b), np.nan) if keep else np.nan for b, keep in pairs])
+    t_det = np.array([at[i] if i >= 0 else np.nan for i in source.tolist()])
     return segments_from_boundaries(result, new, t_det, blocks=blocks), new, t_det

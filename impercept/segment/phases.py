@@ -27,6 +27,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from impercept.params import PhaseParams
 from impercept.segment.batch import BatchEstimate
 from impercept.segment.table import Segment
 
@@ -43,46 +44,6 @@ __all__ = [
 
 CONTACT_KINDS = ("rigid", "soft", "mixed", "unknown")
 """A contact phase's kind; "unknown" where no segment's normal stiffness is determined."""
-
-
-@dataclasses.dataclass(frozen=True)
-class PhaseParams:
-    """The constants of phase grouping (tuned on the scenario suite's first half only)."""
-
-    contact_fraction: float = 0.05
-    """A segment is in contact when its median normal force exceeds this fraction of the log's
-    force scale (98th percentile of |f - free level|) ..."""
-    contact_sigmas: float = 10.0
-    """... and this many force-noise standard deviations along the normal ..."""
-    contact_spread: float = 4.0
-    """... and this many robust spreads (1.4826 MAD) of the force in the free-level segment."""
-    edge_sigmas: float = 5.0
-    """An edge is where the normal force comes within this many noise sigma of the free level ..."""
-    edge_spread: float = 4.0
-    """... or within this many robust spreads (1.4826 MAD) of the free phase's own normal force."""
-    level_spread: float = 3.0
-    """... and never tighter than this many times the free level's own variation over the log
-    (the largest |median f - f0| of a free segment): a hand-held tool's sensor offset moves by
-    newtons as the tool tilts, so its free level is known no better; a segment is in contact
-    only beyond it too."""
-    edge_window_s: float = 1.0
-    """An edge is searched this far [s] outside the contact's first/last segment boundary."""
-    local_level_s: float = 1.0
-    """The free level an edge is refined against is the median normal force over this long [s]
-    beyond the force's crossing of half the contact's mean (leaving level_skip_s of ramp out),
-    within the search: where the force has come down to, whatever the sensor's offset there
-    (a hand tilts the tool). 0: the neighbouring free phase's level."""
-    level_skip_s: float = 0.3
-    """The free level is taken from the free phase without its last/first this many seconds
-    next to the contact (where a late boundary leaves part of the ramp)."""
-    min_lift_s: float = 0.5
-    """A contact is cut in two where its normal force stays at the free level this long [s] ..."""
-    lift_share: float = 0.2
-    """... the free level there known no better than this share of the contact's mean normal
-    force (the tool's offset shifts as the hand lifts and tilts it)."""
-    kind_share: float = 0.1
-    """A stiffness kind counts for a phase's kind when its segments hold this share of the
-    phase's determined samples."""
 
 
 @dataclasses.dataclass(frozen=True)
