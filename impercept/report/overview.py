@@ -228,12 +228,32 @@ HEADERS = (
     ("files", "", 22),
 )
 """(header, sort type ('' not sortable), width: in px above 100, else in em): fixed widths let
-the browser lay the table out from its first row (table-layout: fixed), not from all of them."""
+the browser lay every row out on its own (see ROW_STYLE), not from all of them."""
+
+
+def _columns() -> str:
+    """The columns' widths as a CSS grid template (the last column takes what is left)."""
+    widths = [f"{w}{'px' if w > 100 else 'em'}" for _, _, w in HEADERS]
+    widths[-1] = f"minmax({widths[-1]},1fr)"
+    return " ".join(widths)
+
+
+ROW_STYLE = (
+    "#logs thead,#logs tbody{display:block}"
+    f"#logs tr{{display:grid;grid-template-columns:{_columns()}}}"
+    "#logs tbody tr{content-visibility:auto;contain-intrinsic-size:auto 45px}"
+)
+"""Each row a grid of the columns' fixed widths, rendered only near the screen: a table row
+cannot skip its layout (CSS containment does not apply to table parts), so a thousand-row table
+costs the browser its layout all at once before the page shows; rows laid out as grids with
+``content-visibility: auto`` each skip theirs until scrolled to (the 1,000-row page's
+DOMContentLoaded fell from about 750 to about 220 ms in tests/browser/check_overview.py's
+timing). The elements stay a table's (tbody.rows, cells) for the script and for parsers."""
 
 STYLE = """
 body{font:13px system-ui,sans-serif;margin:1em;color:#222}
 h1{font-size:1.3em;margin:.2em 0}
-table{border-collapse:collapse;table-layout:fixed;width:100%;min-width:1300px}
+table{border-collapse:collapse;width:100%;min-width:1300px}
 th,td{padding:2px 6px;border-bottom:1px solid #e4e4e4;text-align:left;vertical-align:middle}
 th[data-type]{cursor:pointer;user-select:none;background:#f4f4f4}
 th[data-type]:hover{background:#e8e8f4}
@@ -241,7 +261,6 @@ th.asc::after{content:" \\25B2"}th.desc::after{content:" \\25BC"}
 td{overflow:hidden;text-overflow:ellipsis}
 td.warn{font-size:11px;color:#8a5a00;white-space:nowrap}
 td.strip-cell{padding:1px 4px;width:240px;height:40px}
-tbody tr{content-visibility:auto;contain-intrinsic-size:auto 45px}
 .st{padding:0 4px;border-radius:3px}
 .st.ok{background:#dff0d8}.st.skipped{background:#e8eef8}.st.failed{background:#f2dede}
 .legend span{display:inline-block;padding:0 6px;margin-right:6px;border-radius:3px}
@@ -292,13 +311,12 @@ def overview_html(rows: Sequence[OverviewRow], title: str = "impercept results")
         f'<th data-type="{t}">{html.escape(h)}</th>' if t else f"<th>{html.escape(h)}</th>"
         for h, t, _ in HEADERS
     )
-    cols = "".join(f'<col style="width:{w}{"px" if w > 100 else "em"}">' for _, _, w in HEADERS)
     body = "\n".join(_tr(r, i >= INLINE_STRIPS) for i, r in enumerate(rows))
     counts = {s: sum(r.status == s for r in rows) for s in statuses}
     tally = ", ".join(f"{n} {s}" for s, n in counts.items())
     return (
         '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
-        f"<title>{html.escape(title)}</title><style>{STYLE}</style></head><body>\n"
+        f"<title>{html.escape(title)}</title><style>{STYLE}{ROW_STYLE}</style></head><body>\n"
         f"<h1>{html.escape(title)}</h1>\n"
         f"<p>{len(rows)} logs ({html.escape(tally)}). Contact phases shaded by kind: "
         f'<span class="legend">{legend}</span> ticks: phase boundaries. Click a column to sort.</p>\n'
@@ -306,7 +324,7 @@ def overview_html(rows: Sequence[OverviewRow], title: str = "impercept results")
         'placeholder="filter: name, status, kind, warning"> '
         '<select id="status"><option value="">any status</option>'
         f'{options}</select> <span id="shown">{len(rows)}</span> shown</div>\n'
-        f'<table id="logs"><colgroup>{cols}</colgroup><thead><tr>{heads}</tr></thead>'
+        f'<table id="logs"><thead><tr>{heads}</tr></thead>'
         f"<tbody>\n{body}\n</tbody></table>\n"
         f"<script>{SCRIPT}</script>\n</body></html>\n"
     )
