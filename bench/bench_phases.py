@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.real_edges import DATA, DEMOS, contacts, counted_edges
+from bench.real_edges import DATA, DEMOS, contacts, contacts_of, counted_edges
 from impercept import Params, estimate
 from impercept.errors import ImperceptError
 from impercept.read import read_log
@@ -39,6 +39,7 @@ from impercept.read.levels import force_noise
 from impercept.segment import segment_log
 from impercept.segment.phases import Phase, PhaseParams, find_phases
 from impercept.simulate.family_b.experiments import B_FAMILIES, suite_b
+from impercept.simulate.hand_wiping import hand_wiping, random_strokes
 from impercept.simulate.log import SimulatedLog
 from impercept.simulate.scenarios import FAMILIES, suite
 
@@ -180,8 +181,61 @@ def _overlaps(a0: float, a1: float, b0: float, b1: float) -> bool:
     return min(a1, b1) > max(a0, b0)
 
 
+HAND_SEEDS = {"developed on": range(0, 24), "held out": range(100, 124)}
+"""Seeds of the simulated hand-guided demonstrations (simulate/hand_wiping.py): the constants
+were chosen on the first set only."""
+
+
+def score_hand(seed: int, prm: PhaseParams) -> np.ndarray:
+    """(edges found by phases, edges, found by segment boundaries, boundaries around contacts,
+    contacts, 1 if one phase per contact) of one simulated hand-guided demonstration, against
+    the project's ruler on its noiseless force, within REAL_TOL_S."""
+    strokes, duration = random_strokes(seed)
+    sim = hand_wiping(strokes, duration_s=duration, seed=seed)
+    truth = contacts_of(sim.time_s, sim.f_clean_N[:, 2], float(sim.time_s[1] - sim.time_s[0]))
+    used, _ = Params().for_period(float(sim.time_s[1] - sim.time_s[0]))
+    res = estimate(sim.time_s, sim.p_r_m, sim.f_N, used)
+    segments, _ = segment_log(res)
+    phases = find_phases(sim.time_s, sim.f_N, segments, force_noise(sim.f_N), kv=used.Kv, a_param=used.A,
+                         params=prm)  # fmt: skip
+    contact = [p for p in phases if p.is_contact]
+    on, off = [a for a, _ in truth], [b for _, b in truth]
+    found = match(on, [p.t_start_s for p in contact], REAL_TOL_S)[0]
+    found += match(off, [p.t_end_s for p in contact], REAL_TOL_S)[0]
+    bounds = np.array([sg.t_start_s for sg in segments[1:]])
+    seg_found = sum(
+        int(bounds.size > 0 and float(np.min(np.abs(bounds - e))) <= REAL_TOL_S) for e in [*on, *off]
+    )
+    near = [(bounds >= a - REAL_TOL_S) & (bounds <= b + REAL_TOL_S) for a, b in truth]
+    per_contact = [sum(_overlaps(a, b, p.t_start_s, p.t_end_s) for p in contact) for a, b in truth]
+    per_phase = [sum(_overlaps(a, b, p.t_start_s, p.t_end_s) for a, b in truth) for p in contact]
+    one = all(c == 1 for c in per_contact) and all(c <= 1 for c in per_phase)
+    return np.array([found, len(on) + len(off), seg_found, sum(int(np.count_nonzero(m)) for m in near),
+                     len(truth), int(one)])  # fmt: skip
+
+
+def hand_lines(prm: PhaseParams) -> list[str]:
+    lines = [
+        "",
+        "Simulated hand-guided wiping demonstrations (impercept/simulate/hand_wiping.py), contact edges",
+        f"by the project's ruler on the noiseless force, within {REAL_TOL_S} s:",
+        "",
+        "| seeds | demonstrations | edges | found by phases | found by segment boundaries "
+        "| boundaries per contact | one phase per contact |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, seeds in HAND_SEEDS.items():
+        m = sum((score_hand(seed, prm) for seed in seeds), np.zeros(6, dtype=int))
+        lines.append(
+            f"| {name} ({seeds.start}-{seeds.stop - 1}) | {len(seeds)} | {m[1]} | {m[0]} ({m[0] / m[1]:.0%}) "
+            f"| {m[2]} ({m[2] / m[1]:.0%}) | {m[3] / max(m[4], 1):.1f} | {m[5]} of {len(seeds)} |"
+        )
+    return lines
+
+
 def markdown(
-    rows: list[tuple[str, str, Tally, Tally]], real: list[RealRow], held_out: str, secs: float
+    rows: list[tuple[str, str, Tally, Tally]], real: list[RealRow], held_out: str, secs: float,
+    hand: Sequence[str] = (),
 ) -> str:
     lines = [
         "# Contact phases against the truth",
@@ -220,7 +274,7 @@ def markdown(
             f"| {tot_p} ({tot_p / max(tot_e, 1):.0%}) | {sum(r.false_phase_edges for r in rr)} "
             f"| {tot_s} ({tot_s / max(tot_e, 1):.0%}) | {ones} of {len(rr)} |",
         ]
-    lines += ["", f"Run time {secs:.0f} s.", ""]
+    lines += [*hand, "", f"Run time {secs:.0f} s.", ""]
     return "\n".join(lines)
 
 
@@ -239,7 +293,8 @@ def main(argv: Sequence[str] | None = None) -> None:
             row = score_real(REAL / f"wiping-{name}.csv", prm)
             if row is not None:
                 real.append(row)
-    text = markdown(rows, real, args.held_out, time.perf_counter() - t0)
+    hand = hand_lines(prm)
+    text = markdown(rows, real, args.held_out, time.perf_counter() - t0, hand)
     print(text)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(text, encoding="utf-8")
