@@ -148,16 +148,17 @@ class PhaseParams:
     """... or within this many robust spreads (1.4826 MAD) of the free phase's own normal force."""
     level_spread: float = 3.0
     """... and never tighter than this many times the free level's own variation over the log
-    (the largest |median f - f0| of a free segment): a hand-held tool's sensor offset moves by
-    newtons as the tool tilts, so its free level is known no better; a segment is in contact
-    only beyond it too."""
+    (the largest |median f - f0| of a free run of segments, without level_skip_s at its ends):
+    a hand-held tool's sensor offset moves by newtons as the tool tilts, so its free level is
+    known no better; a segment is in contact only beyond it too. 0: off."""
     edge_window_s: float = 1.0
     """An edge is searched this far [s] outside the contact's first/last segment boundary."""
     local_level_s: float = 1.0
     """The free level an edge is refined against is the median normal force over this long [s]
     beyond the force's crossing of half the contact's mean (leaving level_skip_s of ramp out),
-    within the search: where the force has come down to, whatever the sensor's offset there
-    (a hand tilts the tool). 0: the neighbouring free phase's level."""
+    within the search, where the contact has no free phase on that side: where the force has
+    come down to, whatever the sensor's offset there (a hand tilts the tool). 0: the free-level
+    segment's level, as where it has one."""
     level_skip_s: float = 0.3
     """The free level is taken from the free phase without its last/first this many seconds
     next to the contact (where a late boundary leaves part of the ramp)."""

@@ -209,15 +209,23 @@ def _segment_contact(
 
 
 def _free_variation(
-    f_N: NDArray[np.float64], segments: Sequence[Segment], contact: Sequence[bool], f0: NDArray[np.float64]
+    f_N: NDArray[np.float64],
+    segments: Sequence[Segment],
+    contact: Sequence[bool],
+    f0: NDArray[np.float64],
+    skip: int,
 ) -> float:
     """How far the free level wanders over the log [N]: the largest |median f - f0| of a free
-    segment (0 where none is free)."""
-    devs = [
-        float(np.linalg.norm(np.median(f_N[s.k_start : s.k_end + 1], axis=0) - f0))
-        for s, c in zip(segments, contact, strict=True)
-        if not c
-    ]
+    run of segments, without ``skip`` samples at either end (where a boundary beside a contact
+    may have left part of its ramp); 0 where none is free."""
+    devs = []
+    for i0, i1, is_c in _runs(contact):
+        if is_c:
+            continue
+        a, b = segments[i0].k_start, segments[i1].k_end
+        if b - a > 2 * skip:
+            a, b = a + skip, b - skip
+        devs.append(float(np.linalg.norm(np.median(f_N[a : b + 1], axis=0) - f0)))
     return max(devs, default=0.0)
 
 
@@ -388,7 +396,8 @@ def find_phases(
     noise = np.nan_to_num(np.asarray(force_noise_N, dtype=np.float64))
     f0, free_index = free_level(f_N, segments)
     contact = _segment_contact(f_N, segments, f0, free_index, noise, prm)
-    floor = prm.level_spread * _free_variation(f_N, segments, contact, f0)
+    skip = max(0, round(prm.level_skip_s / period_s))
+    floor = prm.level_spread * _free_variation(f_N, segments, contact, f0, skip)
     if floor > 0.0:  # the free level known no better than it varies: classify again against it
         contact = _segment_contact(f_N, segments, f0, free_index, noise, prm, floor)
     runs = _runs(contact)
