@@ -195,3 +195,15 @@ def test_plot_shades_each_contact_phase_on_every_panel(tmp_path: Path) -> None:
         assert len(spans) == 3
         x0, x1 = spans[0].get_x(), spans[-1].get_x() + spans[-1].get_width()
         assert (x0, x1) == pytest.approx((contact[0]["t_start_s"], contact[0]["t_end_s"]))
+
+
+@pytest.mark.parametrize("seed", [13, 22, 95])
+def test_a_segment_straddling_a_ramp_is_not_the_free_level_wandering(seed: int) -> None:
+    # held-out weighing-machine logs whose free segment next to the contact holds part of the
+    # ramp: its median once read as the free level wandering by newtons (PhaseParams.level_spread)
+    (sc,) = [s for s in suite("weighing-machine", "full") if s.seed == seed]
+    sim, _, phases = _phases_of(sc)
+    contact = [p for p in phases if p.is_contact]
+    on, off = true_edges(sim)
+    assert match(on, [p.t_start_s for p in contact], 0.15)[0] == len(on), (on, contact)
+    assert match(off, [p.t_end_s for p in contact], 0.15)[0] == len(off), (off, contact)
