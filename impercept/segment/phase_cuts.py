@@ -14,29 +14,32 @@ edges may move by a few samples once the segments beside them are refitted.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 from numpy.typing import NDArray
 
 from impercept.estimate.result import EstimationResult
 from impercept.read.levels import force_noise
 from impercept.segment.factor import RowBlocks
-from impercept.segment.phases import Phase, find_phases
+from impercept.segment.phases import contact_pieces
 from impercept.segment.table import Segment, segments_from_boundaries
 
 __all__ = ["cut_at_phases", "phase_edges", "snap_edges"]
 
 
-def phase_edges(phases: tuple[Phase, ...], n_samples: int) -> list[int]:
-    """Sample indices where a contact begins (its first sample) and ends (its last sample),
-    inside the log (an edge at the log's first or last sample is no change)."""
+def phase_edges(pieces: Sequence[tuple[int, int, bool]], n_samples: int) -> list[int]:
+    """Sample indices where a contact (first, last, is contact) begins (its first sample) and
+    ends (its last sample), inside the log (an edge at the log's first or last sample is no
+    change)."""
     out = []
-    for p in phases:
-        if not p.is_contact:
+    for a, b, is_contact in pieces:
+        if not is_contact:
             continue
-        if p.k_start > 0:
-            out.append(p.k_start)
-        if p.k_end < n_samples - 1:
-            out.append(p.k_end)
+        if a > 0:
+            out.append(a)
+        if b < n_samples - 1:
+            out.append(b)
     return sorted(set(out))
 
 
@@ -76,8 +79,9 @@ def cut_at_phases(
 ) -> tuple[Segment, ...]:
     """``segments`` (cut at ``boundaries``, detected on-line at ``t_detected_s``) cut again at
     their contact phases' edges (module doc); unchanged where every edge is a boundary already."""
+    noise = force_noise(result.f_N)
     for _ in range(int(result.params.refinement.PHASE_ROUNDS)):  # the cut segments' phases may move a little
-        cut = _cut_once(result, segments, boundaries, t_detected_s, blocks)
+        cut = _cut_once(result, segments, boundaries, t_detected_s, noise, blocks)
         if cut is None:
             break
         segments, boundaries, t_detected_s = cut
@@ -89,14 +93,14 @@ def _cut_once(
     segments: tuple[Segment, ...],
     boundaries: NDArray[np.int64],
     t_detected_s: NDArray[np.float64],
+    noise: NDArray[np.float64],
     blocks: RowBlocks | None,
 ) -> tuple[tuple[Segment, ...], NDArray[np.int64], NDArray[np.float64]] | None:
     """One round: the segments, boundaries and detection instants cut at the phases' edges;
     None where every edge is a boundary already."""
     prm = result.params
-    phases = find_phases(result.time_s, result.f_N, segments, force_noise(result.f_N), kv=prm.Kv,
-                         a_param=prm.A, params=prm.phases)  # fmt: skip
-    edges = phase_edges(phases, result.n_samples)
+    pieces, _ = contact_pieces(result.time_s, result.f_N, segments, noise, prm.phases)
+    edges = phase_edges(pieces, result.n_samples)
     snap = max(0, round(prm.refinement.PHASE_SNAP_S / result.period_s))
     new, source = snap_edges(boundaries, edges, snap)
     if not edges or np.array_equal(new, np.asarray(boundaries, dtype=np.int64)):

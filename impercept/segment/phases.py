@@ -36,6 +36,7 @@ __all__ = [
     "Phase",
     "PhaseParams",
     "apparent_to_env",
+    "contact_pieces",
     "find_phases",
     "free_level",
     "normal_stiffness",
@@ -162,7 +163,15 @@ def free_level(f_N: NDArray[np.float64], segments: Sequence[Segment]) -> tuple[N
     """The tip's force in free motion (3,) [N] and the segment it comes from: the median force of
     the segment whose median force is smallest (nothing touches a tip in free motion; what
     remains is the sensor's bias)."""
-    medians = [np.median(f_N[s.k_start : s.k_end + 1], axis=0) for s in segments]
+    return _free_level(_medians(f_N, segments))
+
+
+def _medians(f_N: NDArray[np.float64], segments: Sequence[Segment]) -> list[NDArray[np.float64]]:
+    """Each segment's median force (3,) [N]."""
+    return [np.median(f_N[s.k_start : s.k_end + 1], axis=0) for s in segments]
+
+
+def _free_level(medians: Sequence[NDArray[np.float64]]) -> tuple[NDArray[np.float64], int]:
     i = int(np.argmin([float(np.linalg.norm(m)) for m in medians]))
     best: NDArray[np.float64] = medians[i]
     return best, i
@@ -173,39 +182,39 @@ def _unit(v: NDArray[np.float64]) -> NDArray[np.float64] | None:
     return None if not math.isfinite(norm) or norm == 0.0 else v / norm
 
 
-def _segment_contact(
+def _segment_standoff(
     f_N: NDArray[np.float64],
     segments: Sequence[Segment],
+    medians: Sequence[NDArray[np.float64]],
     f0: NDArray[np.float64],
     free_index: int,
     noise: NDArray[np.float64],
     prm: PhaseParams,
-    floor_N: float = 0.0,
-) -> list[bool]:
-    """Whether each segment is in contact: its median force stands off the free level by more
-    than contact_fraction of the log's force scale, contact_sigmas of the noise along it and
-    contact_spread of the free-motion force's own spread (a hand carrying a tool moves it about
-    by several newtons). Where the stiffness changes the segments are already cut; the force
-    says which side of the cut is the contact."""
-    rel = f_N - f0
-    dev_all = np.linalg.norm(rel, axis=1)
+) -> tuple[list[float], list[float]]:
+    """(|median f - f0|, threshold) of each segment: a segment is in contact when its median
+    force stands off the free level by more than contact_fraction of the log's force scale,
+    contact_sigmas of the noise along it and contact_spread of the free-motion force's own
+    spread (a hand carrying a tool moves it about by several newtons). Where the stiffness
+    changes the segments are already cut; the force says which side of the cut is the contact.
+    (A segment whose median is the free level has threshold inf.)"""
     scale = _force_scale(f_N, f0)
     base = segments[free_index]
-    free_dev = dev_all[base.k_start : base.k_end + 1]
+    free_dev = np.linalg.norm(f_N[base.k_start : base.k_end + 1] - f0, axis=1)
     spread = 1.4826 * float(np.median(np.abs(free_dev - np.median(free_dev))))
-    out = []
-    for s in segments:
-        m = np.median(rel[s.k_start : s.k_end + 1], axis=0)
+    stand, limit = [], []
+    for med in medians:
+        m = med - f0
         n = _unit(m)
         if n is None:
-            out.append(False)
+            stand.append(0.0)
+            limit.append(math.inf)
             continue
         sigma_n = float(np.sqrt(np.sum((n * noise) ** 2)))
-        threshold = max(
-            prm.contact_fraction * scale, prm.contact_sigmas * sigma_n, prm.contact_spread * spread, floor_N
+        stand.append(float(np.linalg.norm(m)))
+        limit.append(
+            max(prm.contact_fraction * scale, prm.contact_sigmas * sigma_n, prm.contact_spread * spread)
         )
-        out.append(float(np.linalg.norm(m)) > threshold)
-    return out
+    return stand, limit
 
 
 def _free_variation(
@@ -373,33 +382,30 @@ def _contact_pieces(
     return _split_lifts((f_N - f0) @ n - med, on, off, max(tol, prm.lift_share * mean_n), min_len)
 
 
-def find_phases(
+def contact_pieces(
     time_s: NDArray[np.float64],
     f_N: NDArray[np.float64],
     segments: Sequence[Segment],
     force_noise_N: NDArray[np.float64],
-    *,
-    kv: float,
-    a_param: float,
     params: PhaseParams | None = None,
-) -> tuple[Phase, ...]:
-    """The log's phases in time order, tiling samples 0 .. N-1: free, then contact, ... .
-
-    time_s (N,), f_N (N, 3) the force applied by the tip, segments the final segment table,
-    force_noise_N (3,) the log's per-axis noise (NaN taken as 0).
-    """
+) -> tuple[list[tuple[int, int, bool]], NDArray[np.float64]]:
+    """The phases' sample ranges (first, last, is contact), tiling 0 .. N-1, and the free level
+    f0 (3,): what find_phases describes, without the description (segment/phase_cuts.py needs
+    only the edges). Arguments as find_phases'."""
     prm = params or PhaseParams()
     n_samples = f_N.shape[0]
     if n_samples == 0 or not segments:
-        return ()
+        return [], np.zeros(3)
     period_s = float((time_s[-1] - time_s[0]) / max(1, n_samples - 1)) or 1.0
     noise = np.nan_to_num(np.asarray(force_noise_N, dtype=np.float64))
-    f0, free_index = free_level(f_N, segments)
-    contact = _segment_contact(f_N, segments, f0, free_index, noise, prm)
+    medians = _medians(f_N, segments)
+    f0, free_index = _free_level(medians)
+    stand, limit = _segment_standoff(f_N, segments, medians, f0, free_index, noise, prm)
+    contact = [d > t for d, t in zip(stand, limit, strict=True)]
     skip = max(0, round(prm.level_skip_s / period_s))
     floor = prm.level_spread * _free_variation(f_N, segments, contact, f0, skip)
     if floor > 0.0:  # the free level known no better than it varies: classify again against it
-        contact = _segment_contact(f_N, segments, f0, free_index, noise, prm, floor)
+        contact = [d > max(t, floor) for d, t in zip(stand, limit, strict=True)]
     runs = _runs(contact)
     # contact spans (sample ranges) with their refined edges
     spans: list[tuple[int, int, int, int]] = []  # (onset, release, first seg, last seg)
@@ -426,6 +432,28 @@ def find_phases(
         k = off + 1
     if k <= n_samples - 1:
         pieces.append((k, n_samples - 1, False))
+    return pieces, f0
+
+
+def find_phases(
+    time_s: NDArray[np.float64],
+    f_N: NDArray[np.float64],
+    segments: Sequence[Segment],
+    force_noise_N: NDArray[np.float64],
+    *,
+    kv: float,
+    a_param: float,
+    params: PhaseParams | None = None,
+) -> tuple[Phase, ...]:
+    """The log's phases in time order, tiling samples 0 .. N-1: free, then contact, ... .
+
+    time_s (N,), f_N (N, 3) the force applied by the tip, segments the final segment table,
+    force_noise_N (3,) the log's per-axis noise (NaN taken as 0).
+    """
+    prm = params or PhaseParams()
+    pieces, f0 = contact_pieces(time_s, f_N, segments, force_noise_N, prm)
+    if not pieces:
+        return ()
     contact_f = [f_N[a : b + 1] - f0 for a, b, c in pieces if c]
     overall = _unit(np.mean(np.concatenate(contact_f), axis=0)) if contact_f else None
     return tuple(
