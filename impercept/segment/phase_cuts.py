@@ -1,0 +1,110 @@
+"""The final segments cut at the contact phases' edges: a contact's onset and release are
+constraint changes by definition, so no final segment straddles one.
+
+The phases (segment/phases.py) are found from the refined segments; each contact phase's first
+sample and its last are then boundaries: the nearest boundary within
+``RefineParams.PHASE_SNAP_S`` of an edge moves onto it (each boundary serves one edge), and an
+edge with none that near becomes a boundary of its own. The pieces' batch estimates are refitted
+with the same functions as every segment (segment/table.segments_from_boundaries); a moved
+boundary keeps its on-line detection instant (as a boundary the refinement places does), an
+added one has none (NaN). The phases of the
+cut segments are found again and cut again (at most ``RefineParams.PHASE_ROUNDS`` times): their
+edges may move by a few samples once the segments beside them are refitted.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from impercept.estimate.result import EstimationResult
+from impercept.read.levels import force_noise
+from impercept.segment.factor import RowBlocks
+from impercept.segment.phases import contact_pieces
+from impercept.segment.table import Segment, segments_from_boundaries
+
+__all__ = ["cut_at_phases", "phase_edges", "snap_edges"]
+
+
+def phase_edges(pieces: Sequence[tuple[int, int, bool]], n_samples: int) -> list[int]:
+    """Sample indices where a contact (first, last, is contact) begins (its first sample) and
+    ends (its last sample), inside the log (an edge at the log's first or last sample is no
+    change)."""
+    out = []
+    for a, b, is_contact in pieces:
+        if not is_contact:
+            continue
+        if a > 0:
+            out.append(a)
+        if b < n_samples - 1:
+            out.append(b)
+    return sorted(set(out))
+
+
+def snap_edges(
+    boundaries: NDArray[np.int64], edges: list[int], snap: int
+) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """(new boundaries, for each the index of the old boundary it is, moved or not, or -1 where
+    it was added): each edge takes the nearest old boundary within ``snap`` samples not yet
+    taken (nearest pairs first), or is added; the rest stay. Sorted, unique."""
+    old = [int(b) for b in boundaries]
+    near = [(abs(b - e), i, j) for i, b in enumerate(old) for j, e in enumerate(edges)]
+    pairs = sorted(x for x in near if x[0] <= snap)
+    taken_b: set[int] = set()
+    taken_e: set[int] = set()
+    moved: dict[int, int] = {}
+    for _, i, j in pairs:
+        if i in taken_b or j in taken_e:
+            continue
+        taken_b.add(i)
+        taken_e.add(j)
+        moved[i] = edges[j]
+    source = {moved.get(i, b): i for i, b in enumerate(old)}
+    for j, e in enumerate(edges):
+        if j not in taken_e:
+            source.setdefault(e, -1)
+    new = sorted(source)
+    return np.asarray(new, dtype=np.int64), np.array([source[b] for b in new], dtype=np.int64)
+
+
+def cut_at_phases(
+    result: EstimationResult,
+    segments: tuple[Segment, ...],
+    boundaries: NDArray[np.int64],
+    t_detected_s: NDArray[np.float64],
+    *,
+    blocks: RowBlocks | None = None,
+) -> tuple[Segment, ...]:
+    """``segments`` (cut at ``boundaries``, detected on-line at ``t_detected_s``) cut again at
+    their contact phases' edges (module doc); unchanged where every edge is a boundary already."""
+    noise = force_noise(result.f_N)
+    for _ in range(int(result.params.refinement.PHASE_ROUNDS)):  # the cut segments' phases may move a little
+        cut = _cut_once(result, segments, boundaries, t_detected_s, noise, blocks)
+        if cut is None:
+            break
+        segments, boundaries, t_detected_s = cut
+    return segments
+
+
+def _cut_once(
+    result: EstimationResult,
+    segments: tuple[Segment, ...],
+    boundaries: NDArray[np.int64],
+    t_detected_s: NDArray[np.float64],
+    noise: NDArray[np.float64],
+    blocks: RowBlocks | None,
+) -> tuple[tuple[Segment, ...], NDArray[np.int64], NDArray[np.float64]] | None:
+    """One round: the segments, boundaries and detection instants cut at the phases' edges;
+    None where every edge is a boundary already."""
+    prm = result.params
+    pieces, _ = contact_pieces(result.time_s, result.f_N, segments, noise, prm.phases)
+    edges = phase_edges(pieces, result.n_samples)
+    snap = max(0, round(prm.refinement.PHASE_SNAP_S / result.period_s))
+    new, source = snap_edges(boundaries, edges, snap)
+    if not edges or np.array_equal(new, np.asarray(boundaries, dtype=np.int64)):
+        return None
+    at = np.asarray(t_detected_s, dtype=np.float64)
+    t_det = np.array([at[i] if i >= 0 else np.nan for i in source.tolist()])
+    return segments_from_boundaries(result, new, t_det, blocks=blocks), new, t_det
