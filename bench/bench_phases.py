@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bench.real_edges import DATA, DEMOS, contacts, contacts_of, counted_edges
+from bench.real_edges import DATA, DEMOS, RULERS, contacts, contacts_of, counted_edges
 from impercept import Params, estimate
 from impercept.errors import ImperceptError
 from impercept.read import read_log
@@ -159,7 +159,7 @@ class RealRow:
     one_per_contact: bool
 
 
-def score_real(path: Path, prm: PhaseParams) -> RealRow | None:
+def score_real(path: Path, prm: PhaseParams, ruler: str = RULERS[0]) -> RealRow | None:
     """One live demonstration's row, by the project's one force-derived ruler (bench/real_edges.py);
     None where the reader refuses it."""
     try:
@@ -174,13 +174,13 @@ def score_real(path: Path, prm: PhaseParams) -> RealRow | None:
     contact = [p for p in phases if p.is_contact]
     last = rec.time_s.shape[0] - 1
     bounds = np.array([s.t_start_s for s in segments[1:]])
-    on, off = counted_edges(rec)
+    on, off = counted_edges(rec, ruler)
     n1, f1 = match(on, [p.t_start_s for p in contact if p.k_start > 0], REAL_TOL_S)
     n2, f2 = match(off, [p.t_end_s for p in contact if p.k_end < last], REAL_TOL_S)
     seg_found = sum(
         int(bounds.size > 0 and float(np.min(np.abs(bounds - e))) <= REAL_TOL_S) for e in [*on, *off]
     )
-    truth = contacts(rec)
+    truth = contacts(rec, ruler)
     per_contact = [sum(_overlaps(a, b, p.t_start_s, p.t_end_s) for p in contact) for a, b in truth]
     per_phase = [sum(_overlaps(a, b, p.t_start_s, p.t_end_s) for a, b in truth) for p in contact]
     one = all(c == 1 for c in per_contact) and all(c <= 1 for c in per_phase)
@@ -244,8 +244,12 @@ def hand_lines(prm: PhaseParams) -> list[str]:
 
 
 def markdown(
-    rows: list[tuple[str, str, Tally, Tally]], real: list[RealRow], held_out: str, secs: float,
+    rows: list[tuple[str, str, Tally, Tally]],
+    real: list[RealRow],
+    held_out: str,
+    secs: float,
     hand: Sequence[str] = (),
+    other: Sequence[RealRow] = (),
 ) -> str:
     lines = [
         "# Contact phases against the truth",
@@ -268,7 +272,8 @@ def markdown(
         lines += [
             "",
             "Real wiping demonstrations (live sensor), contact edges from the force by the project's ruler",
-            f"(bench/real_edges.py, as bench_real_demos), within {REAL_TOL_S} s; never tuned on:",
+            f'"{RULERS[0]}" (bench/real_edges.py, as bench_real_demos), within {REAL_TOL_S} s; '
+            "never tuned on:",
             "",
             "| demonstration | contacts | contact phases | edges | found by phases | false phase edges "
             "| found by segment boundaries | one phase per contact |",
@@ -283,6 +288,18 @@ def markdown(
             f"| all | {sum(r.contacts for r in rr)} | {sum(r.phases for r in rr)} | {tot_e} "
             f"| {tot_p} ({tot_p / max(tot_e, 1):.0%}) | {sum(r.false_phase_edges for r in rr)} "
             f"| {tot_s} ({tot_s / max(tot_e, 1):.0%}) | {ones} of {len(rr)} |",
+        ]
+    if other:
+        tot_e = sum(r.edges for r in other)
+        tot_p = sum(r.found_phases for r in other)
+        tot_s = sum(r.found_segments for r in other)
+        lines += [
+            "",
+            f'By the ruler "{RULERS[1]}" (the lifted-off value from the log\'s last 0.5 s only, the rule '
+            "until 2026-12-15; wiping-rim-6 ends in contact): "
+            f"phases {tot_p} of {tot_e} ({tot_p / max(tot_e, 1):.0%}), "
+            f"segment boundaries {tot_s} of {tot_e} ({tot_s / max(tot_e, 1):.0%}), one phase per contact in "
+            f"{sum(r.one_per_contact for r in other)} of {len(other)}.",
         ]
     lines += [*hand, "", f"Run time {secs:.0f} s.", ""]
     return "\n".join(lines)
@@ -299,13 +316,15 @@ def main(argv: Sequence[str] | None = None) -> None:
     t0 = time.perf_counter()
     rows = sim_table(args.held_out, prm, args.c_takes)
     real: list[RealRow] = []
+    other: list[RealRow] = []
     if not args.no_real and REAL.is_dir():
         for name in DEMOS:
-            row = score_real(REAL / f"wiping-{name}.csv", prm)
-            if row is not None:
-                real.append(row)
+            for ruler, into in zip(RULERS, (real, other), strict=True):
+                row = score_real(REAL / f"wiping-{name}.csv", prm, ruler)
+                if row is not None:
+                    into.append(row)
     hand = hand_lines(prm)
-    text = markdown(rows, real, args.held_out, time.perf_counter() - t0, hand)
+    text = markdown(rows, real, args.held_out, time.perf_counter() - t0, hand, other)
     print(text)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(text, encoding="utf-8")

@@ -8,10 +8,12 @@ docs/generated/real-demos.md, which docs/segmentation.md includes (``make docs``
 
 Contact edges come from the force alone, independently of the estimator (bench/real_edges.py,
 the one ruler bench_phases and tests/test_real_demos.py use too): the tool is in contact where fz
-is more than 8 N below its lifted-off value (the median of fz over the log's last 0.5 s); runs of
+is more than 8 N below its lifted-off value (the larger median of fz over the log's first and last
+0.5 s; the totals also by the last 0.5 s alone, the rule until 2026-12-15); runs of
 contact closer than 1 s are one contact, contacts shorter than 0.5 s are dropped; each contact
 has an onset and a release. An edge counts as found when a boundary lies within 0.5 s of it; an
-edge before the sensor comes alive (rim-4 repeats one value for its first 3.9 s) is not counted.
+edge before the sensor comes alive (rim-4 repeats one value for its first 3.9 s), or the end of a
+contact still on at the log's last sample, is not counted.
 "Boundaries per contact" counts every boundary from 0.5 s before an onset to 0.5 s after its
 release (the two edges included: 2 is perfect). The live demonstrations are the six whose
 sensor is neither flat-lined (fender-2) nor sample-and-hold over 90% of samples (fender-1, rim-5).
@@ -26,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from bench.real_edges import DATA, DEMOS, TOLERANCE_S, contacts, counted_edges
+from bench.real_edges import DATA, DEMOS, RULERS, TOLERANCE_S, contacts, counted_edges
 from impercept import Params, estimate
 from impercept.params import parse_param_overrides
 from impercept.read import read_log
@@ -37,16 +39,16 @@ GENERATED = Path(__file__).resolve().parents[1] / "docs" / "generated" / "real-d
 
 
 def measure(
-    rec: Recording, boundaries_s: NDArray[np.float64]
-) -> tuple[int, int, int, int]:  # fmt: skip
-    """(edges found, edges, boundaries around contacts, contacts)."""
-    on, off = counted_edges(rec)
+    rec: Recording, boundaries_s: NDArray[np.float64], ruler: str = RULERS[0]
+) -> tuple[int, int, int, int, int]:  # fmt: skip
+    """(edges found, edges, boundaries around contacts, contacts, most boundaries around one contact)."""
+    on, off = counted_edges(rec, ruler)
     edges = [*on, *off]
     found = sum(int(boundaries_s.size > 0 and np.min(np.abs(boundaries_s - e)) <= TOLERANCE_S) for e in edges)
-    cs = contacts(rec)
-    near = [(boundaries_s >= a - TOLERANCE_S) & (boundaries_s <= b + TOLERANCE_S) for a, b in cs]
-    around = sum(int(np.count_nonzero(m)) for m in near)
-    return found, len(edges), around, len(cs)
+    cs = contacts(rec, ruler)
+    near = [int(np.count_nonzero((boundaries_s >= a - TOLERANCE_S) & (boundaries_s <= b + TOLERANCE_S)))
+            for a, b in cs]  # fmt: skip
+    return found, len(edges), sum(near), len(cs), max(near, default=0)
 
 
 def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) -> None:
@@ -66,7 +68,7 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
         show(line)
 
     base = Params.from_mapping(parse_param_overrides(args.param))
-    totals = {"on-line": np.zeros(4, int), "refined": np.zeros(4, int)}
+    totals = {(r, k): np.zeros(5, int) for r in RULERS for k in ("on-line", "refined")}
     out("| demonstration | contacts | on-line: edges found, boundaries/contact | refined: same |")
     out("| --- | --- | --- | --- |")
     for name in DEMOS:
@@ -77,20 +79,26 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
         refined = np.array([s.t_start_s for s in segments[1:]])
         online = rec.time_s[res.detections.kappa]
         cells = []
-        for key, b in (("on-line", online), ("refined", refined)):
-            m = np.array(measure(rec, b))
-            totals[key] += m
-            cells.append(f"{m[0]} of {m[1]}, {m[2] / max(m[3], 1):.1f}")
+        for ruler in RULERS:
+            for key, b in (("on-line", online), ("refined", refined)):
+                m = np.array(measure(rec, b, ruler))
+                tot = totals[ruler, key]
+                tot[:4] += m[:4]
+                tot[4] = max(tot[4], m[4])
+                if ruler == RULERS[0]:
+                    cells.append(f"{m[0]} of {m[1]}, {m[2] / max(m[3], 1):.1f}")
         out(f"| wiping-{name} | {len(contacts(rec))} | {cells[0]} | {cells[1]} |")
-    for key, m in totals.items():
+    for (ruler, key), m in totals.items():
         out(
-            f"{key}: {m[0]} of {m[1]} edges within {TOLERANCE_S} s ({m[0] / max(m[1], 1):.0%}), "
-            f"{m[2]} boundaries around {m[3]} contacts ({m[2] / max(m[3], 1):.1f} per contact)"
+            f'{key}, ruler "{ruler}": {m[0]} of {m[1]} edges within {TOLERANCE_S} s '
+            f"({m[0] / max(m[1], 1):.0%}), {m[2]} boundaries around {m[3]} contacts "
+            f"({m[2] / max(m[3], 1):.1f} per contact, at most {m[4]})"
         )
     if markdown:
         head = (
             "Written by `python -m bench.bench_real_demos` (shipped defaults): the shared real wiping "
-            f"demonstrations with a live sensor, contact edges from the force alone, within {TOLERANCE_S} s; "
+            "demonstrations with a live sensor, contact edges from the force alone (bench/real_edges.py; "
+            f'the table by the ruler "{RULERS[0]}", the totals by both), within {TOLERANCE_S} s; '
             "never tuned on.\n\n"
         )
         table = [ln for ln in lines if ln.startswith("|")]

@@ -1,8 +1,8 @@
 """The real wiping demonstrations (tests/data/shared/real-demos): approach, contact, retreat.
 
 The contact is found here from the force alone, independently of the estimator, by the project's
-one ruler (bench/real_edges.py): fz more than 8 N below its value over the last 0.5 s (the tool
-lifted off); each of these four demonstrations has one contact by it.
+one ruler (bench/real_edges.py): fz more than 8 N below its lifted-off value (the larger median of
+fz over the first and the last 0.5 s); each of these four demonstrations has one contact by it.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from bench.real_edges import contacts, live_from_s
+from bench.real_edges import RULERS, contacts, contacts_of, live_from_s
 from impercept import Params, estimate
 from impercept.read import read_log
 from impercept.read.records import Recording
@@ -64,3 +64,26 @@ def test_the_contact_begins_and_ends_at_boundaries(demos: Demos) -> None:
             edges_found += int(np.min(np.abs(boundaries - edge)) <= 0.7)
     assert edges == 7
     assert edges_found >= 6, edges_found
+
+
+def test_the_ruler_takes_the_lifted_off_value_from_the_lifted_end() -> None:
+    """A log that starts lifted off (fz 0) and ends pressing (fz -15 N): by the ruler, two contacts
+    whose edges are where fz crosses -8 N; by the last 0.5 s alone, the lifted-off value would be
+    -15 N and only the part of the pushes beyond 23 N would count."""
+    period = 0.01
+    t = np.arange(0.0, 12.0, period)
+    fz = np.zeros_like(t)
+    for a, b in ((2.0, 5.0), (8.0, 12.0)):  # ramps of 0.5 s down to -30 N, up again after b - 0.5
+        inside = (t >= a) & (t < b)
+        fz[inside] = -30.0 * np.clip(np.minimum(t[inside] - a, b - t[inside]) / 0.5, 0.0, 1.0)
+    fz[t >= 10.0] = -15.0
+    found = contacts_of(t, fz, period)
+    assert len(found) == 2
+    (on1, off1), (on2, off2) = found
+    assert on1 == pytest.approx(2.0 + 0.5 * 8.0 / 30.0, abs=1.5 * period)
+    assert off1 == pytest.approx(5.0 - 0.5 * 8.0 / 30.0, abs=1.5 * period)
+    assert on2 == pytest.approx(8.0 + 0.5 * 8.0 / 30.0, abs=1.5 * period)
+    assert off2 == pytest.approx(t[-1], abs=period)  # still on at the end: no release there
+    last_only = contacts_of(t, fz, period, RULERS[1])
+    assert last_only[0][0] == pytest.approx(2.0 + 0.5 * 23.0 / 30.0, abs=1.5 * period)
+
