@@ -86,4 +86,3 @@ def test_the_ruler_takes_the_lifted_off_value_from_the_lifted_end() -> None:
     assert off2 == pytest.approx(t[-1], abs=period)  # still on at the end: no release there
     last_only = contacts_of(t, fz, period, RULERS[1])
     assert last_only[0][0] == pytest.approx(2.0 + 0.5 * 23.0 / 30.0, abs=1.5 * period)
-
