@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from impercept.params import RefineParams
@@ -38,11 +39,13 @@ from impercept.segment.batch import BatchEstimate
 _DEFAULT = RefineParams()
 
 __all__ = [
+    "Principal",
     "boundary_contrast",
     "boundary_state",
     "force_jump",
     "force_scale",
     "passivity_defect",
+    "principal_of",
     "relative_env_change",
     "stiffness_contrast",
 ]
@@ -81,11 +84,21 @@ def _bands(est: BatchEstimate, vecs: NDArray[np.float64], a_param: float) -> NDA
     return out
 
 
-def _principal(est: BatchEstimate) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """K (3, 3) = theta_I[1:4].T, and the eigenvalues (3,) ascending and vectors (3, 3) of sym(K)."""
+Principal = tuple[NDArray[np.float64], NDArray[np.float64]]
+"""The eigenvalues (3,) ascending and unit eigenvectors (3, 3) of a fit's sym(K)."""
+
+
+def principal_of(est: BatchEstimate) -> Principal:
+    """``Principal`` of est's sym(K), K = theta_I[1:4].T."""
     k = est.theta_I[1:4, :].T
     lam, vec = np.linalg.eigh(0.5 * (k + k.T))
-    return k, lam, vec
+    return lam, vec
+
+
+def _principal(est: BatchEstimate) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """K (3, 3) = theta_I[1:4].T, and the eigenvalues (3,) ascending and vectors (3, 3) of sym(K)."""
+    lam, vec = principal_of(est)
+    return est.theta_I[1:4, :].T, lam, vec
 
 
 def passivity_defect(est: BatchEstimate, a_param: float) -> float:
@@ -106,6 +119,7 @@ def stiffness_contrast(
     motion_a: float = 1.0,
     motion_b: float = 1.0,
     rp: RefineParams = _DEFAULT,
+    principal: tuple[Principal, Principal] | None = None,
 ) -> float:
     """How clearly two estimates differ in stiffness: > 1 means a different constraint.
 
@@ -117,26 +131,85 @@ def stiffness_contrast(
     stiffness several-fold (a rigid stop is infinitely stiff), while a hand changing its grip,
     or friction changing sign with the stroke, moves K by less than its own spread. Returns
     the max over v of min(|dk| / (se_1 + se_2), relative change of k_env / RELATIVE_CHANGE).
+    ``principal``: each side's ``principal_of`` if already known (the same numbers).
     """
-    ka, lam_a, vec_a = _principal(a)
-    kb, lam_b, vec_b = _principal(b)
-    if not (np.all(np.isfinite(ka)) and np.all(np.isfinite(kb))):
+    ka, kb = a.theta_I[1:4, :].T, b.theta_I[1:4, :].T
+    if not (np.isfinite(ka).all() and np.isfinite(kb).all()):
         return math.inf
+    (lam_a, vec_a), (lam_b, vec_b) = principal or (principal_of(a), principal_of(b))
     vecs = np.concatenate((vec_a, vec_b), axis=1)  # (3, 6): a's directions, then b's
-    k1 = np.einsum("im,ij,jm->m", vecs, ka, vecs)
-    k2 = np.einsum("im,ij,jm->m", vecs, kb, vecs)
-    b1, b2 = _bands(a, vecs, a_param), _bands(b, vecs, a_param)
-    defect_a = max(0.0, -float(lam_a[0]) - float(b1[0]))  # column 0: a's softest direction
-    defect_b = max(0.0, -float(lam_b[0]) - float(b2[3]))  # column 3: b's
-    se1 = np.maximum(b1 / max(motion_a, 1.0) ** (rp.MOTION_POWER / 2), rp.PASSIVITY * defect_a)
-    se2 = np.maximum(b2 / max(motion_b, 1.0) ** (rp.MOTION_POWER / 2), rp.PASSIVITY * defect_b)
-    significance = np.abs(k1 - k2) / np.maximum(se1 + se2, 1e-300)
+    g_a, g_b = (np.ascontiguousarray(e.g[1:4, 1:4]) for e in (a, b))
+    return _contrast_along(
+        vecs, np.ascontiguousarray(ka), np.ascontiguousarray(kb), a.s_eff, g_a, b.s_eff, g_b,
+        float(lam_a[0]), float(lam_b[0]), a_param, kv,
+        max(motion_a, 1.0) ** (rp.MOTION_POWER / 2), max(motion_b, 1.0) ** (rp.MOTION_POWER / 2),
+        rp.PASSIVITY, rp.RELATIVE_CHANGE,
+    )  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def _quad(v: NDArray[np.float64], m: NDArray[np.float64], j: int) -> float:
+    """v[:, j]^T m v[:, j] for a (3, 3) m."""
+    acc = 0.0
+    for r in range(3):
+        row = 0.0
+        for c in range(3):
+            row += m[r, c] * v[c, j]
+        acc += v[r, j] * row
+    return acc
+
+
+@njit(cache=True, nogil=True)
+def _k_env_nb(k: float, kv: float) -> float:
+    """``_k_env`` (the same arithmetic), compiled."""
+    if not math.isfinite(kv):
+        return k
+    if k >= kv:
+        return math.inf
+    return k * kv / (kv - k) if k > 0 else k
+
+
+@njit(cache=True, nogil=True)
+def _relative_nb(k1: float, k2: float) -> float:
+    """``_relative`` (the same arithmetic), compiled."""
+    if math.isinf(k1) and math.isinf(k2):
+        return 0.0
+    if math.isinf(k1) or math.isinf(k2):
+        return 1.0
+    top = max(abs(k1), abs(k2))
+    return abs(k1 - k2) / top if top > 0 else 0.0
+
+
+@njit(cache=True, nogil=True)
+def _contrast_along(vecs: NDArray[np.float64], ka: NDArray[np.float64], kb: NDArray[np.float64],
+                    sa: NDArray[np.float64], ga: NDArray[np.float64], sb: NDArray[np.float64],
+                    gb: NDArray[np.float64], lam_a0: float, lam_b0: float, a_param: float, kv: float,
+                    root_a: float, root_b: float, passivity: float,
+                    relative_change: float) -> float:  # fmt: skip
+    """``stiffness_contrast`` along the columns of vecs (3, 6): a's principal directions (softest
+    first), then b's. root_a, root_b: max(motion, 1)^(MOTION_POWER / 2) of each side."""
+    m = vecs.shape[1]
+    k1 = np.empty(m)
+    k2 = np.empty(m)
+    b1 = np.empty(m)
+    b2 = np.empty(m)
+    for j in range(m):
+        k1[j] = _quad(vecs, ka, j)
+        k2[j] = _quad(vecs, kb, j)
+        b1[j] = math.sqrt(max(0.0, a_param * _quad(vecs, sa, j) * _quad(vecs, ga, j)))
+        b2[j] = math.sqrt(max(0.0, a_param * _quad(vecs, sb, j) * _quad(vecs, gb, j)))
+    defect_a = max(0.0, -lam_a0 - b1[0])  # column 0: a's softest direction
+    defect_b = max(0.0, -lam_b0 - b2[3])  # column 3: b's
     out = 0.0
-    for j in range(vecs.shape[1]):
+    for j in range(m):
+        se1 = max(b1[j] / root_a, passivity * defect_a)
+        se2 = max(b2[j] / root_b, passivity * defect_b)
+        significance = abs(k1[j] - k2[j]) / max(se1 + se2, 1e-300)
         # a value within its band of Kv is rigid; within its band of 0, free
-        e1 = _k_env(k1[j] + b1[j] if k1[j] >= kv - b1[j] else k1[j], kv)
-        e2 = _k_env(k2[j] + b2[j] if k2[j] >= kv - b2[j] else k2[j], kv)
-        out = max(out, min(float(significance[j]), _relative(e1, e2) / rp.RELATIVE_CHANGE))
+        e1 = _k_env_nb(k1[j] + b1[j] if k1[j] >= kv - b1[j] else k1[j], kv)
+        e2 = _k_env_nb(k2[j] + b2[j] if k2[j] >= kv - b2[j] else k2[j], kv)
+        change = _relative_nb(e1, e2) / relative_change
+        out = max(out, change if change < significance else significance)
     return out
 
 
@@ -149,11 +222,12 @@ def boundary_contrast(
     x: NDArray[np.float64],
     scale_N: float,
     rp: RefineParams = _DEFAULT,
+    principal: tuple[Principal, Principal] | None = None,
 ) -> float:
     """> 1: a and b are different constraints. The larger of ``stiffness_contrast`` (motion:
     each side's forgetting distance, in half-lives) and the force jump at the boundary state
     x (10,) (``boundary_state``) over FORCE_JUMP x the log's force scale [N]."""
-    out = stiffness_contrast(a, b, a_param, kv, *motion, rp=rp)
+    out = stiffness_contrast(a, b, a_param, kv, *motion, rp=rp, principal=principal)
     if scale_N > 0 and rp.FORCE_JUMP > 0:
         out = max(out, force_jump(a, b, x) / (rp.FORCE_JUMP * scale_N))
     return out

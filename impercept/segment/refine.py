@@ -56,7 +56,14 @@ from impercept.estimate.kernel import MIN_MOVING
 from impercept.estimate.result import EstimationResult
 from impercept.params import RefineParams
 from impercept.segment.batch import BatchEstimate, batch_estimate
-from impercept.segment.contrast import boundary_contrast, boundary_state, force_scale, relative_env_change
+from impercept.segment.contrast import (
+    Principal,
+    boundary_contrast,
+    boundary_state,
+    force_scale,
+    principal_of,
+    relative_env_change,
+)
 from impercept.segment.evidence import (
     changed_direction,
     determined,
@@ -120,13 +127,65 @@ def loose_candidates(result: EstimationResult, threshold: float) -> NDArray[np.i
     return np.unique(kap[starts]).astype(np.int64)
 
 
+class _Piece:
+    """One segment's factor (13, 13) and row count, and its batch estimate and principal
+    directions once asked for (each computed once)."""
+
+    __slots__ = ("_est", "_known", "_principal", "n", "u")
+
+    def __init__(self, u: NDArray[np.float64], n: int) -> None:
+        self.u, self.n = u, n
+        self._est: BatchEstimate | None = None
+        self._known = False
+        self._principal: Principal | None = None
+
+    def estimate(self, res: EstimationResult) -> BatchEstimate | None:
+        if not self._known:
+            prm = res.params
+            self._est = batch_estimate(
+                self.u, self.n, period_s=res.period_s, p0_m=res.p_r_m[0], a_param=prm.A, s0_N=prm.S0
+            )
+            self._known = True
+        return self._est
+
+    def principal(self, res: EstimationResult) -> Principal:
+        if self._principal is None:
+            est = self.estimate(res)
+            assert est is not None
+            self._principal = principal_of(est)
+        return self._principal
+
+
+class _Memo:
+    """What the refinement has computed about sample ranges, kept across merge rounds: the
+    piece of each range k0 .. k1-1 built from the log's RowBlocks (the same numbers as building
+    it again), and the judgement across a boundary between two such pieces (all of it but
+    whether the boundary stands for an on-line detection, which depends on every boundary)."""
+
+    def __init__(self, blocks: RowBlocks) -> None:
+        self.blocks = blocks
+        self.pieces: dict[tuple[int, int], _Piece] = {}
+        self.judged: dict[tuple[int, int, int], tuple[float, float, str]] = {}
+        self.determined: dict[tuple[int, int, int], bool] = {}
+
+    def piece(self, k0: int, k1: int) -> _Piece:
+        got = self.pieces.get((k0, k1))
+        if got is None:
+            got = self.pieces[(k0, k1)] = _Piece(*self.blocks.factor(k0, k1))
+        return got
+
+    def factor(self, k0: int, k1: int) -> tuple[NDArray[np.float64], int]:
+        p = self.piece(k0, k1)
+        return p.u, p.n
+
+
 class _Segments:
     """Factors of the current segments, kept as boundaries move and merge."""
 
     def __init__(
         self,
         result: EstimationResult,
-        blocks: RowBlocks,
+        memo: _Memo,
         bounds: list[int],
         cu0: NDArray[np.float64],
         scale_N: float,
@@ -140,13 +199,13 @@ class _Segments:
         self.scale_N = scale_N
         self.p0 = result.p_r_m[0]
         self.bounds = bounds
-        self.blocks = blocks
+        self.memo = memo
         edges = [0, *bounds, result.n_samples]
         self.cu0 = cu0  # (N + 1,): cu0[k] = du[0] + ... + du[k-1]
         self.motion = [float(cu0[b] - cu0[a]) for a, b in itertools.pairwise(edges)]
-        self.factors = [blocks.factor(a, b) for a, b in itertools.pairwise(edges)]
-        self._estimates: list[BatchEstimate | None] = [None] * len(self.factors)
-        self._known = [False] * len(self.factors)
+        self.pieces = [memo.piece(a, b) for a, b in itertools.pairwise(edges)]
+        self.ranged = [True] * len(self.pieces)
+        """Whether each piece is the memo's for its range (False: built by a merge)."""
         self._distances: list[tuple[float, float, str] | None] = [None] * len(bounds)
         self.guard = False
         """Whether on-line boundaries the data cannot judge are kept (from the second round)."""
@@ -157,29 +216,27 @@ class _Segments:
             self._distances = [None] * len(self.bounds)
 
     def estimate(self, i: int) -> BatchEstimate | None:
-        if not self._known[i]:
-            u, n = self.factors[i]
-            prm = self.res.params
-            t, p0 = self.res.period_s, self.p0
-            self._estimates[i] = batch_estimate(u, n, period_s=t, p0_m=p0, a_param=prm.A, s0_N=prm.S0)
-            self._known[i] = True
-        return self._estimates[i]
+        return self.pieces[i].estimate(self.res)
+
+    def principal(self, i: int) -> Principal:
+        """``contrast.principal_of`` segment i's estimate (computed once per estimate)."""
+        return self.pieces[i].principal(self.res)
 
     def merged(self, i: int) -> BatchEstimate | None:
         """The batch estimate of segments i and i+1 together."""
-        (u1, n1), (u2, n2) = self.factors[i], self.factors[i + 1]
+        p1, p2 = self.pieces[i], self.pieces[i + 1]
         prm = self.res.params
-        return batch_estimate(
-            merge(u1, u2), n1 + n2, period_s=self.res.period_s, p0_m=self.p0, a_param=prm.A, s0_N=prm.S0
-        )
+        u, n = merge(p1.u, p2.u), p1.n + p2.n
+        return batch_estimate(u, n, period_s=self.res.period_s, p0_m=self.p0, a_param=prm.A, s0_N=prm.S0)
 
     def lr(self, i: int) -> float:
         """The stiffness likelihood-ratio statistic across boundary i (evidence.py)."""
-        (u1, n1), (u2, n2) = self.factors[i], self.factors[i + 1]
+        p1, p2 = self.pieces[i], self.pieces[i + 1]
         prm = self.res.params
         floor = LR_FLOOR_N if self.tau is not None else prm.S0  # as each scaling was calibrated
         motion = self.motion[i] + self.motion[i + 1]
-        return lr_statistic(stiffness_lr(u1, n1, u2, n2, floor), n1 + n2, motion, self.rp, self.tau)
+        lr = stiffness_lr(p1.u, p1.n, p2.u, p2.n, floor)
+        return lr_statistic(lr, p1.n + p2.n, motion, self.rp, self.tau)
 
     def _online(self, i: int) -> bool:
         """Whether boundary i stands for an on-line detection: it is the boundary nearest to
@@ -195,21 +252,30 @@ class _Segments:
         at = self.cu0[np.asarray(self.bounds, dtype=np.int64) + 1]
         return bool(np.all(np.abs(at - self.online_cu[j]) >= gap[j]))
 
-    def judge(self, i: int) -> tuple[float, float, str]:
-        """(contrast, LR statistic, why boundary i stays, or "" if its sides may merge)."""
-        cached = self._distances[i]
-        if cached is not None:
-            return cached
+    def _key(self, i: int) -> tuple[int, int, int] | None:
+        """(left edge, boundary, right edge) of boundary i when both its pieces are the memo's."""
+        if not (self.ranged[i] and self.ranged[i + 1]):
+            return None
+        left = self.bounds[i - 1] if i > 0 else 0
+        right = self.bounds[i + 1] if i + 1 < len(self.bounds) else self.res.n_samples
+        return left, self.bounds[i], right
+
+    def _evidence(self, i: int) -> tuple[float, float, str]:
+        """(contrast, LR statistic, "contrast" / "stiffness-lr" / "") across boundary i: the
+        part of ``judge`` that depends on its two sides only."""
+        key = self._key(i)
+        if key is not None and key in self.memo.judged:
+            return self.memo.judged[key]
         a, b = self.estimate(i), self.estimate(i + 1)
         prm, rp = self.res.params, self.rp
-        online = self.guard and self._online(i)
         if a is None or b is None:
-            # one side cannot be estimated: nothing tells them apart, and nothing says they agree
-            out = (0.0, 0.0, "undetermined" if online else "")
+            out = (0.0, 0.0, "")
         else:
             x = boundary_state(self.res.p_m, self.res.period_s, self.bounds[i])
             motion = (self.motion[i], self.motion[i + 1])
-            contrast = boundary_contrast(a, b, prm.A, prm.Kv, motion, x, self.scale_N, rp)
+            contrast = boundary_contrast(
+                a, b, prm.A, prm.Kv, motion, x, self.scale_N, rp, (self.principal(i), self.principal(i + 1))
+            )
             lr = self.lr(i) if math.isfinite(self.lr_thr) else math.nan  # off: reported at the end
             why = ""
             if contrast > rp.MERGE_FACTOR:
@@ -218,7 +284,34 @@ class _Segments:
                 rp.RELATIVE_CHANGE
             ):
                 why = "stiffness-lr"
-            elif online and not determined(self.merged(i), (a, b), prm.A, prm.Kv, rp):
+            out = (contrast, lr, why)
+        if key is not None:
+            self.memo.judged[key] = out
+        return out
+
+    def _determined(self, i: int) -> bool:
+        """``evidence.determined`` across boundary i (the merged fit and both sides)."""
+        key = self._key(i)
+        if key is not None and key in self.memo.determined:
+            return self.memo.determined[key]
+        prm = self.res.params
+        out = determined(self.merged(i), (self.estimate(i), self.estimate(i + 1)), prm.A, prm.Kv, self.rp)
+        if key is not None:
+            self.memo.determined[key] = out
+        return out
+
+    def judge(self, i: int) -> tuple[float, float, str]:
+        """(contrast, LR statistic, why boundary i stays, or "" if its sides may merge)."""
+        cached = self._distances[i]
+        if cached is not None:
+            return cached
+        online = self.guard and self._online(i)
+        contrast, lr, why = self._evidence(i)
+        if self.estimate(i) is None or self.estimate(i + 1) is None:
+            # one side cannot be estimated: nothing tells them apart, and nothing says they agree
+            out = (0.0, 0.0, "undetermined" if online else "")
+        else:
+            if not why and online and not self._determined(i):
                 why = "undetermined"
             out = (contrast, lr, why)
         self._distances[i] = out
@@ -234,21 +327,19 @@ class _Segments:
         right = self.bounds[i + 1] if i + 1 < len(self.bounds) else self.res.n_samples
         self.bounds[i] = b
         for j, (k0, k1) in ((i, (left, b)), (i + 1, (b, right))):
-            self.factors[j] = self.blocks.factor(k0, k1)
+            self.pieces[j] = self.memo.piece(k0, k1)
+            self.ranged[j] = True
             self.motion[j] = float(self.cu0[k1] - self.cu0[k0])
-            self._estimates[j] = None
-            self._known[j] = False
         for j in (i - 1, i, i + 1):
             if 0 <= j < len(self._distances):
                 self._distances[j] = None
 
     def remove(self, i: int) -> None:
         """Merge segments i and i+1 (drop boundary i)."""
-        (u1, n1), (u2, n2) = self.factors[i], self.factors[i + 1]
-        self.factors[i : i + 2] = [(merge(u1, u2), n1 + n2)]
+        p1, p2 = self.pieces[i], self.pieces[i + 1]
+        self.pieces[i : i + 2] = [_Piece(merge(p1.u, p2.u), p1.n + p2.n)]
+        self.ranged[i : i + 2] = [False]
         self.motion[i : i + 2] = [self.motion[i] + self.motion[i + 1]]
-        self._estimates[i : i + 2] = [None]
-        self._known[i : i + 2] = [False]
         del self.bounds[i]
         del self._distances[i]
         for j in (i - 1, i):  # the boundaries on either side of the merged segment
@@ -258,7 +349,7 @@ class _Segments:
 
 def _place(
     result: EstimationResult,
-    blocks: RowBlocks,
+    blocks: _Memo,
     bounds: list[int],
     cu: NDArray[np.float64],
     extra: list[int] | None = None,
@@ -317,11 +408,26 @@ def _second_minima(cost: NDArray[np.float64], best: int, half_width: int, fracti
     near = near[np.abs(near - best) > half_width]
     if near.size == 0:
         return []
-    # running minimum over +-half_width: a point is a local minimum if it equals it
-    width = 2 * half_width + 1
-    padded = np.pad(cost, half_width, constant_values=np.inf)
-    window_min = np.lib.stride_tricks.sliding_window_view(padded, width).min(axis=1)
-    return [int(j) for j in near if cost[j] == window_min[j]]
+    # a point is a local minimum if it equals the minimum over +-half_width around it
+    window_min = _running_min(cost, half_width)
+    out: list[int] = near[cost[near] == window_min[near]].tolist()
+    return out
+
+
+def _running_min(x: NDArray[np.float64], half_width: int) -> NDArray[np.float64]:
+    """min(x[j - half_width .. j + half_width]) for each j (the ends padded with inf), in O(len(x)):
+    the window of width w = 2 half_width + 1 starting at i is min(suffix-min of i's block of w,
+    prefix-min of i + w - 1's block) (van Herk / Gil-Werman; min is exact, so equal to a scan)."""
+    w = 2 * half_width + 1
+    m = x.shape[0]
+    blocks = -(-(m + 2 * half_width) // w)
+    padded = np.full(blocks * w, np.inf)
+    padded[half_width : half_width + m] = x
+    grid = padded.reshape(blocks, w)
+    prefix = np.minimum.accumulate(grid, axis=1).ravel()
+    suffix = np.minimum.accumulate(grid[:, ::-1], axis=1)[:, ::-1].ravel()
+    out: NDArray[np.float64] = np.minimum(suffix[:m], prefix[w - 1 : w - 1 + m])
+    return out
 
 
 def _thin(bounds: NDArray[np.int64], cu: NDArray[np.float64], min_u: float, n: int) -> list[int]:
@@ -386,9 +492,10 @@ def refine_boundaries(
     tau = None
     if rp.LR_ROWS_PER_U == 0:
         tau = residual_tau(result, blocks, _thin(online, cu, rp.MIN_SEGMENT_U * prm.U, n))
-    bounds = _place(result, blocks, bounds, cu, extra, tau=tau)
+    memo = _Memo(blocks)
+    bounds = _place(result, memo, bounds, cu, extra, tau=tau)
     bounds = _thin(np.asarray(bounds + extra, dtype=np.int64), cu, rp.MIN_SEGMENT_U * prm.U, n)
-    segs = _Segments(result, blocks, bounds, cu0, scale, tau)
+    segs = _Segments(result, memo, bounds, cu0, scale, tau)
     judged: list[tuple[float, float, str]] = []
     for round_ in range(int(rp.ROUNDS)):  # merge, place again, until every boundary left is a change
         before = list(segs.bounds)
@@ -396,14 +503,14 @@ def refine_boundaries(
         _merge_weak(segs)
         # after the first round only the neighbours of a merge have anything new to be placed by
         which = None if round_ == 0 else _next_to_removed(before, segs.bounds)
-        placed = _place(result, blocks, segs.bounds, cu, window_u=rp.FINAL_WINDOW_U, which=which, tau=tau)
+        placed = _place(result, memo, segs.bounds, cu, window_u=rp.FINAL_WINDOW_U, which=which, tau=tau)
         final = _thin(np.asarray(placed, dtype=np.int64), cu, rp.MIN_SEGMENT_U * prm.U, n)
         if which is not None and len(final) == len(segs.bounds):
             for i in which:
                 if final[i] != segs.bounds[i]:
                     segs.move(i, final[i])
         else:
-            segs = _Segments(result, blocks, final, cu0, scale, tau)
+            segs = _Segments(result, memo, final, cu0, scale, tau)
         segs.set_guard(True)
         judged = [segs.judge(i) for i in range(len(segs.bounds))]
         if all(j[2] for j in judged):
