@@ -103,3 +103,69 @@ def test_force_scale_is_the_spread_of_the_force_not_its_bias() -> None:
     base = force_scale(f)
     assert base == pytest.approx(0.98 * 5.0, rel=0.02)  # |U(-5, 5)|: its 98th percentile is 4.9
     assert force_scale(f + np.array([3.0, -40.0, 12.0])) == pytest.approx(base, rel=1e-9)
+
+
+def _literal_contrast(
+    a: BatchEstimate, b: BatchEstimate, a_param: float, kv: float, motion: tuple[float, float],
+    rp: RefineParams,
+) -> float:  # fmt: skip
+    """stiffness_contrast's formula written out direction by direction (its docstring)."""
+    out = 0.0
+    ests = (a, b)
+    ks = [e.theta_I[1:4, :].T for e in ests]
+    eig = [np.linalg.eigh(0.5 * (k + k.T)) for k in ks]
+
+    def band(e: BatchEstimate, v: NDArray[np.float64]) -> float:
+        return math.sqrt(max(0.0, a_param * float(v @ e.s_eff @ v) * float(v @ e.g[1:4, 1:4] @ v)))
+
+    def k_env(k: float) -> float:  # without a virtual effector (kv inf) the stiffness seen is the env's
+        if not math.isfinite(kv):
+            return k
+        return math.inf if k >= kv else (k * kv / (kv - k) if k > 0 else k)
+
+    defects = [max(0.0, -float(lam[0]) - band(e, vec[:, 0])) for e, (lam, vec) in zip(ests, eig, strict=True)]
+    for _, vec in eig:
+        for j in range(3):
+            v = vec[:, j]
+            k = [float(v @ kk @ v) for kk in ks]
+            bands = [band(e, v) for e in ests]
+            se = [
+                max(bands[i] / max(motion[i], 1.0) ** (rp.MOTION_POWER / 2), rp.PASSIVITY * defects[i])
+                for i in range(2)
+            ]
+            significance = abs(k[0] - k[1]) / max(se[0] + se[1], 1e-300)
+            e = [k_env(k[i] + bands[i] if k[i] >= kv - bands[i] else k[i]) for i in range(2)]
+            if math.isinf(e[0]) and math.isinf(e[1]):
+                rel = 0.0
+            elif math.isinf(e[0]) or math.isinf(e[1]):
+                rel = 1.0
+            else:
+                top = max(abs(e[0]), abs(e[1]))
+                rel = abs(e[0] - e[1]) / top if top > 0 else 0.0
+            out = max(out, min(significance, rel / rp.RELATIVE_CHANGE))
+    return out
+
+
+@pytest.mark.parametrize("kv", [700.0, math.inf])
+def test_the_compiled_contrast_is_its_formula(kv: float) -> None:
+    rp = RefineParams()
+    pairs = [
+        ((300.0, 120.0, 0.0), (100.0, 120.0, 0.0)),
+        ((300.0, -250.0, 0.0), (100.0, -250.0, 0.0)),
+        ((650.0, 680.0, 20.0), (690.0, 40.0, 30.0)),
+        ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+    ]
+    for seed, (ka, kb) in enumerate(pairs):
+        a, _ = _segment(ka, seed=2 * seed)
+        b, _ = _segment(kb, seed=2 * seed + 1)
+        for motion in ((1.0, 1.0), (4.0, 9.0)):
+            got = stiffness_contrast(a, b, A, kv, *motion, rp=rp)
+            assert got == pytest.approx(_literal_contrast(a, b, A, kv, motion, rp), rel=1e-12, abs=1e-12)
+
+
+def test_the_force_jump_is_the_norm_of_the_two_forces_difference() -> None:
+    a, p = _segment((300.0, 100.0, 50.0), (1.0, -2.0, 0.5), seed=7)
+    b, _ = _segment((100.0, 100.0, 250.0), seed=8)
+    x = boundary_state(p, T, 900)
+    direct = float(np.linalg.norm(x @ a.theta_I - x @ b.theta_I))
+    assert force_jump(a, b, x) == pytest.approx(direct, rel=1e-12)

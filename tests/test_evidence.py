@@ -176,3 +176,44 @@ def test_principal_directions_stay_inside_the_subspace_the_data_determine() -> N
     assert abs(dirs[0].axis[1]) > 0.999 and dirs[0].k_N_per_m == pytest.approx(200.0, rel=0.02)
     assert abs(dirs[1].axis[2]) > 0.999 and dirs[1].k_N_per_m == pytest.approx(50.0, rel=0.05)
     assert abs(dirs[2].axis[0]) > 0.99
+
+
+def test_stiffness_lr_equals_two_direct_least_squares_fits() -> None:
+    # the ratio from the factors against the same ratio from the rows themselves: separate fits
+    # of phi on psi_s on each side (W_1), and one fit on both with the K columns shared (W_0)
+    rng = np.random.default_rng(11)
+    t = np.arange(2400) * 1e-3
+    p = 0.004 * np.sin(2 * np.pi * rng.uniform(0.5, 5, (3, 3))[None] * t[:, None, None]).sum(axis=2)
+    k1, k2 = np.diag([300.0, 100.0, 50.0]), np.diag([320.0, 90.0, 150.0])
+    f = np.concatenate([p[:1200] @ k1, p[1200:] @ k2]) + 0.02 * rng.standard_normal((2400, 3))
+    f += np.array([0.5, -0.2, 0.1])  # an offset, free on each side in both models
+    du = np.full(2400, 0.01)
+    ua, na = segment_factor(p, f, du, np.zeros(3), 0, 1200)
+    ub, nb = segment_factor(p, f, du, np.zeros(3), 1200, 2400)
+    s0 = 0.01
+    lr = stiffness_lr(ua, na, ub, nb, s0)
+
+    def rows(k0: int, k1_: int) -> tuple[np.ndarray, np.ndarray]:
+        k = np.arange(max(k0, 2), k1_)
+        mean = 0.25 * (p[k] + p[k - 2]) + 0.5 * p[k - 1]
+        q = [mean, 0.5 * (p[k] - p[k - 2]), p[k] - 2 * p[k - 1] + p[k - 2]]
+        psi = np.column_stack([np.ones(k.size), *q])  # [1 | mean position | 1st | 2nd differences]
+        return psi, f[k] + 2 * f[k - 1] + f[k - 2]
+
+    (pa, fa), (pb, fb) = rows(0, 1200), rows(1200, 2400)
+
+    def residual(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        r = y - x @ np.linalg.lstsq(x, y, rcond=None)[0]
+        return r.T @ r
+
+    w1 = residual(pa, fa) + residual(pb, fb)
+    shared = np.zeros((pa.shape[0] + pb.shape[0], 17))
+    shared[: pa.shape[0], 0:3], shared[pa.shape[0] :, 0:3] = pa[:, 1:4], pb[:, 1:4]
+    other = [0, 4, 5, 6, 7, 8, 9]
+    shared[: pa.shape[0], 3:10], shared[pa.shape[0] :, 10:17] = pa[:, other], pb[:, other]
+    w0 = residual(shared, np.concatenate([fa, fb]))
+    n = na + nb
+    floor = n * s0**2 * np.eye(3)
+    direct = n * (np.linalg.slogdet(w0 + floor)[1] - np.linalg.slogdet(w1 + floor)[1])
+    assert lr == pytest.approx(direct, rel=1e-6)
+    assert lr > 1000  # K_zz 50 -> 150 N/m at this noise: far from one stiffness

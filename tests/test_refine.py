@@ -180,3 +180,13 @@ def test_every_n_keeps_detections_and_segments() -> None:
         assert a.batch is not None and b.batch is not None
         np.testing.assert_array_equal(a.batch.theta_I, b.batch.theta_I)
         assert a.best is not None and a.best.k % 10 == 0  # chosen among the rows kept
+
+
+def test_the_running_minimum_is_a_literal_window_scan() -> None:
+    from impercept.segment.refine import _running_min  # noqa: PLC0415 - a private helper, tested alone
+
+    rng = np.random.default_rng(5)
+    for m, half in ((1, 3), (7, 3), (50, 1), (200, 10), (333, 20)):
+        x = rng.standard_normal(m)
+        want = np.array([x[max(0, j - half) : j + half + 1].min() for j in range(m)])
+        np.testing.assert_array_equal(_running_min(x, half), want)

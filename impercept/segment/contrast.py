@@ -237,14 +237,30 @@ def boundary_state(p_m: NDArray[np.float64], period_s: float, k: int) -> NDArray
     """x (10,) = [1, p, v, a] at sample k (k >= 2) from the virtual positions p_m (N, 3) [m],
     as the regressors see it (eq. (8)-(13)): Theta_I^T x is a model's force there [N]."""
     t = period_s
-    q0, q1, q2 = p_m[k], p_m[k - 1], p_m[k - 2]
-    p, v, a = 0.25 * (q0 + q2) + 0.5 * q1, (q0 - q2) / (2.0 * t), (q0 - 2.0 * q1 + q2) / t**2
-    return np.concatenate(([1.0], p, v, a))
+    q0, q1, q2 = (p_m[j].tolist() for j in (k, k - 1, k - 2))  # plain floats: the same arithmetic
+    p = [0.25 * (q0[i] + q2[i]) + 0.5 * q1[i] for i in range(3)]
+    v = [(q0[i] - q2[i]) / (2.0 * t) for i in range(3)]
+    a = [(q0[i] - 2.0 * q1[i] + q2[i]) / t**2 for i in range(3)]
+    return np.array([1.0, *p, *v, *a])
 
 
 def force_jump(a: BatchEstimate, b: BatchEstimate, x: NDArray[np.float64]) -> float:
     """|Theta_a^T x - Theta_b^T x|: how much two models disagree about the force in state x [N]."""
-    return float(np.linalg.norm(x @ a.theta_I - x @ b.theta_I))
+    return _force_jump(x, a.theta_I, b.theta_I)
+
+
+@njit(cache=True, nogil=True)
+def _force_jump(x: NDArray[np.float64], ta: NDArray[np.float64], tb: NDArray[np.float64]) -> float:
+    """|ta^T x - tb^T x| for x (10,), ta, tb (10, 3), compiled."""
+    acc = 0.0
+    for c in range(3):
+        fa = 0.0
+        fb = 0.0
+        for r in range(x.shape[0]):
+            fa += x[r] * ta[r, c]
+            fb += x[r] * tb[r, c]
+        acc += (fa - fb) ** 2
+    return math.sqrt(acc)
 
 
 def force_scale(f_N: NDArray[np.float64], percentile: float = _DEFAULT.FORCE_SCALE_PERCENTILE) -> float:

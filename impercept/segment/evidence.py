@@ -34,6 +34,7 @@ import itertools
 import math
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from impercept.estimate.regressors import regressors
@@ -58,17 +59,60 @@ __all__ = [
 LR_DOF = 9
 """Degrees of freedom of the stiffness likelihood ratio: the 3 x 3 elements of K."""
 
-_K_COLS = (1, 2, 3)
-_OTHER = (0, 4, 5, 6, 7, 8, 9)
-_F = (10, 11, 12)
+
+@njit(cache=True, nogil=True)
+def _shared_row(u: NDArray[np.float64], row: int, col0: int, x: NDArray[np.float64]) -> None:
+    """Row ``row`` of a side's factor u (13, 13) in the shared-K columns [K (3) | a's c, B, M (7)
+    | b's (7) | phi (3)], its own c, B, M from column col0 (3 for a, 10 for b), into x (20,)."""
+    x[:] = 0.0
+    for j in range(3):
+        x[j] = u[row, 1 + j]  # K: psi_s columns 1-3
+        x[17 + j] = u[row, 10 + j]  # phi
+    x[col0] = u[row, 0]  # c
+    for j in range(6):
+        x[col0 + 1 + j] = u[row, 4 + j]  # B, M: psi_s columns 4-9
 
 
-def _residual_gram(u: NDArray[np.float64], n_reg: int) -> NDArray[np.float64]:
-    """Residual W (3, 3) of the least squares of the last 3 columns of u on the first n_reg."""
-    r: NDArray[np.float64] = np.linalg.qr(u, mode="r")  # type: ignore[assignment]
-    rf = r[n_reg : n_reg + 3, n_reg:]
-    out: NDArray[np.float64] = rf.T @ rf
-    return out
+@njit(cache=True, nogil=True)
+def _rotate_row(r: NDArray[np.float64], x: NDArray[np.float64]) -> None:
+    """Givens-rotate the row x into the upper-triangular r (m, m); x is destroyed."""
+    m = r.shape[0]
+    for i in range(m):
+        xi = x[i]
+        if xi == 0.0:
+            continue
+        rii = r[i, i]
+        h = math.sqrt(rii * rii + xi * xi)
+        c = rii / h
+        s = xi / h
+        r[i, i] = h
+        for j in range(i + 1, m):
+            rij = r[i, j]
+            xj = x[j]
+            r[i, j] = c * rij + s * xj
+            x[j] = c * xj - s * rij
+        x[i] = 0.0
+
+
+@njit(cache=True, nogil=True)
+def _shared_k_residual(u_a: NDArray[np.float64], u_b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """W_0 (3, 3): the residual of the fit with K shared, from the 26 rows of both factors
+    (``_shared_row``), each Givens-rotated into an upper-triangular R (20, 20); W_0 = R_ff^T R_ff
+    of its last 3 rows and columns (the same as from a Householder QR: R is unique up to the
+    signs of its rows)."""
+    r = np.zeros((20, 20))
+    x = np.empty(20)
+    for row in range(13):
+        _shared_row(u_a, row, 3, x)
+        _rotate_row(r, x)
+        _shared_row(u_b, row, 10, x)
+        _rotate_row(r, x)
+    w0 = np.zeros((3, 3))
+    for a in range(3):
+        for b in range(3):
+            for i in range(17, 20):
+                w0[a, b] += r[i, 17 + a] * r[i, 17 + b]
+    return w0
 
 
 def stiffness_lr(
@@ -81,13 +125,7 @@ def stiffness_lr(
         return 0.0
     floor = n * s0_N**2 * np.eye(3)
     w1 = u_a[10:, 10:].T @ u_a[10:, 10:] + u_b[10:, 10:].T @ u_b[10:, 10:]
-    # shared K: columns [K (3) | a's c, B, M (7) | b's (7) | phi (3)]
-    stacked = np.zeros((26, 20))
-    for row0, u, col0 in ((0, u_a, 3), (13, u_b, 10)):
-        stacked[row0 : row0 + 13, 0:3] = u[:, _K_COLS]
-        stacked[row0 : row0 + 13, col0 : col0 + 7] = u[:, _OTHER]
-        stacked[row0 : row0 + 13, 17:20] = u[:, _F]
-    w0 = _residual_gram(stacked, 17)
+    w0 = _shared_k_residual(np.ascontiguousarray(u_a), np.ascontiguousarray(u_b))
     s1, ld1 = np.linalg.slogdet(w1 + floor)
     s0, ld0 = np.linalg.slogdet(w0 + floor)
     if s1 <= 0 or s0 <= 0:

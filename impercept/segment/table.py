@@ -158,9 +158,8 @@ def _online(
 ) -> tuple[OnlineEstimate | None, OnlineEstimate | None]:
     """(last valid, narrowest-K-band valid) on-line estimates among the kept rows in k0 .. k1."""
     rows = result.sample_rows
-    lo, hi = np.searchsorted(rows, [k0, k1 + 1])
-    inside = np.arange(lo, hi)
-    inside = inside[result.valid[rows[inside]]]
+    lo, hi = (int(j) for j in np.searchsorted(rows, [k0, k1 + 1]))
+    inside = lo + np.flatnonzero(result.valid[rows[lo:hi]])
     if inside.size == 0:
         return None, None
     width = np.sum(result.band[inside, 1:4, :], axis=(1, 2))
