@@ -5,8 +5,10 @@ python -m bench.bench_segmentation [--size small|full] [--peer-subset 12] [--no-
 
 Sets, per experiment: simulator A's tuning split (even positions of the suite: the only data
 any default was chosen on), A's held-out split (odd positions), and simulator B (simulate/
-family_b: independent physics, never tuned on). Tuned-on and held-out are printed side by side
-and written as a markdown table to docs/generated/segmentation.md.
+family_b: independent physics; a development set since its errors were studied, see
+docs/segmentation.md; ``--explain`` lists the development sets' errors and their causes).
+Tuned-on and held-out are printed side by side and written as a markdown table to
+docs/generated/segmentation.md.
 
 A boundary counts when within 0.15 s of a true change not already matched (gains and losses
 of contact, the spring bottoming out); near a stick/slip switch it counts neither way
@@ -30,7 +32,7 @@ from impercept import Params, estimate
 from impercept.estimate.result import EstimationResult
 from impercept.segment import segment_log
 from impercept.segment.directions import k_env_band
-from impercept.segment.score import Score, score_boundaries, total
+from impercept.segment.score import Score, match_boundaries, score_boundaries, total
 from impercept.segment.table import Segment
 from impercept.simulate.board_sponge import sponge_force
 from impercept.simulate.family_b.experiments import ScenarioB, suite_b
@@ -39,6 +41,9 @@ from impercept.simulate.mousepad_sponge import run_mousepad_sponge
 from impercept.simulate.scenarios import FAMILIES, Scenario, suite
 
 PENALTIES = (10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0, 10000.0, 30000.0)
+DEVELOPMENT = ("A tuned-on", "B (development)")
+"""The sets the refinement may be studied and changed on (``--explain`` lists their errors): A's
+tuning split and, since its errors were studied (docs/segmentation.md), simulator B."""
 
 
 class Case:
@@ -155,6 +160,45 @@ def _peer(cases: Sequence[Case], beta: float) -> tuple[list[Score], float, int]:
     return scores, elapsed, samples
 
 
+def explain(case: Case) -> list[str]:
+    """Each false boundary and each missed change of one log, with what produced it: the
+    nearest true change and stick/slip switch, the reason the boundary was kept and its contrast,
+    whether it stands for an on-line detection (and when that was detected) or a loose candidate
+    the on-line test never confirmed, and, for a miss, the nearest boundary, on-line change
+    instant and candidate (a development aid: B and A's tuning split only)."""
+    ref = case.refinement
+    if ref is None:
+        return []
+    t = case.sim.time_s
+    bounds = t[ref.boundaries]
+    changes = np.asarray(case.changes)
+    neutral = np.asarray(case.neutral)
+    m = match_boundaries(bounds, changes, neutral)
+
+    def near(x: NDArray[np.float64], at: float) -> str:
+        return f"{x[np.argmin(np.abs(x - at))]:.2f} s" if x.size else "none"
+
+    out = []
+    for i, kind in enumerate(m.boundary_kind):
+        if kind != "fp":
+            continue
+        det = ref.t_detected_s[i]
+        origin = f"on-line (detected at {det:.2f} s)" if np.isfinite(det) else "loose candidate"
+        out.append(
+            f"    false boundary {bounds[i]:.2f} s: nearest change {near(changes, bounds[i])}, stick/slip "
+            f"{near(neutral, bounds[i])}; kept by {ref.reason[i]} (contrast {ref.contrast[i]:.2f}, "
+            f"LR {ref.lr[i]:.0f}); {origin}"
+        )
+    online = t[case.result.detections.kappa]
+    cands = t[ref.candidates]
+    out.extend(
+        f"    missed change {changes[j]:.2f} s: nearest boundary {near(bounds, changes[j])}, on-line "
+        f"change instant {near(online, changes[j])}, candidate {near(cands, changes[j])}"
+        for j in m.missed
+    )
+    return out
+
+
 def _row(name: str, s: Score, rate: float | None) -> str:
     speed = f"{rate:12,.0f}" if rate is not None else f"{'':>12}"
     off = s.median_abs_offset_s * 1e3
@@ -193,13 +237,14 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
     ap.add_argument("--no-peer", action="store_true")
     ap.add_argument("--b-takes", type=int, default=12, help="takes per experiment of simulator B")
     ap.add_argument("--markdown", default="docs/generated/segmentation.md")
+    ap.add_argument("--explain", action="store_true", help="list the development sets' errors, with causes")
     args = ap.parse_args(argv)
     params = Params()
     estimate(np.arange(100) * 1e-3, np.zeros((100, 3)), np.zeros((100, 3)), params)  # compile outside timing
     md = [
         f"Segmentation F1 (tolerance 0.15 s; stick/slip neither way): simulator A {args.size} suite split by "
         f"position (even: tuned on, odd: held out), simulator B {args.b_takes} takes per experiment "
-        "(never tuned on).",
+        "(a development set: its errors were studied).",
         "",
         "| experiment | set | logs | on-line F1 | refined F1 | refined tp / fp / miss "
         "| k_env normal within 5 % (band < 5 %) | worst | k_env axis within 5 % (band < 5 %) | worst |",
@@ -210,7 +255,7 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
         sets = {
             "A tuned-on": [Case(sc, params) for sc in a_all[0::2]],
             "A held-out": [Case(sc, params) for sc in a_all[1::2]],
-            "B (held-out)": [Case(sc, params) for sc in suite_b(family, args.b_takes)],
+            "B (development)": [Case(sc, params) for sc in suite_b(family, args.b_takes)],
         }
         for name, cases in sets.items():
             n = sum(c.result.n_samples for c in cases)
@@ -221,6 +266,12 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
             out(f"{family}, {name}: {len(cases)} logs, {n:,} samples")
             out(_row("paper's on-line", online, n / t_on))
             out(_row("refined (impercept)", refined, n / (t_on + t_ref)))
+            if args.explain and name in DEVELOPMENT:
+                for c in cases:
+                    lines = explain(c)
+                    if lines:
+                        out(f"  seed {c.scenario.seed}:")
+                        out("\n".join(lines))
             within, worst = _normal_line(cases)
             ax_within, ax_worst = _normal_line(cases, along_axis=True)
             out(

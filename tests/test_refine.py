@@ -18,7 +18,8 @@ from impercept.segment import refine_boundaries, segment_log
 from impercept.segment.batch import batch_estimate
 from impercept.segment.contrast import stiffness_contrast
 from impercept.segment.factor import RowBlocks, merge, placement_costs, segment_factor
-from impercept.segment.score import score_boundaries
+from impercept.segment.refine import _running_min
+from impercept.segment.score import match_boundaries, score_boundaries
 from impercept.simulate.spring import simulate_constant_spring
 from impercept.simulate.weighing_machine import simulate_weighing_machine
 from impercept.tuning import load_truth
@@ -183,10 +184,21 @@ def test_every_n_keeps_detections_and_segments() -> None:
 
 
 def test_the_running_minimum_is_a_literal_window_scan() -> None:
-    from impercept.segment.refine import _running_min  # noqa: PLC0415 - a private helper, tested alone
-
     rng = np.random.default_rng(5)
     for m, half in ((1, 3), (7, 3), (50, 1), (200, 10), (333, 20)):
         x = rng.standard_normal(m)
         want = np.array([x[max(0, j - half) : j + half + 1].min() for j in range(m)])
         np.testing.assert_array_equal(_running_min(x, half), want)
+
+
+def test_matching_names_each_boundary_and_miss_as_the_score_counts_them() -> None:
+    # 1.0 and 1.12 both near the change at 1.1: the nearer takes it, the other is false; 5.0 is
+    # near a stick/slip switch (neither way); the change at 3.0 has no boundary within 0.15 s
+    b, c, neutral = [1.0, 1.12, 2.05, 5.0], [1.1, 2.0, 3.0], [5.05]
+    m = match_boundaries(b, c, neutral)
+    assert m.boundary_kind == ("fp", "tp", "tp", "neutral")
+    assert m.matched_change == (-1, 0, 1, -1)
+    assert m.missed == (2,)
+    s = score_boundaries(b, c, neutral)
+    assert (s.true_positives, s.false_positives, s.misses, s.neutral) == (2, 1, 1, 1)
+    assert sorted(s.offsets_s) == pytest.approx([0.02, 0.05])

@@ -14,7 +14,7 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
-__all__ = ["TOLERANCE_S", "Score", "score_boundaries", "total"]
+__all__ = ["TOLERANCE_S", "Matching", "Score", "match_boundaries", "score_boundaries", "total"]
 
 TOLERANCE_S = 0.15
 
@@ -29,7 +29,7 @@ class Score:
     neutral: int
     """Boundaries near a stick/slip switch (neither for nor against)."""
     offsets_s: tuple[float, ...]
-    """placed - true of each matched boundary [s]."""
+    """placed - true of each matched boundary [s], in time order."""
 
     @property
     def precision(self) -> float:
@@ -51,6 +51,56 @@ class Score:
         return float(np.median(np.abs(self.offsets_s))) if self.offsets_s else float("nan")
 
 
+@dataclasses.dataclass(frozen=True)
+class Matching:
+    """What each boundary and each true change of one log became (``match_boundaries``)."""
+
+    boundary_kind: tuple[str, ...]
+    """Per boundary, in the order given: "tp", "neutral" (near a stick/slip switch) or "fp"."""
+    matched_change: tuple[int, ...]
+    """Per boundary, the index of the true change it matched (-1: none)."""
+    missed: tuple[int, ...]
+    """Indices of the true changes no boundary matched."""
+
+
+def match_boundaries(
+    boundaries_s: ArrayLike,
+    changes_s: ArrayLike,
+    neutral_s: ArrayLike = (),
+    *,
+    tolerance_s: float = TOLERANCE_S,
+) -> Matching:
+    """The matching ``score_boundaries`` counts: nearest (boundary, change) pairs within
+    ``tolerance_s`` first, each used once; an unmatched boundary within ``tolerance_s`` of a
+    neutral event is neutral, any other a false positive."""
+    b = np.asarray(boundaries_s, dtype=np.float64).ravel()
+    c = np.asarray(changes_s, dtype=np.float64).ravel()
+    neutral = np.asarray(neutral_s, dtype=np.float64).ravel()
+    pairs = sorted(
+        (abs(float(bi) - float(cj)), i, j)
+        for i, bi in enumerate(b)
+        for j, cj in enumerate(c)
+        if abs(bi - cj) <= tolerance_s
+    )
+    match = [-1] * b.size
+    used_c: set[int] = set()
+    for _, i, j in pairs:
+        if match[i] >= 0 or j in used_c:
+            continue
+        match[i] = j
+        used_c.add(j)
+    kinds = []
+    for i, t in enumerate(b.tolist()):
+        if match[i] >= 0:
+            kinds.append("tp")
+        elif neutral.size and float(np.min(np.abs(neutral - t))) <= tolerance_s:
+            kinds.append("neutral")
+        else:
+            kinds.append("fp")
+    missed = tuple(j for j in range(c.size) if j not in used_c)
+    return Matching(tuple(kinds), tuple(match), missed)
+
+
 def score_boundaries(
     boundaries_s: ArrayLike,
     changes_s: ArrayLike,
@@ -61,30 +111,14 @@ def score_boundaries(
     """Score boundary times (B,) [s] against true change times (C,) [s] and neutral events [s]."""
     b = np.sort(np.asarray(boundaries_s, dtype=np.float64).ravel())
     c = np.sort(np.asarray(changes_s, dtype=np.float64).ravel())
-    neutral = np.asarray(neutral_s, dtype=np.float64).ravel()
-    pairs = sorted(
-        (abs(float(bi) - float(cj)), i, j)
-        for i, bi in enumerate(b)
-        for j, cj in enumerate(c)
-        if abs(bi - cj) <= tolerance_s
-    )
-    used_b: set[int] = set()
-    used_c: set[int] = set()
-    offsets = []
-    for _, i, j in pairs:
-        if i in used_b or j in used_c:
-            continue
-        used_b.add(i)
-        used_c.add(j)
-        offsets.append(float(b[i] - c[j]))
-    rest = [float(b[i]) for i in range(b.size) if i not in used_b]
-    near_neutral = sum(1 for t in rest if neutral.size and np.min(np.abs(neutral - t)) <= tolerance_s)
+    m = match_boundaries(b, c, neutral_s, tolerance_s=tolerance_s)
+    matched = sorted((float(b[i]), j) for i, j in enumerate(m.matched_change) if j >= 0)
     return Score(
-        true_positives=len(used_b),
-        false_positives=len(rest) - near_neutral,
-        misses=c.size - len(used_c),
-        neutral=near_neutral,
-        offsets_s=tuple(offsets),
+        true_positives=m.boundary_kind.count("tp"),
+        false_positives=m.boundary_kind.count("fp"),
+        misses=len(m.missed),
+        neutral=m.boundary_kind.count("neutral"),
+        offsets_s=tuple(t - float(c[j]) for t, j in matched),
     )
 
 
