@@ -78,6 +78,14 @@ class RefineParams:
         only. On A's tuning split both gave 0.990 / 0.946; on the real demonstrations 1 keeps a
         hand's strokes apart (rim-4: 7 boundaries around its contact against 4, 4 inside it
         against tests/test_real_demos.py's 3), so it stays off.
+    CONTRAST_ALONG_NORMALS: 1: the stiffness contrast is judged along the two sides' contact
+        normals (the directions of their mean forces) instead of their principal directions, so
+        that a change of friction alone (stick and slip, bristles' pre-sliding stiffness, all in
+        the tangent plane) keeps no boundary; 0 (the default): principal directions, because a
+        contact met sideways (a sponge beside the pad) changes the stiffness in the tangent plane
+        of the contact already made. On A's tuning split and simulator B, 1 gives the weighing
+        machine F1 1.000 / 0.970 against 0.990 / 0.941 and the mousepad-sponge 0.814 / 0.780
+        against 0.946 / 0.920.
     """
 
     LOOSE_E: float = 0.5
@@ -97,6 +105,7 @@ class RefineParams:
     PLACE_ALPHA: float = 0.01
     PASSIVE_DETERMINED: float = 0.0
     LR_ROWS_PER_U: float = 60.0
+    CONTRAST_ALONG_NORMALS: float = 0.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

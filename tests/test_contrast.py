@@ -169,3 +169,27 @@ def test_the_force_jump_is_the_norm_of_the_two_forces_difference() -> None:
     x = boundary_state(p, T, 900)
     direct = float(np.linalg.norm(x @ a.theta_I - x @ b.theta_I))
     assert force_jump(a, b, x) == pytest.approx(direct, rel=1e-12)
+
+
+def test_along_the_contact_normals_a_tangential_change_keeps_no_boundary() -> None:
+    # both sides press 5 N along -z on a 300 N/m contact; along x one side sticks (400 N/m), the
+    # other slides (0): a friction change, all in the contact's tangent plane
+    stick, _ = _segment((400.0, 0.0, 300.0), (0.0, 0.0, -5.0), seed=21)
+    slide, _ = _segment((0.0, 0.0, 300.0), (0.0, 0.0, -5.0), seed=22)
+    softer, _ = _segment((0.0, 0.0, 100.0), (0.0, 0.0, -5.0), seed=23)
+    normals = np.array([[0.0, 0.0], [0.0, 0.0], [-1.0, -1.0]])
+    assert stiffness_contrast(stick, slide, A, KV) > 1.0  # the principal directions see it
+    assert stiffness_contrast(stick, slide, A, KV, directions=normals) < 0.1
+    # a change of the contact's own stiffness is seen along its normal
+    assert stiffness_contrast(slide, softer, A, KV, directions=normals) > 1.0
+
+
+def test_the_factor_holds_each_segments_mean_force() -> None:
+    # the contact normal is read off the factor: mean phi = U[0, 10:13] / U[0, 0]
+    rng = np.random.default_rng(4)
+    p = 0.004 * rng.standard_normal((500, 3)).cumsum(axis=0) / 20
+    f = rng.standard_normal((500, 3)) + np.array([0.3, -1.0, 2.0])
+    u, n = segment_factor(p, f, np.full(500, 0.01), np.zeros(3), 0, 500)
+    phi = f[2:] + 2 * f[1:-1] + f[:-2]
+    np.testing.assert_allclose(u[0, 10:13] / u[0, 0], phi.mean(axis=0), rtol=1e-10)
+    assert n == 498

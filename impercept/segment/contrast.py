@@ -120,6 +120,7 @@ def stiffness_contrast(
     motion_b: float = 1.0,
     rp: RefineParams = _DEFAULT,
     principal: tuple[Principal, Principal] | None = None,
+    directions: NDArray[np.float64] | None = None,
 ) -> float:
     """How clearly two estimates differ in stiffness: > 1 means a different constraint.
 
@@ -132,18 +133,24 @@ def stiffness_contrast(
     or friction changing sign with the stroke, moves K by less than its own spread. Returns
     the max over v of min(|dk| / (se_1 + se_2), relative change of k_env / RELATIVE_CHANGE).
     ``principal``: each side's ``principal_of`` if already known (the same numbers).
+    ``directions`` (3, m): judge along these unit vectors instead of the principal directions
+    (CONTRAST_ALONG_NORMALS: the two sides' contact normals); the passivity defects stay each
+    side's own (along its softest principal direction).
     """
     ka, kb = a.theta_I[1:4, :].T, b.theta_I[1:4, :].T
     if not (np.isfinite(ka).all() and np.isfinite(kb).all()):
         return math.inf
     (lam_a, vec_a), (lam_b, vec_b) = principal or (principal_of(a), principal_of(b))
-    vecs = np.concatenate((vec_a, vec_b), axis=1)  # (3, 6): a's directions, then b's
+    if directions is None:  # (3, 6): a's directions, then b's; softest of each in columns 0 and 3
+        vecs, soft, first = np.concatenate((vec_a, vec_b), axis=1), (0, 3), 0
+    else:  # the softest of each in columns 0 and 1 (for the defects only), then the given ones
+        vecs, soft, first = np.concatenate((vec_a[:, :1], vec_b[:, :1], directions), axis=1), (0, 1), 2
     g_a, g_b = (np.ascontiguousarray(e.g[1:4, 1:4]) for e in (a, b))
     return _contrast_along(
         vecs, np.ascontiguousarray(ka), np.ascontiguousarray(kb), a.s_eff, g_a, b.s_eff, g_b,
         float(lam_a[0]), float(lam_b[0]), a_param, kv,
         max(motion_a, 1.0) ** (rp.MOTION_POWER / 2), max(motion_b, 1.0) ** (rp.MOTION_POWER / 2),
-        rp.PASSIVITY, rp.RELATIVE_CHANGE,
+        rp.PASSIVITY, rp.RELATIVE_CHANGE, soft[0], soft[1], first,
     )  # fmt: skip
 
 
@@ -184,10 +191,11 @@ def _relative_nb(k1: float, k2: float) -> float:
 def _contrast_along(vecs: NDArray[np.float64], ka: NDArray[np.float64], kb: NDArray[np.float64],
                     sa: NDArray[np.float64], ga: NDArray[np.float64], sb: NDArray[np.float64],
                     gb: NDArray[np.float64], lam_a0: float, lam_b0: float, a_param: float, kv: float,
-                    root_a: float, root_b: float, passivity: float,
-                    relative_change: float) -> float:  # fmt: skip
-    """``stiffness_contrast`` along the columns of vecs (3, 6): a's principal directions (softest
-    first), then b's. root_a, root_b: max(motion, 1)^(MOTION_POWER / 2) of each side."""
+                    root_a: float, root_b: float, passivity: float, relative_change: float,
+                    soft_a: int, soft_b: int, first: int) -> float:  # fmt: skip
+    """``stiffness_contrast`` along the columns first .. of vecs (3, m); columns soft_a, soft_b
+    hold each side's softest principal direction (its passivity defect). root_a, root_b:
+    max(motion, 1)^(MOTION_POWER / 2) of each side."""
     m = vecs.shape[1]
     k1 = np.empty(m)
     k2 = np.empty(m)
@@ -198,10 +206,10 @@ def _contrast_along(vecs: NDArray[np.float64], ka: NDArray[np.float64], kb: NDAr
         k2[j] = _quad(vecs, kb, j)
         b1[j] = math.sqrt(max(0.0, a_param * _quad(vecs, sa, j) * _quad(vecs, ga, j)))
         b2[j] = math.sqrt(max(0.0, a_param * _quad(vecs, sb, j) * _quad(vecs, gb, j)))
-    defect_a = max(0.0, -lam_a0 - b1[0])  # column 0: a's softest direction
-    defect_b = max(0.0, -lam_b0 - b2[3])  # column 3: b's
+    defect_a = max(0.0, -lam_a0 - b1[soft_a])
+    defect_b = max(0.0, -lam_b0 - b2[soft_b])
     out = 0.0
-    for j in range(m):
+    for j in range(first, m):
         se1 = max(b1[j] / root_a, passivity * defect_a)
         se2 = max(b2[j] / root_b, passivity * defect_b)
         significance = abs(k1[j] - k2[j]) / max(se1 + se2, 1e-300)
@@ -223,11 +231,12 @@ def boundary_contrast(
     scale_N: float,
     rp: RefineParams = _DEFAULT,
     principal: tuple[Principal, Principal] | None = None,
+    directions: NDArray[np.float64] | None = None,
 ) -> float:
     """> 1: a and b are different constraints. The larger of ``stiffness_contrast`` (motion:
     each side's forgetting distance, in half-lives) and the force jump at the boundary state
     x (10,) (``boundary_state``) over FORCE_JUMP x the log's force scale [N]."""
-    out = stiffness_contrast(a, b, a_param, kv, *motion, rp=rp, principal=principal)
+    out = stiffness_contrast(a, b, a_param, kv, *motion, rp=rp, principal=principal, directions=directions)
     if scale_N > 0 and rp.FORCE_JUMP > 0:
         out = max(out, force_jump(a, b, x) / (rp.FORCE_JUMP * scale_N))
     return out

@@ -252,6 +252,17 @@ class _Segments:
         at = self.cu0[np.asarray(self.bounds, dtype=np.int64) + 1]
         return bool(np.all(np.abs(at - self.online_cu[j]) >= gap[j]))
 
+    def normals(self, i: int) -> NDArray[np.float64]:
+        """(3, 2): the contact normals of segments i and i+1, each the unit direction of its mean
+        force. From the factor: (U^T U)[0, 10:13] = sum phi and U's first column is U[0, 0]
+        alone, so mean phi = U[0, 10:13] / U[0, 0] (phi = 4 f on average; the direction is f's)."""
+        out = np.zeros((3, 2))
+        for j, p in enumerate(self.pieces[i : i + 2]):
+            mean = p.u[0, 10:13] / p.u[0, 0] if p.u[0, 0] != 0 else np.zeros(3)
+            norm = float(np.linalg.norm(mean))
+            out[:, j] = mean / norm if norm > 0 else (0.0, 0.0, 1.0)
+        return out
+
     def _key(self, i: int) -> tuple[int, int, int] | None:
         """(left edge, boundary, right edge) of boundary i when both its pieces are the memo's."""
         if not (self.ranged[i] and self.ranged[i + 1]):
@@ -273,9 +284,9 @@ class _Segments:
         else:
             x = boundary_state(self.res.p_m, self.res.period_s, self.bounds[i])
             motion = (self.motion[i], self.motion[i + 1])
-            contrast = boundary_contrast(
-                a, b, prm.A, prm.Kv, motion, x, self.scale_N, rp, (self.principal(i), self.principal(i + 1))
-            )
+            normals = self.normals(i) if rp.CONTRAST_ALONG_NORMALS > 0 else None
+            principal = (self.principal(i), self.principal(i + 1))
+            contrast = boundary_contrast(a, b, prm.A, prm.Kv, motion, x, self.scale_N, rp, principal, normals)
             lr = self.lr(i) if math.isfinite(self.lr_thr) else math.nan  # off: reported at the end
             why = ""
             if contrast > rp.MERGE_FACTOR:
