@@ -8,7 +8,9 @@ any default was chosen on), A's held-out split (odd positions), and simulator B 
 family_b: independent physics; a development set since its errors were studied, see
 docs/segmentation.md; ``--explain`` lists the development sets' errors and their causes).
 Tuned-on and held-out are printed side by side and written as a markdown table to
-docs/generated/segmentation.md.
+docs/generated/segmentation.md. The speed ratio against Pelt is given in CPU time
+(time.process_time of this process, the least of three runs for the refinement), which other
+processes on a shared machine move less than wall time, and in wall time.
 
 A boundary counts when within 0.15 s of a true change not already matched (gains and losses
 of contact, the spring bottoming out); near a stick/slip switch it counts neither way
@@ -145,19 +147,21 @@ def normal_checks(case: Case) -> list[tuple[float, float, float]]:
     return out
 
 
-def _peer(cases: Sequence[Case], beta: float) -> tuple[list[Score], float, int]:
+def _peer(cases: Sequence[Case], beta: float) -> tuple[list[Score], tuple[float, float], int]:
+    """Pelt's scores on the cases, its (wall, CPU) time [s] and the samples it went through."""
     from bench.peer_pelt import pelt_boundaries  # noqa: PLC0415 - ruptures only for the peer
 
     scores = []
-    elapsed = 0.0
+    wall = cpu = 0.0
     samples = 0
     for c in cases:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         b = pelt_boundaries(c.result, beta)
-        elapsed += time.perf_counter() - t0
+        wall += time.perf_counter() - t0
+        cpu += time.process_time() - c0
         samples += c.result.n_samples
         scores.append(c.score(b))
-    return scores, elapsed, samples
+    return scores, (wall, cpu), samples
 
 
 def explain(case: Case) -> list[str]:
@@ -209,16 +213,17 @@ def _row(name: str, s: Score, rate: float | None) -> str:
     )
 
 
-def _best_time(cases: Sequence[Case], repeats: int = 3) -> float:
-    """The least total time of on-line estimation and refinement over the cases, of ``repeats``
-    runs (the machine is shared: the least is the one least disturbed) [s]."""
-    best = math.inf
+def _best_time(cases: Sequence[Case], repeats: int = 3) -> tuple[float, float]:
+    """The least total (wall, CPU) time of on-line estimation and refinement over the cases, of
+    ``repeats`` runs (the machine is shared: the least is the one least disturbed) [s]."""
+    wall = cpu = math.inf
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for c in cases:
             segment_log(estimate(c.sim.time_s, c.sim.p_r_m, c.sim.f_N, c.result.params))
-        best = min(best, time.perf_counter() - t0)
-    return best
+        wall = min(wall, time.perf_counter() - t0)
+        cpu = min(cpu, time.process_time() - c0)
+    return wall, cpu
 
 
 def _normal_line(cases: Sequence[Case], along_axis: bool = False) -> tuple[str, str]:
@@ -288,17 +293,19 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
             search = {beta: total(_peer(subset, beta)[0]).f1 for beta in PENALTIES}
             beta = max(search, key=lambda b: search[b])
             held = sets["A held-out"][: args.peer_subset]
-            scores, elapsed, samples = _peer(held, beta)
-            rate = sum(c.result.n_samples for c in held) / _best_time(held)
+            scores, (wall, cpu), samples = _peer(held, beta)
+            mine_wall, mine_cpu = _best_time(held)
             mine = total(c.score(c.refinement.boundaries) for c in held if c.refinement is not None)
-            out(_row(f"Pelt, beta={beta:g}", total(scores), samples / elapsed))
+            out(_row(f"Pelt, beta={beta:g}", total(scores), samples / wall))
             grid = ", ".join(f"{b:g}: {f:.3f}" for b, f in search.items())
             out(f"    on the first {len(held)} A held-out logs (refined there: F1 {mine.f1:.3f}); "
                 f"penalty searched on {len(subset)} A tuning logs (beta: F1): {grid}")  # fmt: skip
-            out(f"    speed ratio refined / Pelt on the same logs: {rate / (samples / elapsed):,.0f}x")
+            ratio_cpu, ratio_wall = cpu / mine_cpu, wall / mine_wall
+            out(f"    speed ratio refined / Pelt on the same logs: {ratio_cpu:,.0f}x in CPU time "
+                f"({ratio_wall:,.0f}x in wall time)")  # fmt: skip
             md.append(f"| {family} | Pelt beta={beta:g} (first {len(held)} A held-out) | {len(held)} | | "
                       f"{total(scores).f1:.3f} (refined {mine.f1:.3f}) | speed refined / Pelt "
-                      f"{rate / (samples / elapsed):,.0f}x | | | | |")  # fmt: skip
+                      f"{ratio_cpu:,.0f}x CPU ({ratio_wall:,.0f}x wall) | | | | |")  # fmt: skip
     path = Path(args.markdown)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(md) + "\n", encoding="utf-8")
