@@ -86,6 +86,13 @@ class RefineParams:
         of the contact already made. On A's tuning split and simulator B, 1 gives the weighing
         machine F1 1.000 / 0.970 against 0.990 / 0.941 and the mousepad-sponge 0.814 / 0.780
         against 0.946 / 0.920.
+    CONTINUOUS_PLACEMENT: 1: a boundary is placed where two models that predict the same force
+        there fit best (segment/placement.py: a contact met through any compliance, a spring
+        bottoming out, stick and slip keep the force continuous, so the split sits at a soft
+        contact's onset rather than where its force has grown); 0 (the default): the two models
+        are free (an impact on a plate with mass makes the force jump). On A's tuning split and
+        simulator B, 1 gives the weighing machine F1 0.948 / 0.923 against 0.990 / 0.941 and the
+        mousepad-sponge 0.979 / 0.885 against 0.946 / 0.920.
     """
 
     LOOSE_E: float = 0.5
@@ -106,6 +113,7 @@ class RefineParams:
     PASSIVE_DETERMINED: float = 0.0
     LR_ROWS_PER_U: float = 60.0
     CONTRAST_ALONG_NORMALS: float = 0.0
+    CONTINUOUS_PLACEMENT: float = 0.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

@@ -18,6 +18,7 @@ from impercept.segment import refine_boundaries, segment_log
 from impercept.segment.batch import batch_estimate
 from impercept.segment.contrast import stiffness_contrast
 from impercept.segment.factor import RowBlocks, merge, placement_costs, segment_factor
+from impercept.segment.placement import continuous_costs
 from impercept.segment.refine import _running_min
 from impercept.segment.score import match_boundaries, score_boundaries
 from impercept.simulate.spring import simulate_constant_spring
@@ -202,3 +203,39 @@ def test_matching_names_each_boundary_and_miss_as_the_score_counts_them() -> Non
     s = score_boundaries(b, c, neutral)
     assert (s.true_positives, s.false_positives, s.misses, s.neutral) == (2, 1, 1, 1)
     assert sorted(s.offsets_s) == pytest.approx([0.02, 0.05])
+
+
+def test_continuous_placement_costs_are_the_constrained_least_squares() -> None:
+    # at each split, the two fits with Theta_L^T x_b = Theta_R^T x_b imposed, solved directly
+    # (a KKT system per force axis on the raw rows), against the sweep of the factors
+    rng = np.random.default_rng(1)
+    n = 900
+    t = np.arange(n) * 1e-3
+    p = 0.004 * np.sin(2 * np.pi * rng.uniform(0.5, 5, (3, 3))[None] * t[:, None, None]).sum(axis=2)
+    f = np.where((np.arange(n) < 450)[:, None], p * [300, 100, 50], p * [100, 100, 250] + [0.3, -0.2, 0.5])
+    f = f + 0.02 * rng.standard_normal((n, 3))
+    du, p0, s0, lo, hi = np.full(n, 0.01), np.zeros(3), 0.05, 300, 600
+    ul, nl = segment_factor(p, f, du, p0, 0, lo)
+    ur, nr = segment_factor(p, f, du, p0, hi, n)
+    got = continuous_costs(ul, nl, ur, nr, p, f, du, p0, lo, hi, s0**2)
+    free = placement_costs(ul, nl, ur, nr, p, f, du, p0, lo, hi, s0**2)
+
+    def rows(k0: int, k1: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        k = np.arange(max(k0, 2), k1)
+        mean = 0.25 * (p[k] + p[k - 2]) + 0.5 * p[k - 1]
+        x = np.column_stack([np.ones(k.size), mean, 0.5 * (p[k] - p[k - 2]), p[k] - 2 * p[k - 1] + p[k - 2]])
+        return x, f[k] + 2 * f[k - 1] + f[k - 2]
+
+    for b in (320, 450, 451, 520, 600):
+        (xl, yl), (xr, yr) = rows(0, b), rows(b, n)
+        x = rows(b, b + 1)[0][0]
+        kkt = np.zeros((21, 21))
+        kkt[:10, :10], kkt[10:20, 10:20] = 2 * xl.T @ xl, 2 * xr.T @ xr
+        kkt[:10, 20], kkt[10:20, 20], kkt[20, :10], kkt[20, 10:20] = x, -x, x, -x
+        rhs = np.zeros((21, 3))
+        rhs[:10], rhs[10:20] = 2 * xl.T @ yl, 2 * xr.T @ yr
+        sol = np.linalg.solve(kkt, rhs)
+        res = (yl - xl @ sol[:10], yr - xr @ sol[10:20])
+        want = sum(len(r) * np.linalg.slogdet(r.T @ r / len(r) + s0**2 * np.eye(3))[1] for r in res)
+        assert got[b - lo] == pytest.approx(want, rel=1e-7)
+        assert got[b - lo] >= free[b - lo] - 1e-6  # a constraint never fits better

@@ -74,6 +74,7 @@ from impercept.segment.evidence import (
     stiffness_lr,
 )
 from impercept.segment.factor import RowBlocks, merge, placement_costs
+from impercept.segment.placement import continuous_costs
 
 __all__ = [
     "Refinement",
@@ -386,7 +387,8 @@ def _place(
             continue
         ul, nl = blocks.factor(left_edge, lo)
         ur, nr = blocks.factor(hi, right_edge)
-        cost = placement_costs(ul, nl, ur, nr, result.p_m, result.f_N, result.du, p0, lo, hi, prm.S0**2)
+        costs = continuous_costs if rp.CONTINUOUS_PLACEMENT > 0 else placement_costs
+        cost = costs(ul, nl, ur, nr, result.p_m, result.f_N, result.du, p0, lo, hi, prm.S0**2)
         if np.all(np.isfinite(cost)):
             best = int(np.argmin(cost))
             if rp.PLACE_ALPHA > 0 and lo <= b <= hi:
