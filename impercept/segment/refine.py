@@ -33,6 +33,15 @@ offers more, so the final segments are built in three steps, each linear in the 
    changing sign with the stroke, a preload), of B or of M does not keep a boundary. Then the
    boundaries left are placed once more, and merged and placed again (``ROUNDS``).
 
+Two physical variants are parameters, off by default (docs/segmentation.md has their scores):
+``CONTRAST_ALONG_NORMALS`` judges the stiffness contrast along the two sides' contact normals
+only (friction acts in the tangent plane), and ``CONTINUOUS_PLACEMENT`` places a boundary where
+two models that predict the same force there fit best (segment/placement.py).
+
+What is computed about a sample range (its factor, batch estimate and principal directions) and
+the judgement across a boundary between two such ranges are kept across merge rounds
+(``_Memo``): the same numbers as computing them again, once.
+
 No penalty is left to the user: the thresholds are the on-line method's (A, U, Kv) and the
 refinement's constants, ``params.RefineParams`` (``--param refinement.NAME=VALUE``), chosen on
 simulator A's tuning split (bench/bench_segmentation.py, docs/segmentation.md). Their history:
