@@ -5,10 +5,14 @@ python -m bench.bench_segmentation [--size small|full] [--peer-subset 12] [--no-
     [--c-takes 12]
 
 Sets, per experiment: simulator A's tuning split (even positions of the suite: the only data
-any default was chosen on), A's held-out split (odd positions), simulator B (simulate/family_b:
-independent physics, since used in development) and simulator C (simulate/family_c: a third
-independent physics, the held-out set nobody tunes on). Tuned-on and held-out are printed side
-by side and written as a markdown table to docs/generated/segmentation.md.
+any default was chosen on), A's held-out split (odd positions), simulator B (simulate/
+family_b: independent physics; a development set since its errors were studied, see
+docs/segmentation.md; ``--explain`` lists the development sets' errors and their causes) and
+simulator C (simulate/family_c: a third independent physics, the held-out set nobody tunes on).
+Tuned-on and held-out are printed side by side and written as a markdown table to
+docs/generated/segmentation.md. The speed ratio against Pelt is given in CPU time
+(time.process_time of this process, the least of three runs for the refinement), which other
+processes on a shared machine move less than wall time, and in wall time.
 
 A boundary counts when within 0.15 s of a true change not already matched (gains and losses
 of contact, the spring bottoming out); near a stick/slip switch it counts neither way
@@ -32,7 +36,7 @@ from impercept import Params, estimate
 from impercept.estimate.result import EstimationResult
 from impercept.segment import segment_log
 from impercept.segment.directions import k_env_band
-from impercept.segment.score import Score, score_boundaries, total
+from impercept.segment.score import Score, match_boundaries, score_boundaries, total
 from impercept.segment.table import Segment
 from impercept.simulate.board_sponge import sponge_force
 from impercept.simulate.family_b.experiments import ScenarioB, suite_b
@@ -42,6 +46,9 @@ from impercept.simulate.mousepad_sponge import run_mousepad_sponge
 from impercept.simulate.scenarios import FAMILIES, Scenario, suite
 
 PENALTIES = (10.0, 30.0, 100.0, 300.0, 1000.0, 3000.0, 10000.0, 30000.0)
+DEVELOPMENT = ("A tuned-on", "B (development)")
+"""The sets the refinement may be studied and changed on (``--explain`` lists their errors): A's
+tuning split and, since its errors were studied (docs/segmentation.md), simulator B."""
 
 
 class Case:
@@ -147,19 +154,60 @@ def normal_checks(case: Case) -> list[tuple[float, float, float]]:
     return out
 
 
-def _peer(cases: Sequence[Case], beta: float) -> tuple[list[Score], float, int]:
+def _peer(cases: Sequence[Case], beta: float) -> tuple[list[Score], tuple[float, float], int]:
+    """Pelt's scores on the cases, its (wall, CPU) time [s] and the samples it went through."""
     from bench.peer_pelt import pelt_boundaries  # noqa: PLC0415 - ruptures only for the peer
 
     scores = []
-    elapsed = 0.0
+    wall = cpu = 0.0
     samples = 0
     for c in cases:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         b = pelt_boundaries(c.result, beta)
-        elapsed += time.perf_counter() - t0
+        wall += time.perf_counter() - t0
+        cpu += time.process_time() - c0
         samples += c.result.n_samples
         scores.append(c.score(b))
-    return scores, elapsed, samples
+    return scores, (wall, cpu), samples
+
+
+def explain(case: Case) -> list[str]:
+    """Each false boundary and each missed change of one log, with what produced it: the
+    nearest true change and stick/slip switch, the reason the boundary was kept and its contrast,
+    whether it stands for an on-line detection (and when that was detected) or a loose candidate
+    the on-line test never confirmed, and, for a miss, the nearest boundary, on-line change
+    instant and candidate (a development aid: B and A's tuning split only)."""
+    ref = case.refinement
+    if ref is None:
+        return []
+    t = case.sim.time_s
+    bounds = t[ref.boundaries]
+    changes = np.asarray(case.changes)
+    neutral = np.asarray(case.neutral)
+    m = match_boundaries(bounds, changes, neutral)
+
+    def near(x: NDArray[np.float64], at: float) -> str:
+        return f"{x[np.argmin(np.abs(x - at))]:.2f} s" if x.size else "none"
+
+    out = []
+    for i, kind in enumerate(m.boundary_kind):
+        if kind != "fp":
+            continue
+        det = ref.t_detected_s[i]
+        origin = f"on-line (detected at {det:.2f} s)" if np.isfinite(det) else "loose candidate"
+        out.append(
+            f"    false boundary {bounds[i]:.2f} s: nearest change {near(changes, bounds[i])}, stick/slip "
+            f"{near(neutral, bounds[i])}; kept by {ref.reason[i]} (contrast {ref.contrast[i]:.2f}, "
+            f"LR {ref.lr[i]:.0f}); {origin}"
+        )
+    online = t[case.result.detections.kappa]
+    cands = t[ref.candidates]
+    out.extend(
+        f"    missed change {changes[j]:.2f} s: nearest boundary {near(bounds, changes[j])}, on-line "
+        f"change instant {near(online, changes[j])}, candidate {near(cands, changes[j])}"
+        for j in m.missed
+    )
+    return out
 
 
 def _row(name: str, s: Score, rate: float | None) -> str:
@@ -172,16 +220,17 @@ def _row(name: str, s: Score, rate: float | None) -> str:
     )
 
 
-def _best_time(cases: Sequence[Case], repeats: int = 3) -> float:
-    """The least total time of on-line estimation and refinement over the cases, of ``repeats``
-    runs (the machine is shared: the least is the one least disturbed) [s]."""
-    best = math.inf
+def _best_time(cases: Sequence[Case], repeats: int = 3) -> tuple[float, float]:
+    """The least total (wall, CPU) time of on-line estimation and refinement over the cases, of
+    ``repeats`` runs (the machine is shared: the least is the one least disturbed) [s]."""
+    wall = cpu = math.inf
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for c in cases:
             segment_log(estimate(c.sim.time_s, c.sim.p_r_m, c.sim.f_N, c.result.params))
-        best = min(best, time.perf_counter() - t0)
-    return best
+        wall = min(wall, time.perf_counter() - t0)
+        cpu = min(cpu, time.process_time() - c0)
+    return wall, cpu
 
 
 def _normal_line(cases: Sequence[Case], along_axis: bool = False) -> tuple[str, str]:
@@ -201,13 +250,15 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
     ap.add_argument("--b-takes", type=int, default=12, help="takes per experiment of simulator B")
     ap.add_argument("--c-takes", type=int, default=12, help="takes per experiment of simulator C")
     ap.add_argument("--markdown", default="docs/generated/segmentation.md")
+    ap.add_argument("--explain", action="store_true", help="list the development sets' errors, with causes")
     args = ap.parse_args(argv)
     params = Params()
     estimate(np.arange(100) * 1e-3, np.zeros((100, 3)), np.zeros((100, 3)), params)  # compile outside timing
     md = [
         f"Segmentation F1 (tolerance 0.15 s; stick/slip neither way): simulator A {args.size} suite split by "
-        f"position (even: tuned on, odd: held out), simulator B {args.b_takes} takes per experiment, "
-        f"simulator C {args.c_takes} takes per experiment (never tuned on).",
+        f"position (even: tuned on, odd: held out), simulator B {args.b_takes} takes per experiment "
+        f"(a development set: its errors were studied), simulator C {args.c_takes} takes per experiment "
+        "(never tuned on).",
         "",
         "| experiment | set | logs | on-line F1 | refined F1 | refined tp / fp / miss "
         "| k_env normal within 5 % (band < 5 %) | worst | k_env axis within 5 % (band < 5 %) | worst |",
@@ -218,7 +269,7 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
         sets = {
             "A tuned-on": [Case(sc, params) for sc in a_all[0::2]],
             "A held-out": [Case(sc, params) for sc in a_all[1::2]],
-            "B (held-out)": [Case(sc, params) for sc in suite_b(family, args.b_takes)],
+            "B (development)": [Case(sc, params) for sc in suite_b(family, args.b_takes)],
             "C (held-out)": [Case(sc, params) for sc in suite_c(family, args.c_takes)],
         }
         for name, cases in sets.items():
@@ -230,6 +281,12 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
             out(f"{family}, {name}: {len(cases)} logs, {n:,} samples")
             out(_row("paper's on-line", online, n / t_on))
             out(_row("refined (impercept)", refined, n / (t_on + t_ref)))
+            if args.explain and name in DEVELOPMENT:
+                for c in cases:
+                    lines = explain(c)
+                    if lines:
+                        out(f"  seed {c.scenario.seed}:")
+                        out("\n".join(lines))
             within, worst = _normal_line(cases)
             ax_within, ax_worst = _normal_line(cases, along_axis=True)
             out(
@@ -246,17 +303,19 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
             search = {beta: total(_peer(subset, beta)[0]).f1 for beta in PENALTIES}
             beta = max(search, key=lambda b: search[b])
             held = sets["A held-out"][: args.peer_subset]
-            scores, elapsed, samples = _peer(held, beta)
-            rate = sum(c.result.n_samples for c in held) / _best_time(held)
+            scores, (wall, cpu), samples = _peer(held, beta)
+            mine_wall, mine_cpu = _best_time(held)
             mine = total(c.score(c.refinement.boundaries) for c in held if c.refinement is not None)
-            out(_row(f"Pelt, beta={beta:g}", total(scores), samples / elapsed))
+            out(_row(f"Pelt, beta={beta:g}", total(scores), samples / wall))
             grid = ", ".join(f"{b:g}: {f:.3f}" for b, f in search.items())
             out(f"    on the first {len(held)} A held-out logs (refined there: F1 {mine.f1:.3f}); "
                 f"penalty searched on {len(subset)} A tuning logs (beta: F1): {grid}")  # fmt: skip
-            out(f"    speed ratio refined / Pelt on the same logs: {rate / (samples / elapsed):,.0f}x")
+            ratio_cpu, ratio_wall = cpu / mine_cpu, wall / mine_wall
+            out(f"    speed ratio refined / Pelt on the same logs: {ratio_cpu:,.0f}x in CPU time "
+                f"({ratio_wall:,.0f}x in wall time)")  # fmt: skip
             md.append(f"| {family} | Pelt beta={beta:g} (first {len(held)} A held-out) | {len(held)} | | "
                       f"{total(scores).f1:.3f} (refined {mine.f1:.3f}) | speed refined / Pelt "
-                      f"{rate / (samples / elapsed):,.0f}x | | | | |")  # fmt: skip
+                      f"{ratio_cpu:,.0f}x CPU ({ratio_wall:,.0f}x wall) | | | | |")  # fmt: skip
     path = Path(args.markdown)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(md) + "\n", encoding="utf-8")

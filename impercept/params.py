@@ -85,6 +85,21 @@ class RefineParams:
         instead of a new boundary being added beside it [s].
     PHASE_ROUNDS: cut rounds at most (the cut segments' phases are found again, and cut again
         where an edge moved).
+    CONTRAST_ALONG_NORMALS: 1: the stiffness contrast is judged along the two sides' contact
+        normals (the directions of their mean forces) instead of their principal directions, so
+        that a change of friction alone (stick and slip, bristles' pre-sliding stiffness, all in
+        the tangent plane) keeps no boundary; 0 (the default): principal directions, because a
+        contact met sideways (a sponge beside the pad) changes the stiffness in the tangent plane
+        of the contact already made. On A's tuning split and simulator B, 1 gives the weighing
+        machine F1 1.000 / 0.970 against 0.990 / 0.941 and the mousepad-sponge 0.814 / 0.780
+        against 0.946 / 0.920.
+    CONTINUOUS_PLACEMENT: 1: a boundary is placed where two models that predict the same force
+        there fit best (segment/placement.py: a contact met through any compliance, a spring
+        bottoming out, stick and slip keep the force continuous, so the split sits at a soft
+        contact's onset rather than where its force has grown); 0 (the default): the two models
+        are free (an impact on a plate with mass makes the force jump). On A's tuning split and
+        simulator B, 1 gives the weighing machine F1 0.948 / 0.923 against 0.990 / 0.941 and the
+        mousepad-sponge 0.979 / 0.885 against 0.946 / 0.920.
     """
 
     LOOSE_E: float = 0.5
@@ -107,6 +122,8 @@ class RefineParams:
     PHASE_CUTS: float = 1.0
     PHASE_SNAP_S: float = 0.3
     PHASE_ROUNDS: float = 3.0
+    CONTRAST_ALONG_NORMALS: float = 0.0
+    CONTINUOUS_PLACEMENT: float = 0.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
