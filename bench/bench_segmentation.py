@@ -249,7 +249,7 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
     ap.add_argument("--no-peer", action="store_true")
     ap.add_argument("--b-takes", type=int, default=12, help="takes per experiment of simulator B")
     ap.add_argument("--c-takes", type=int, default=12, help="takes per experiment of simulator C")
-    ap.add_argument("--markdown", default="docs/generated/segmentation.md")
+    ap.add_argument("--markdown", default="docs/generated/segmentation.md", help="'' for nowhere")
     ap.add_argument("--explain", action="store_true", help="list the development sets' errors, with causes")
     args = ap.parse_args(argv)
     params = Params()
@@ -316,10 +316,11 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
             md.append(f"| {family} | Pelt beta={beta:g} (first {len(held)} A held-out) | {len(held)} | | "
                       f"{total(scores).f1:.3f} (refined {mine.f1:.3f}) | speed refined / Pelt "
                       f"{ratio_cpu:,.0f}x CPU ({ratio_wall:,.0f}x wall) | | | | |")  # fmt: skip
-    path = Path(args.markdown)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(md) + "\n", encoding="utf-8")
-    out(f"markdown table: {path}")
+    if args.markdown:  # '' writes nowhere
+        path = Path(args.markdown)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text("\n".join(md) + "\n", encoding="utf-8")
+        out(f"markdown table: {path}")
 
 
 if __name__ == "__main__":
