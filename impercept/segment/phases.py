@@ -294,20 +294,21 @@ def _edges(
     the free level there (the neighbouring free phase, or the free-level segment where the
     contact has none on that side); the search reaches at most edge_window_s past lo (hi)."""
     win = max(1, round(prm.edge_window_s / period_s))
-    dev = (f_N - f0) @ n
+    w0 = max(0, lo - win)  # the normal force of lo - win .. hi + win only (dev[k - w0] is sample k's)
+    dev = (f_N[w0 : hi + win + 1] - f0) @ n
     a, _, ref = before
     med, tol = _level((ref - f0) @ n, sigma_n, prm)
     start = max(a, lo - win)
-    above = np.flatnonzero(dev[start : hi + 1] - med > crit_N)
+    above = np.flatnonzero(dev[start - w0 : hi + 1 - w0] - med > crit_N)
     k1 = start + int(above[0]) if above.size else lo
-    quiet = np.flatnonzero(dev[start:k1] - med <= tol)
+    quiet = np.flatnonzero(dev[start - w0 : k1 - w0] - med <= tol)
     onset = start + int(quiet[-1]) + 1 if quiet.size else start
     _, b, ref = after
     med, tol = _level((ref - f0) @ n, sigma_n, prm)
     stop = min(b, hi + win)
-    above = np.flatnonzero(dev[lo : stop + 1] - med > crit_N)
+    above = np.flatnonzero(dev[lo - w0 : stop + 1 - w0] - med > crit_N)
     k2 = lo + int(above[-1]) if above.size else hi
-    quiet = np.flatnonzero(dev[k2 + 1 : stop + 1] - med <= tol)
+    quiet = np.flatnonzero(dev[k2 + 1 - w0 : stop + 1 - w0] - med <= tol)
     release = k2 + int(quiet[0]) if quiet.size else stop
     return onset, max(onset, release)
 
@@ -377,7 +378,8 @@ def find_phases(
         base = segments[free_index]
         med, tol = _level((f_N[base.k_start : base.k_end + 1] - f0) @ n, sigma_n, prm)
         min_len = max(1, round(prm.min_lift_s / period_s))
-        for a, b in _split_lifts((f_N - f0) @ n - med, on, off, tol, min_len):
+        lifts = _split_lifts((f_N[on : off + 1] - f0) @ n - med, 0, off - on, tol, min_len)  # on .. off only
+        for a, b in ((on + a, on + b) for a, b in lifts):
             if spans and a <= spans[-1][1] + 1:  # refined edges met: one contact
                 spans[-1] = (spans[-1][0], max(b, spans[-1][1]), spans[-1][2], i1)
             else:
@@ -394,10 +396,26 @@ def find_phases(
         pieces.append((k, n_samples - 1, False))
     contact_f = [f_N[a : b + 1] - f0 for a, b, c in pieces if c]
     overall = _unit(np.mean(np.concatenate(contact_f), axis=0)) if contact_f else None
+    near = _Near(segments)
     return tuple(
-        _phase(i, a, b, c, time_s, f_N, f0, segments, overall, kv, a_param, prm)
+        _phase(i, a, b, c, time_s, f_N, f0, near.around(a, b), overall, kv, a_param, prm)
         for i, (a, b, c) in enumerate(pieces)
     )
+
+
+class _Near:
+    """The segments that may share samples with a .. b, in order: those overlapping it and any of
+    no samples (which _phase's 25% rule keeps too); found at once for a long log's thousands."""
+
+    def __init__(self, segments: Sequence[Segment]) -> None:
+        self._segments = segments
+        self._start = np.array([s.k_start for s in segments], dtype=np.int64)
+        self._end = np.array([s.k_end for s in segments], dtype=np.int64)
+        self._empty = np.array([s.n_samples <= 0 for s in segments], dtype=np.bool_)
+
+    def around(self, a: int, b: int) -> list[Segment]:
+        keep = ((self._end >= a) & (self._start <= b)) | self._empty
+        return [self._segments[i] for i in np.flatnonzero(keep)]
 
 
 def _overlap(s: Segment, a: int, b: int) -> int:
