@@ -27,6 +27,20 @@ def test_uniform_log_is_used_as_it_is() -> None:
     assert rec.details["resampling"]["method"] == "none (uniform)"
 
 
+def test_jitter_up_to_the_tolerance_is_uniform_beyond_it_resampled() -> None:
+    """0.1% of the mean period (records.UNIFORM_RTOL) is where a log stops being uniform."""
+    base = np.arange(2000) * 0.001
+    for frac, uniform in ((0.0009, True), (0.0011, False)):
+        t = base.copy()
+        t[1::2] += frac * 0.001  # every other interval frac longer, the next frac shorter
+        t[-1] = base[-1]  # so the mean period stays 1 ms
+        rec = resample_uniform(_streams(t))
+        dt = np.diff(t)
+        assert rec.details["resampling"]["max_jitter_s"] == float(np.max(np.abs(dt - (t[-1] - t[0]) / 1999)))
+        assert (rec.details["resampling"]["method"] == "none (uniform)") == uniform
+        assert (rec.time_s is t) == uniform
+
+
 def test_jittered_log_is_interpolated_onto_the_median_period() -> None:
     rng = np.random.default_rng(0)
     t = np.cumsum(np.full(500, 0.01) + rng.uniform(-0.002, 0.002, 500))

@@ -32,6 +32,12 @@ def resample_uniform(streams: Streams) -> Recording:
             "(2 of history, 10 moving, 1 to test)"
         )
     dt = np.diff(t)
+    mean = float((t[-1] - t[0]) / (n - 1))
+    jitter = float(np.max(np.abs(dt - mean)))
+    details = dict(streams.details)
+    if jitter <= UNIFORM_RTOL * mean:  # every interval within 0.1% of the mean: no gap, no median needed
+        details["resampling"] = {"method": "none (uniform)", "period_s": mean, "max_jitter_s": jitter}
+        return Recording(src, t, streams.p_r_m, streams.f_N, mean, details)
     median = float(np.median(dt))
     gaps = np.flatnonzero(dt > MAX_GAP_PERIODS * median)
     if gaps.size:
@@ -42,12 +48,6 @@ def resample_uniform(streams: Streams) -> Recording:
             f"{streams.rows[i + 1]} (t={t[i + 1]:.6f} s); impercept does not interpolate across gaps: "
             "split the log there"
         )
-    mean = float((t[-1] - t[0]) / (n - 1))
-    jitter = float(np.max(np.abs(dt - mean)))
-    details = dict(streams.details)
-    if jitter <= UNIFORM_RTOL * mean:
-        details["resampling"] = {"method": "none (uniform)", "period_s": mean, "max_jitter_s": jitter}
-        return Recording(src, t, streams.p_r_m, streams.f_N, mean, details)
     m = int(np.floor((t[-1] - t[0]) / median + 1e-9)) + 1
     grid = t[0] + np.arange(m) * median
     p = np.column_stack([np.interp(grid, t, streams.p_r_m[:, a]) for a in range(3)])
