@@ -11,7 +11,8 @@ sqlite3 storage. The CDR messages are serialised by numpy (the layout checked ag
 serialiser on the first messages). Each measurement runs in its own process; its wall time and
 peak memory (the child's max RSS, from os.wait4) are printed as one table. For the CSV, the
 floor (Arrow's reader and one estimator pass with every output, in one process) is measured
-too, and analyze's time over it printed.
+too, and analyze's time over it printed, then analyze's CPU seconds per phase (bench/long_phases.py,
+one more run; --no-phases skips it).
 """
 
 from __future__ import annotations
@@ -285,6 +286,7 @@ def main() -> None:
     ap.add_argument("--formats", default="csv,mcap,ros2")
     ap.add_argument("--no-analyze", action="store_true", help="time the readers only")
     ap.add_argument("--no-parquet", action="store_true", help="skip analyze --parquet")
+    ap.add_argument("--no-phases", action="store_true", help="skip the CSV's CPU time per phase of analyze")
     args = ap.parse_args()
     formats = tuple(args.formats.split(","))
     paths = build(args.minutes, formats)
@@ -333,15 +335,39 @@ def main() -> None:
                 f"  {result}",
                 flush=True,
             )
-            if floor is not None and what == "impercept analyze":
-                flag = " ".join(analyze_extra)
-                over_floor.append(
-                    f"{names[fmt]}: analyze {flag} {wall:.1f} s over its floor {floor[0]:.1f} s = "
-                    f"{wall / floor[0]:.2f}x wall ({cpu:.1f} / {floor[1]:.1f} s cpu = {cpu / floor[1]:.2f}x)"
-                )
+        if floor is not None and not args.no_analyze:
+            over_floor += _over_floor(
+                names[fmt], rows, floor, analyze_extra, None if args.no_phases else path
+            )
     for line in over_floor:
         print(line)
     in_process(paths, list(formats))
+
+
+_Row = tuple[str, float, float, float, int, str]
+"""(what, wall s, cpu s, peak MiB, exit status, last output line) of one measured process."""
+
+
+def _over_floor(
+    name: str,
+    rows: list[_Row],
+    floor: tuple[float, float, float, int, str],
+    extra: list[str],
+    phases_of: Path | None,
+) -> list[str]:
+    """analyze's wall and CPU time over the floor's and, for ``phases_of`` (the log), its CPU time
+    per phase (bench/long_phases.py: one more analyze run)."""
+    flag = " ".join(extra)
+    lines = [
+        f"{name}: analyze {flag} {wall:.1f} s over its floor {floor[0]:.1f} s = "
+        f"{wall / floor[0]:.2f}x wall ({cpu:.1f} / {floor[1]:.1f} s cpu = {cpu / floor[1]:.2f}x)"
+        for what, wall, cpu, *_ in rows
+        if what == "impercept analyze"
+    ]
+    if phases_of is not None:
+        *_, rc, out = measure([sys.executable, "-m", "bench.long_phases", str(phases_of), *extra])
+        lines.append(f"{name}: analyze {flag} " + (out if rc == 0 else f"exit {rc}: {out[:60]}"))
+    return lines
 
 
 def in_process(paths: dict[str, Path], formats: list[str]) -> None:
