@@ -415,7 +415,7 @@ class _Near:
 
     def around(self, a: int, b: int) -> list[Segment]:
         keep = ((self._end >= a) & (self._start <= b)) | self._empty
-        return [self._segments[i] for i in np.flatnonzero(keep)]
+        return [self._segments[int(i)] for i in np.flatnonzero(keep)]
 
 
 def _overlap(s: Segment, a: int, b: int) -> int:
