@@ -1,0 +1,31 @@
+"""bench/long_phases.py (bench_long's CPU time per phase of analyze): every phase it names is one
+the pipeline runs, and the phases add up to no more than the process's CPU time."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+
+from conftest import ROOT
+
+from bench.long_phases import PHASES
+
+
+def test_every_phase_is_timed_and_they_fit_in_the_process() -> None:
+    log = ROOT / "sample_logs" / "weighing-machine.csv"
+    out = subprocess.run(
+        [sys.executable, "-m", "bench.long_phases", str(log), "--every", "10"],
+        capture_output=True, text=True, cwd=ROOT, check=True,
+    ).stdout.strip().splitlines()[-1]  # fmt: skip
+    head, tail = out.removeprefix("cpu s by phase: ").split("; ")
+    times = {label: float(v) for label, v in (part.rsplit(" ", 1) for part in head.split(", "))}
+    # a phase that was never called (a name the pipeline no longer uses) would be missing
+    assert sorted(times) == sorted(["imports", *(label for _, label in PHASES), "estimates.csv (thread)"])
+    assert all(v >= 0.0 for v in times.values())
+    m = re.fullmatch(r"main thread ([\d.]+), others ([\d.]+) \(process ([\d.]+) cpu, ([\d.]+) wall\)", tail)
+    assert m is not None, tail
+    main, others, process = (float(m.group(i)) for i in (1, 2, 3))
+    assert abs(main - sum(v for k, v in times.items() if "thread" not in k)) < 0.1 + 1e-9  # rounding
+    assert abs(main + others - process) < 0.15
+    assert times["estimates.csv (thread)"] <= others + 0.05
