@@ -50,8 +50,12 @@ def test_edges_from_the_window_are_those_from_the_whole_log() -> None:
     n_samples, period = 40_000, 1e-3
     f = _log(n_samples, rng)
     f0 = np.median(f[:150], axis=0)
-    prm = PhaseParams()
-    for case in range(300):
+    prms = (
+        PhaseParams(),
+        PhaseParams(edge_window_s=0.05, level_skip_s=0.002),
+    )  # short windows: every sample counts
+    for case in range(600):
+        prm = prms[case % 2]
         lo = (
             int(rng.integers(0, n_samples - 1)) if case % 5 else int(rng.integers(0, 50))
         )  # some at the start
