@@ -50,8 +50,15 @@ def snap_edges(
     it was added): each edge takes the nearest old boundary within ``snap`` samples not yet
     taken (nearest pairs first), or is added; the rest stay. Sorted, unique."""
     old = [int(b) for b in boundaries]
-    near = [(abs(b - e), i, j) for i, b in enumerate(old) for j, e in enumerate(edges)]
-    pairs = sorted(x for x in near if x[0] <= snap)
+    values = np.asarray(old, dtype=np.int64)
+    order = np.argsort(values, kind="stable")
+    ranked = values[order]
+    near = []  # (distance, boundary, edge) within snap: each edge's boundaries are a range of ranked
+    for j, e in enumerate(edges):
+        lo = int(np.searchsorted(ranked, e - snap, side="left"))
+        hi = int(np.searchsorted(ranked, e + snap, side="right"))
+        near += [(abs(old[i] - e), i, j) for i in order[lo:hi].tolist()]
+    pairs = sorted(near)
     taken_b: set[int] = set()
     taken_e: set[int] = set()
     moved: dict[int, int] = {}
