@@ -157,15 +157,20 @@ def _online(
     result: EstimationResult, k0: int, k1: int
 ) -> tuple[OnlineEstimate | None, OnlineEstimate | None]:
     """(last valid, narrowest-K-band valid) on-line estimates among the kept rows in k0 .. k1."""
-    rows = result.sample_rows
-    lo, hi = (int(j) for j in np.searchsorted(rows, [k0, k1 + 1]))
-    inside = lo + np.flatnonzero(result.valid[rows[lo:hi]])
+    if result.rows is None:  # every sample kept: row j is sample j
+        lo, hi = k0, k1 + 1
+        inside = lo + np.flatnonzero(result.valid[lo:hi])
+        rows = None
+    else:
+        rows = result.rows
+        lo, hi = (int(j) for j in np.searchsorted(rows, [k0, k1 + 1]))
+        inside = lo + np.flatnonzero(result.valid[rows[lo:hi]])
     if inside.size == 0:
         return None, None
     width = np.sum(result.band[inside, 1:4, :], axis=(1, 2))
 
     def at(j: int) -> OnlineEstimate:
-        k = int(rows[j])
+        k = j if rows is None else int(rows[j])
         return OnlineEstimate(k, float(result.time_s[k]), result.theta_I[j].copy(), result.band[j].copy())
 
     return at(int(inside[-1])), at(int(inside[np.argmin(width)]))
