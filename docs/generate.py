@@ -22,6 +22,7 @@ import re
 import shutil
 import sys
 import tempfile
+import textwrap
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -369,7 +370,36 @@ def facts(figures_into: Path | None = None) -> dict[str, str]:
         "refine_table": _refine_table(),
         "limits_table": _limits_table(),
         "phase_table": _phase_table(),
+        "held_out_f1": _held_out_f1(),
     }
+
+
+def _held_out_f1(rel: str = "docs/generated/segmentation.md") -> str:
+    """The final segments' F1 on the sets no default was chosen on, read from the segmentation
+    benchmark's table (docs/generated/segmentation.md), wrapped for the README."""
+    path = ROOT / rel
+    if not path.is_file():
+        return f"(The held-out scores are not measured in this checkout: `{INCLUDE_FALLBACK[rel]}`.)"
+    f1: dict[tuple[str, str], tuple[str, str]] = {}
+    for line in path.read_text(encoding="utf-8").splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) > 4 and cells[1] in ("A held-out", "B (development)", "C (held-out)"):
+            f1[cells[0], cells[1]] = (cells[3], cells[4])
+
+    def pair(name: str, i: int) -> str:
+        families = ("weighing-machine", "mousepad-sponge")
+        return " / ".join(f1.get((fam, name), ("?", "?"))[i] for fam in families)
+
+    text = (
+        "Scored on data no default was chosen on, the final segments' F1 (boundaries within 0.15 s of "
+        f"a true change; weighing machine / mousepad-sponge) is {pair('A held-out', 1)} on simulator "
+        f"A's held-out seeds (the paper's on-line detections: {pair('A held-out', 0)}) and "
+        f"{pair('C (held-out)', 1)} on simulator C, written apart with other physics "
+        f"({pair('C (held-out)', 0)}); on simulator B, whose errors were studied, "
+        f"{pair('B (development)', 1)} "
+        f"({pair('B (development)', 0)}). [docs/segmentation.md](docs/segmentation.md) has the tables."
+    )
+    return textwrap.fill(text, width=96, break_on_hyphens=False)
 
 
 def _include(rel: str) -> str:
