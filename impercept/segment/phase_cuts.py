@@ -114,4 +114,4 @@ def _cut_once(
         return None
     at = np.asarray(t_detected_s, dtype=np.float64)
     t_det = np.array([at[i] if i >= 0 else np.nan for i in source.tolist()])
-    return segments_from_boundaries(result, new, t_det, blocks=blocks), new, t_det
+    return segments_from_boundaries(result, new, t_det, blocks=blocks, reuse=segments), new, t_det
