@@ -85,6 +85,13 @@ class RefineParams:
         instead of a new boundary being added beside it [s].
     PHASE_ROUNDS: cut rounds at most (the cut segments' phases are found again, and cut again
         where an edge moved).
+    PHASE_MERGE: 1 (the default): after the cuts, the boundaries inside each contact (its edges
+        excepted) are judged again by the refinement's merge test with the stiffness contrast
+        along the contact normals, and dropped where it finds no reason to keep them
+        (segment/phase_cuts.py: inside one contact the surface is the same; a stroke changes
+        friction's direction, in the tangent plane). On the simulated hand-guided wiping seeds
+        0-23 it gives 4.0 boundaries per contact against 4.9, edges 114 of 116 either way; A's
+        tuning split and simulator B keep their F1; 0: not.
     CONTRAST_ALONG_NORMALS: 1: the stiffness contrast is judged along the two sides' contact
         normals (the directions of their mean forces) instead of their principal directions, so
         that a change of friction alone (stick and slip, bristles' pre-sliding stiffness, all in
@@ -122,6 +129,7 @@ class RefineParams:
     PHASE_CUTS: float = 1.0
     PHASE_SNAP_S: float = 0.3
     PHASE_ROUNDS: float = 3.0
+    PHASE_MERGE: float = 1.0
     CONTRAST_ALONG_NORMALS: float = 0.0
     CONTINUOUS_PLACEMENT: float = 0.0
 

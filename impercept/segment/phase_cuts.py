@@ -10,6 +10,17 @@ boundary keeps its on-line detection instant (as a boundary the refinement place
 added one has none (NaN). The phases of the
 cut segments are found again and cut again (at most ``RefineParams.PHASE_ROUNDS`` times): their
 edges may move by a few samples once the segments beside them are refitted.
+
+With ``RefineParams.PHASE_MERGE`` (the default), the boundaries inside each contact (between two
+of its segments, its edges excepted) are then judged again by the refinement's own merge test
+(segment/refine.merge_within: contrast, stiffness ratio where on, on-line boundaries the data
+cannot judge kept), with the stiffness contrast along the two sides' contact normals: inside
+one contact the surface is the same, and what a wiping stroke changes in the tangent plane is
+friction's direction, not the constraint. A boundary the refinement placed a few tenths of a
+second from an edge, on the contact's side, leaves a sliver between it and the edge; the sliver
+is merged with the contact's next segment when the test cannot tell them apart, and a change
+the test sees along the normal (pad to sponge, a spring bottoming out) keeps its boundary. The
+merged segments are refitted and cut again (their phases' edges may move).
 """
 
 from __future__ import annotations
@@ -23,9 +34,10 @@ from impercept.estimate.result import EstimationResult
 from impercept.read.levels import force_noise
 from impercept.segment.factor import RowBlocks
 from impercept.segment.phases import contact_pieces
+from impercept.segment.refine import merge_within
 from impercept.segment.table import Segment, segments_from_boundaries
 
-__all__ = ["cut_at_phases", "phase_edges", "snap_edges"]
+__all__ = ["cut_at_phases", "inside_contacts", "phase_edges", "snap_edges"]
 
 
 def phase_edges(pieces: Sequence[tuple[int, int, bool]], n_samples: int) -> list[int]:
@@ -80,12 +92,52 @@ def cut_at_phases(
     """``segments`` (cut at ``boundaries``, detected on-line at ``t_detected_s``) cut again at
     their contact phases' edges (module doc); unchanged where every edge is a boundary already."""
     noise = force_noise(result.f_N)
+    segments, boundaries, t_detected_s = _cut_rounds(
+        result, segments, boundaries, t_detected_s, noise, blocks
+    )
+    if not result.params.refinement.PHASE_MERGE:
+        return segments
+    pieces, _ = contact_pieces(result.time_s, result.f_N, segments, noise, result.params.phases)
+    inside = inside_contacts(boundaries, pieces)
+    if not inside:
+        return segments
+    blocks = blocks or RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0])
+    merged = merge_within(result, boundaries, inside, blocks=blocks, along_normals=True)
+    if merged.size == boundaries.size:
+        return segments
+    t_det = np.asarray(t_detected_s, dtype=np.float64)[np.searchsorted(boundaries, merged)]
+    segments = segments_from_boundaries(result, merged, t_det, blocks=blocks)
+    return _cut_rounds(result, segments, merged, t_det, noise, blocks)[0]
+
+
+def inside_contacts(boundaries: NDArray[np.int64], pieces: Sequence[tuple[int, int, bool]]) -> frozenset[int]:
+    """The boundaries strictly inside a contact piece (first, last, is contact): between two of
+    its segments, not at its edges (its first sample, and its last, where ``phase_edges`` puts
+    the release's boundary)."""
+    b = np.asarray(boundaries, dtype=np.int64)
+    out: set[int] = set()
+    for first, last, is_contact in pieces:
+        if is_contact:
+            out.update(int(x) for x in b[(b > first) & (b < last)])
+    return frozenset(out)
+
+
+def _cut_rounds(
+    result: EstimationResult,
+    segments: tuple[Segment, ...],
+    boundaries: NDArray[np.int64],
+    t_detected_s: NDArray[np.float64],
+    noise: NDArray[np.float64],
+    blocks: RowBlocks | None,
+) -> tuple[tuple[Segment, ...], NDArray[np.int64], NDArray[np.float64]]:
+    """Cut rounds (``_cut_once``) until every edge is a boundary, at most PHASE_ROUNDS."""
+    boundaries = np.asarray(boundaries, dtype=np.int64)
     for _ in range(int(result.params.refinement.PHASE_ROUNDS)):  # the cut segments' phases may move a little
         cut = _cut_once(result, segments, boundaries, t_detected_s, noise, blocks)
         if cut is None:
             break
         segments, boundaries, t_detected_s = cut
-    return segments
+    return segments, boundaries, t_detected_s
 
 
 def _cut_once(

@@ -88,6 +88,7 @@ from impercept.segment.placement import continuous_costs
 __all__ = [
     "Refinement",
     "loose_candidates",
+    "merge_within",
     "refine_boundaries",
 ]
 
@@ -465,13 +466,15 @@ def _thin(bounds: NDArray[np.int64], cu: NDArray[np.float64], min_u: float, n: i
     return kept
 
 
-def _merge_weak(segs: _Segments) -> None:
+def _merge_weak(segs: _Segments, only: frozenset[int] | None = None) -> None:
     """Merge across boundaries with no reason to stay (``_Segments.judge``), weakest contrast
-    first, until none is left."""
+    first, until none is left; where ``only`` (sample indices) is given, across those alone."""
     while segs.bounds:
         judged = [segs.judge(i) for i in range(len(segs.bounds))]
         dist = np.array([j[0] for j in judged])
-        weak = np.array([not j[2] for j in judged])
+        weak = np.array(
+            [not j[2] and (only is None or b in only) for j, b in zip(judged, segs.bounds, strict=True)]
+        )
         if not np.any(weak):
             return
         # merge the local minima among the weak ones, from the weakest, one per neighbourhood
@@ -486,6 +489,36 @@ def _merge_weak(segs: _Segments) -> None:
             remove.append(int(i))
         for i in sorted(remove, reverse=True):
             segs.remove(i)
+
+
+def merge_within(
+    result: EstimationResult,
+    bounds: NDArray[np.int64],
+    only: frozenset[int],
+    *,
+    blocks: RowBlocks,
+    along_normals: bool = False,
+) -> NDArray[np.int64]:
+    """``bounds`` after the refinement's own merge step (``_merge_weak``, with on-line
+    boundaries the data cannot judge kept) across the boundaries in ``only`` alone, the rest
+    kept whatever their evidence; ``along_normals``: the contrast judged along the two sides'
+    contact normals (as ``RefineParams.CONTRAST_ALONG_NORMALS`` = 1 does)."""
+    prm = result.params
+    rp = prm.refinement
+    cu0 = np.concatenate(([0.0], np.cumsum(result.du)))
+    tau = None
+    if rp.LR_ROWS_PER_U == 0:
+        online = _thin(
+            result.detections.kappa.astype(np.int64), cu0[1:], rp.MIN_SEGMENT_U * prm.U, result.n_samples
+        )
+        tau = residual_tau(result, blocks, online)
+    scale = force_scale(result.f_N, rp.FORCE_SCALE_PERCENTILE)
+    segs = _Segments(result, _Memo(blocks), [int(b) for b in bounds], cu0, scale, tau)
+    if along_normals:
+        segs.rp = dataclasses.replace(rp, CONTRAST_ALONG_NORMALS=1.0)
+    segs.set_guard(True)
+    _merge_weak(segs, only)
+    return np.asarray(segs.bounds, dtype=np.int64)
 
 
 def refine_boundaries(
