@@ -87,11 +87,13 @@ class RefineParams:
         where an edge moved).
     PHASE_MERGE: 1 (the default): after the cuts, the boundaries inside each contact (its edges
         excepted) are judged again by the refinement's merge test with the stiffness contrast
-        along the contact normals, and dropped where it finds no reason to keep them
-        (segment/phase_cuts.py: inside one contact the surface is the same; a stroke changes
-        friction's direction, in the tangent plane). On the simulated hand-guided wiping seeds
-        0-23 it gives 4.0 boundaries per contact against 4.9, edges 114 of 116 either way; A's
-        tuning split and simulator B keep their F1; 0: not.
+        along the contact frame (the normals and two tangents: segment/refine.contact_frame),
+        and dropped where it finds no reason to keep them (segment/phase_cuts.py: a stroke
+        turning changes friction's coupling of push to tangent, not the surface). On the
+        simulated hand-guided wiping seeds 0-23 it gives 4.4 boundaries per contact against 4.9,
+        edges 114 of 116 either way; A's tuning split and simulator B keep their F1 (along the
+        normals alone: 4.0 per contact, but the mousepad-sponge sample log loses its sponge
+        contact, met sideways); 0: not.
     CONTRAST_ALONG_NORMALS: 1: the stiffness contrast is judged along the two sides' contact
         normals (the directions of their mean forces) instead of their principal directions, so
         that a change of friction alone (stick and slip, bristles' pre-sliding stiffness, all in

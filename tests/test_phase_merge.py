@@ -8,12 +8,14 @@ instant is the one the test builds in."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from numpy.typing import NDArray
 
 from bench.real_edges import contacts_of
 from impercept import Params, estimate
 from impercept.segment import segment_log
 from impercept.segment.phase_cuts import inside_contacts
+from impercept.segment.refine import contact_frame
 from impercept.simulate.hand_wiping import HandWiping, Stroke, hand_wiping
 
 STROKE = Stroke(3.0, 11.0, 20.0, 0.8, 0.8, 0.7)
@@ -70,3 +72,27 @@ def test_inside_contacts_excepts_the_edges() -> None:
     bounds = np.array([50, 100, 150, 180, 199, 250], dtype=np.int64)
     assert inside_contacts(bounds, pieces) == frozenset({150, 180})
     assert inside_contacts(bounds, [(0, 299, False)]) == frozenset()
+
+
+def test_the_contact_frame_sees_a_tangent_stiffness_but_not_frictions_coupling() -> None:
+    normals = np.array([[0.0, 0.6], [0.0, 0.0], [1.0, 0.8]])  # two sides' normals (3, 2)
+    frame = contact_frame(normals)
+    assert frame.shape == (3, 4) and np.array_equal(frame[:, :2], normals)
+    mean = (normals[:, 0] + normals[:, 1]) / np.linalg.norm(normals[:, 0] + normals[:, 1])
+    t = frame[:, 2:]
+    np.testing.assert_allclose(t.T @ t, np.eye(2), atol=1e-12)
+    np.testing.assert_allclose(mean @ t, 0.0, atol=1e-12)
+    # straight down on a surface (normal z): friction mu k along the stroke couples the push to a
+    # tangent, K = [[0, 0, mu k], [0, 0, 0], [0, 0, k]] as the stroke runs along x, its column
+    # along y as it turns; v^T K v along the tangents stays 0, along the normal k
+    frame = contact_frame(np.array([[0.0, 0.0], [0.0, 0.0], [1.0, 1.0]]))
+    k, mu = 20_000.0, 0.3
+    for direction in (0, 1):
+        K = np.zeros((3, 3))
+        K[2, 2], K[direction, 2] = k, mu * k
+        quad = np.einsum("im,ij,jm->m", frame, K, frame)
+        np.testing.assert_allclose(quad, [k, k, 0.0, 0.0], atol=1e-9)
+    # a sponge met sideways (stiffness 300 N/m along y) shows along a tangent
+    K = np.diag([0.0, 300.0, k])
+    quad = np.einsum("im,ij,jm->m", frame, K, frame)
+    assert quad[2:].max() == pytest.approx(300.0)

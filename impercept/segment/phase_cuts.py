@@ -14,13 +14,14 @@ edges may move by a few samples once the segments beside them are refitted.
 With ``RefineParams.PHASE_MERGE`` (the default), the boundaries inside each contact (between two
 of its segments, its edges excepted) are then judged again by the refinement's own merge test
 (segment/refine.merge_within: contrast, stiffness ratio where on, on-line boundaries the data
-cannot judge kept), with the stiffness contrast along the two sides' contact normals: inside
-one contact the surface is the same, and what a wiping stroke changes in the tangent plane is
-friction's direction, not the constraint. A boundary the refinement placed a few tenths of a
+cannot judge kept), with the stiffness contrast along the contact frame (refine.contact_frame:
+the two sides' normals and two tangents) instead of the fits' principal directions: a wiping
+stroke turning changes how friction couples the push to a tangent (K_tn), which tilts the
+principal directions but leaves n^T K n and t^T K t alone, while a surface turning soft or a
+sponge met sideways changes one of them. A boundary the refinement placed a few tenths of a
 second from an edge, on the contact's side, leaves a sliver between it and the edge; the sliver
-is merged with the contact's next segment when the test cannot tell them apart, and a change
-the test sees along the normal (pad to sponge, a spring bottoming out) keeps its boundary. The
-merged segments are refitted and cut again (their phases' edges may move).
+is merged with the contact's next segment when the test cannot tell them apart. The merged
+segments are refitted and cut again (their phases' edges may move).
 """
 
 from __future__ import annotations
@@ -102,7 +103,7 @@ def cut_at_phases(
     if not inside:
         return segments
     blocks = blocks or RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0])
-    merged = merge_within(result, boundaries, inside, blocks=blocks, along_normals=True)
+    merged = merge_within(result, boundaries, inside, blocks=blocks, along_frame=True)
     if merged.size == boundaries.size:
         return segments
     t_det = np.asarray(t_detected_s, dtype=np.float64)[np.searchsorted(boundaries, merged)]

@@ -87,6 +87,7 @@ from impercept.segment.placement import continuous_costs
 
 __all__ = [
     "Refinement",
+    "contact_frame",
     "loose_candidates",
     "merge_within",
     "refine_boundaries",
@@ -220,6 +221,8 @@ class _Segments:
         self._distances: list[tuple[float, float, str] | None] = [None] * len(bounds)
         self.guard = False
         """Whether on-line boundaries the data cannot judge are kept (from the second round)."""
+        self.along_frame = False
+        """Whether the contrast is judged along the contact frame (``contact_frame``) instead."""
 
     def set_guard(self, on: bool) -> None:
         if on != self.guard:
@@ -296,6 +299,8 @@ class _Segments:
             x = boundary_state(self.res.p_m, self.res.period_s, self.bounds[i])
             motion = (self.motion[i], self.motion[i + 1])
             normals = self.normals(i) if rp.CONTRAST_ALONG_NORMALS > 0 else None
+            if self.along_frame:
+                normals = contact_frame(self.normals(i))
             principal = (self.principal(i), self.principal(i + 1))
             contrast = boundary_contrast(a, b, prm.A, prm.Kv, motion, x, self.scale_N, rp, principal, normals)
             lr = self.lr(i) if math.isfinite(self.lr_thr) else math.nan  # off: reported at the end
@@ -491,18 +496,34 @@ def _merge_weak(segs: _Segments, only: frozenset[int] | None = None) -> None:
             segs.remove(i)
 
 
+def contact_frame(normals: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(3, 4): the two sides' contact normals (3, 2) and two unit tangents orthogonal to their
+    mean. Along these, v^T K v sees a stiffness gained or lost along the normal or in the
+    tangent plane (a sponge met sideways), but not the coupling friction makes between the
+    normal push and a tangent (K_tn: the friction force grows with the push along the
+    stroke's direction, t^T K t and n^T K n unchanged as the stroke turns)."""
+    mean = normals[:, 0] + normals[:, 1]
+    norm = float(np.linalg.norm(mean))
+    n = mean / norm if norm > 0 else normals[:, 0]
+    seed = np.eye(3)[int(np.argmin(np.abs(n)))]  # the axis least along n
+    t1 = np.cross(n, seed)
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(n, t1)
+    return np.column_stack((normals, t1, t2))
+
+
 def merge_within(
     result: EstimationResult,
     bounds: NDArray[np.int64],
     only: frozenset[int],
     *,
     blocks: RowBlocks,
-    along_normals: bool = False,
+    along_frame: bool = False,
 ) -> NDArray[np.int64]:
     """``bounds`` after the refinement's own merge step (``_merge_weak``, with on-line
     boundaries the data cannot judge kept) across the boundaries in ``only`` alone, the rest
-    kept whatever their evidence; ``along_normals``: the contrast judged along the two sides'
-    contact normals (as ``RefineParams.CONTRAST_ALONG_NORMALS`` = 1 does)."""
+    kept whatever their evidence; ``along_frame``: the stiffness contrast judged along the two
+    sides' contact frame (``contact_frame``) instead of the principal directions."""
     prm = result.params
     rp = prm.refinement
     cu0 = np.concatenate(([0.0], np.cumsum(result.du)))
@@ -514,8 +535,7 @@ def merge_within(
         tau = residual_tau(result, blocks, online)
     scale = force_scale(result.f_N, rp.FORCE_SCALE_PERCENTILE)
     segs = _Segments(result, _Memo(blocks), [int(b) for b in bounds], cu0, scale, tau)
-    if along_normals:
-        segs.rp = dataclasses.replace(rp, CONTRAST_ALONG_NORMALS=1.0)
+    segs.along_frame = along_frame
     segs.set_guard(True)
     _merge_weak(segs, only)
     return np.asarray(segs.bounds, dtype=np.int64)
