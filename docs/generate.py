@@ -391,13 +391,13 @@ def _held_out_f1(rel: str = "docs/generated/segmentation.md") -> str:
         return " / ".join(f1.get((fam, name), ("?", "?"))[i] for fam in families)
 
     text = (
-        "Scored on data no default was chosen on, the final segments' F1 (boundaries within 0.15 s of "
-        f"a true change; weighing machine / mousepad-sponge) is {pair('A held-out', 1)} on simulator "
-        f"A's held-out seeds (the paper's on-line detections: {pair('A held-out', 0)}) and "
-        f"{pair('C (held-out)', 1)} on simulator C, written apart with other physics "
-        f"({pair('C (held-out)', 0)}); on simulator B, whose errors were studied, "
-        f"{pair('B (development)', 1)} "
-        f"({pair('B (development)', 0)}). [docs/segmentation.md](docs/segmentation.md) has the tables."
+        "The defaults were chosen on half of simulator A's scenario suite "
+        "([docs/simulator.md](docs/simulator.md)). On data no default was chosen on, the final "
+        "segments' F1 (weighing machine / mousepad-sponge; the paper's on-line detections in brackets) "
+        f"is {pair('A held-out', 1)} ({pair('A held-out', 0)}) on A's other half and "
+        f"{pair('C (held-out)', 1)} ({pair('C (held-out)', 0)}) on simulator C, written apart; on B, "
+        f"a development set, {pair('B (development)', 1)} ({pair('B (development)', 0)}) "
+        "([docs/segmentation.md](docs/segmentation.md))."
     )
     return textwrap.fill(text, width=96, break_on_hyphens=False)
 
