@@ -32,9 +32,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from impercept.estimate.result import EstimationResult
+from impercept.params import PhaseParams
 from impercept.read.levels import force_noise
 from impercept.segment.factor import RowBlocks
-from impercept.segment.phases import contact_pieces
+from impercept.segment.phases import ForceMemo, contact_pieces
 from impercept.segment.refine import merge_within
 from impercept.segment.table import Segment, segments_from_boundaries
 
@@ -89,6 +90,28 @@ def snap_edges(
     return np.asarray(new, dtype=np.int64), np.array([source[b] for b in new], dtype=np.int64)
 
 
+class _Pieces:
+    """``contact_pieces`` of one log's segments, kept by the segments' sample ranges (all it
+    reads of them), with the medians of the ranges in a ForceMemo: a round that leaves most
+    segments alone, or the same segments asked again, costs no recomputation (the same
+    numbers as computing them again)."""
+
+    def __init__(self, result: EstimationResult, noise: NDArray[np.float64]) -> None:
+        self.time_s, self.f_N, self.noise = result.time_s, result.f_N, noise
+        self.prm: PhaseParams = result.params.phases
+        self.memo = ForceMemo(result.f_N)
+        self._pieces: dict[tuple[tuple[int, int], ...], list[tuple[int, int, bool]]] = {}
+
+    def of(self, segments: Sequence[Segment]) -> list[tuple[int, int, bool]]:
+        """The phases' sample ranges (first, last, is contact) of ``segments``."""
+        key = tuple((s.k_start, s.k_end) for s in segments)
+        got = self._pieces.get(key)
+        if got is None:
+            got = contact_pieces(self.time_s, self.f_N, segments, self.noise, self.prm, memo=self.memo)[0]
+            self._pieces[key] = got
+        return list(got)
+
+
 def cut_at_phases(
     result: EstimationResult,
     segments: tuple[Segment, ...],
@@ -99,13 +122,13 @@ def cut_at_phases(
 ) -> tuple[Segment, ...]:
     """``segments`` (cut at ``boundaries``, detected on-line at ``t_detected_s``) cut again at
     their contact phases' edges (module doc); unchanged where every edge is a boundary already."""
-    noise = force_noise(result.f_N)
+    phases = _Pieces(result, force_noise(result.f_N))
     segments, boundaries, t_detected_s = _cut_rounds(
-        result, segments, boundaries, t_detected_s, noise, blocks
+        result, segments, boundaries, t_detected_s, phases, blocks
     )
     if not result.params.refinement.PHASE_MERGE:
         return segments
-    pieces, _ = contact_pieces(result.time_s, result.f_N, segments, noise, result.params.phases)
+    pieces = phases.of(segments)
     inside = inside_contacts(boundaries, pieces)
     if not inside:
         return segments
@@ -115,7 +138,7 @@ def cut_at_phases(
         return segments
     t_det = np.asarray(t_detected_s, dtype=np.float64)[np.searchsorted(boundaries, merged)]
     segments = segments_from_boundaries(result, merged, t_det, blocks=blocks)
-    return _cut_rounds(result, segments, merged, t_det, noise, blocks)[0]
+    return _cut_rounds(result, segments, merged, t_det, phases, blocks)[0]
 
 
 def inside_contacts(boundaries: NDArray[np.int64], pieces: Sequence[tuple[int, int, bool]]) -> frozenset[int]:
@@ -135,13 +158,13 @@ def _cut_rounds(
     segments: tuple[Segment, ...],
     boundaries: NDArray[np.int64],
     t_detected_s: NDArray[np.float64],
-    noise: NDArray[np.float64],
+    phases: _Pieces,
     blocks: RowBlocks | None,
 ) -> tuple[tuple[Segment, ...], NDArray[np.int64], NDArray[np.float64]]:
     """Cut rounds (``_cut_once``) until every edge is a boundary, at most PHASE_ROUNDS."""
     boundaries = np.asarray(boundaries, dtype=np.int64)
     for _ in range(int(result.params.refinement.PHASE_ROUNDS)):  # the cut segments' phases may move a little
-        cut = _cut_once(result, segments, boundaries, t_detected_s, noise, blocks)
+        cut = _cut_once(result, segments, boundaries, t_detected_s, phases, blocks)
         if cut is None:
             break
         segments, boundaries, t_detected_s = cut
@@ -153,13 +176,13 @@ def _cut_once(
     segments: tuple[Segment, ...],
     boundaries: NDArray[np.int64],
     t_detected_s: NDArray[np.float64],
-    noise: NDArray[np.float64],
+    phases: _Pieces,
     blocks: RowBlocks | None,
 ) -> tuple[tuple[Segment, ...], NDArray[np.int64], NDArray[np.float64]] | None:
     """One round: the segments, boundaries and detection instants cut at the phases' edges;
     None where every edge is a boundary already."""
     prm = result.params
-    pieces, _ = contact_pieces(result.time_s, result.f_N, segments, noise, prm.phases)
+    pieces = phases.of(segments)
     edges = phase_edges(pieces, result.n_samples)
     snap = max(0, round(prm.refinement.PHASE_SNAP_S / result.period_s))
     new, source = snap_edges(boundaries, edges, snap)

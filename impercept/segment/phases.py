@@ -33,6 +33,7 @@ from impercept.segment.table import Segment
 
 __all__ = [
     "CONTACT_KINDS",
+    "ForceMemo",
     "Phase",
     "PhaseParams",
     "apparent_to_env",
@@ -171,6 +172,46 @@ def _medians(f_N: NDArray[np.float64], segments: Sequence[Segment]) -> list[NDAr
     return [np.median(f_N[s.k_start : s.k_end + 1], axis=0) for s in segments]
 
 
+class ForceMemo:
+    """What ``contact_pieces`` computes from one log's force ``f_N`` over a sample range, kept by
+    the range: the median force of samples a .. b, and the log's force scale and the free
+    spread about the median of the free-level segment's samples a .. b (both functions of f_N
+    and the range alone). Cut rounds ask again for the ranges of the segments they left alone:
+    the same numbers as computing them again, once."""
+
+    def __init__(self, f_N: NDArray[np.float64]) -> None:
+        self.f_N = f_N
+        self._median: dict[tuple[int, int], NDArray[np.float64]] = {}
+        self._free: dict[tuple[int, int], tuple[float, float]] = {}
+
+    @staticmethod
+    def of(f_N: NDArray[np.float64], memo: ForceMemo | None) -> ForceMemo:
+        """``memo`` (which must be f_N's), or a new one for f_N."""
+        if memo is None:
+            return ForceMemo(f_N)
+        assert memo.f_N is f_N, "a ForceMemo serves the force it was made for"
+        return memo
+
+    def median(self, a: int, b: int) -> NDArray[np.float64]:
+        """The median force (3,) [N] of samples a .. b (inclusive); read-only."""
+        got = self._median.get((a, b))
+        if got is None:
+            got = self._median[(a, b)] = np.median(self.f_N[a : b + 1], axis=0)
+            got.flags.writeable = False
+        return got
+
+    def free_stats(self, a: int, b: int) -> tuple[float, float]:
+        """(force scale, free spread) [N] with the free level f0 the median of samples a .. b:
+        the 98th percentile of |f - f0| over the log, and 1.4826 MAD of |f - f0| over a .. b."""
+        got = self._free.get((a, b))
+        if got is None:
+            f0 = self.median(a, b)
+            free_dev = np.linalg.norm(self.f_N[a : b + 1] - f0, axis=1)
+            spread = 1.4826 * float(np.median(np.abs(free_dev - np.median(free_dev))))
+            got = self._free[(a, b)] = (_force_scale(self.f_N, f0), spread)
+        return got
+
+
 def _free_level(medians: Sequence[NDArray[np.float64]]) -> tuple[NDArray[np.float64], int]:
     i = int(np.argmin([float(np.linalg.norm(m)) for m in medians]))
     best: NDArray[np.float64] = medians[i]
@@ -183,7 +224,7 @@ def _unit(v: NDArray[np.float64]) -> NDArray[np.float64] | None:
 
 
 def _segment_standoff(
-    f_N: NDArray[np.float64],
+    memo: ForceMemo,
     segments: Sequence[Segment],
     medians: Sequence[NDArray[np.float64]],
     f0: NDArray[np.float64],
@@ -197,10 +238,8 @@ def _segment_standoff(
     spread (a hand carrying a tool moves it about by several newtons). Where the stiffness
     changes the segments are already cut; the force says which side of the cut is the contact.
     (A segment whose median is the free level has threshold inf.)"""
-    scale = _force_scale(f_N, f0)
     base = segments[free_index]
-    free_dev = np.linalg.norm(f_N[base.k_start : base.k_end + 1] - f0, axis=1)
-    spread = 1.4826 * float(np.median(np.abs(free_dev - np.median(free_dev))))
+    scale, spread = memo.free_stats(base.k_start, base.k_end)
     stand, limit = [], []
     for med in medians:
         m = med - f0
@@ -218,7 +257,7 @@ def _segment_standoff(
 
 
 def _free_variation(
-    f_N: NDArray[np.float64],
+    memo: ForceMemo,
     segments: Sequence[Segment],
     contact: Sequence[bool],
     f0: NDArray[np.float64],
@@ -234,7 +273,7 @@ def _free_variation(
         a, b = segments[i0].k_start, segments[i1].k_end
         if b - a > 2 * skip:
             a, b = a + skip, b - skip
-        devs.append(float(np.linalg.norm(np.median(f_N[a : b + 1], axis=0) - f0)))
+        devs.append(float(np.linalg.norm(memo.median(a, b) - f0)))
     return max(devs, default=0.0)
 
 
@@ -392,22 +431,26 @@ def contact_pieces(
     segments: Sequence[Segment],
     force_noise_N: NDArray[np.float64],
     params: PhaseParams | None = None,
+    *,
+    memo: ForceMemo | None = None,
 ) -> tuple[list[tuple[int, int, bool]], NDArray[np.float64]]:
     """The phases' sample ranges (first, last, is contact), tiling 0 .. N-1, and the free level
     f0 (3,): what find_phases describes, without the description (segment/phase_cuts.py needs
-    only the edges). Arguments as find_phases'."""
+    only the edges). Arguments as find_phases'; ``memo``: a ForceMemo of this f_N to keep the
+    medians in (of the segments' sample ranges, the only thing read from them)."""
     prm = params or PhaseParams()
+    memo = ForceMemo.of(f_N, memo)
     n_samples = f_N.shape[0]
     if n_samples == 0 or not segments:
         return [], np.zeros(3)
     period_s = float((time_s[-1] - time_s[0]) / max(1, n_samples - 1)) or 1.0
     noise = np.nan_to_num(np.asarray(force_noise_N, dtype=np.float64))
-    medians = _medians(f_N, segments)
+    medians = [memo.median(s.k_start, s.k_end) for s in segments]
     f0, free_index = _free_level(medians)
-    stand, limit = _segment_standoff(f_N, segments, medians, f0, free_index, noise, prm)
+    stand, limit = _segment_standoff(memo, segments, medians, f0, free_index, noise, prm)
     contact = [d > t for d, t in zip(stand, limit, strict=True)]
     skip = max(0, round(prm.level_skip_s / period_s))
-    floor = prm.level_spread * _free_variation(f_N, segments, contact, f0, skip)
+    floor = prm.level_spread * _free_variation(memo, segments, contact, f0, skip)
     if floor > 0.0:  # the free level known no better than it varies: classify again against it
         contact = [d > max(t, floor) for d, t in zip(stand, limit, strict=True)]
     runs = _runs(contact)
@@ -436,7 +479,7 @@ def contact_pieces(
         k = off + 1
     if k <= n_samples - 1:
         pieces.append((k, n_samples - 1, False))
-    return pieces, f0
+    return pieces, f0.copy()  # the memo's median is read-only
 
 
 def find_phases(
