@@ -4,6 +4,8 @@ the cut rounds use it, equals contact_pieces without one on each table."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -11,7 +13,19 @@ from impercept import Params, estimate
 from impercept.estimate.result import EstimationResult
 from impercept.read.levels import force_noise
 from impercept.segment import segment_log
+from impercept.segment.contrast import force_scale
+from impercept.segment.factor import RowBlocks
+from impercept.segment.phase_cuts import inside_contacts
 from impercept.segment.phases import ForceMemo, contact_pieces
+from impercept.segment.refine import (
+    _cross,
+    _Memo,
+    _Segments,
+    _weak_in_order,
+    contact_frame,
+    merge_within,
+    refine_boundaries,
+)
 from impercept.segment.table import segments_from_boundaries
 from impercept.simulate.scenarios import suite
 
@@ -54,3 +68,82 @@ def test_a_memo_serves_only_its_own_force() -> None:
     segs, _ = segment_log(res)
     with pytest.raises(AssertionError):
         contact_pieces(res.time_s, res.f_N, segs, force_noise(res.f_N), memo=ForceMemo(res.f_N.copy()))
+
+
+def test_the_contact_frames_cross_products_are_numpys() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        a, b = rng.normal(size=3) * 10.0 ** rng.integers(-8, 8), rng.normal(size=3)
+        assert _cross(a, b).tobytes() == np.cross(a, b).tobytes()
+        normals = rng.normal(size=(3, 2))
+        normals /= np.linalg.norm(normals, axis=0)
+        frame = contact_frame(normals)
+        mean = normals.sum(axis=1) / np.linalg.norm(normals.sum(axis=1))
+        tangents = frame[:, 2:]
+        assert np.allclose(tangents.T @ tangents, np.eye(2))
+        assert np.allclose(mean @ tangents, 0.0)
+
+
+def _merged_judging_every_boundary(
+    res: EstimationResult, bounds: list[int], only: frozenset[int]
+) -> list[int]:
+    """merge_within's merge as it was first written: every boundary judged, the weak ones (in
+    ``only``) taken in np.argsort's order of every boundary's contrast."""
+    blocks = RowBlocks(res.p_m, res.f_N, res.du, res.p_r_m[0])
+    cu0 = np.concatenate(([0.0], np.cumsum(res.du)))
+    scale = force_scale(res.f_N, res.params.refinement.FORCE_SCALE_PERCENTILE)
+    segs = _Segments(res, _Memo(blocks), list(bounds), cu0, scale, None)
+    segs.along_frame = True
+    segs.set_guard(True)
+    while segs.bounds:
+        judged = [segs.judge(i) for i in range(len(segs.bounds))]
+        dist = np.array([j[0] for j in judged])
+        weak = [not j[2] and b in only for j, b in zip(judged, segs.bounds, strict=True)]
+        if not any(weak):
+            break
+        taken = np.zeros(len(dist), dtype=bool)
+        remove = []
+        for i in np.argsort(dist).tolist():
+            if weak[i] and not taken[max(i - 1, 0) : i + 2].any():
+                taken[i] = True
+                remove.append(i)
+        for i in sorted(remove, reverse=True):
+            segs.remove(i)
+    return list(segs.bounds)
+
+
+@pytest.mark.parametrize("index", [0, 1, 4, 5])
+def test_merging_within_contacts_judges_as_when_every_boundary_was_judged(index: int) -> None:
+    res = _log(index)
+    ref = refine_boundaries(res)
+    segs = segments_from_boundaries(res, ref.boundaries, ref.t_detected_s)
+    pieces, _ = contact_pieces(res.time_s, res.f_N, segs, force_noise(res.f_N), res.params.phases)
+    bounds = [int(b) for b in ref.boundaries]
+    for only in (inside_contacts(ref.boundaries, pieces), frozenset(bounds[::2]), frozenset(bounds)):
+        blocks = RowBlocks(res.p_m, res.f_N, res.du, res.p_r_m[0])
+        got = merge_within(res, ref.boundaries, only, blocks=blocks, along_frame=True).tolist()
+        assert got == _merged_judging_every_boundary(res, bounds, only)
+
+
+class _Judged:
+    """Boundaries with given (contrast, why) judgements, for the ordering alone."""
+
+    def __init__(self, dist: list[float], why: list[str]) -> None:
+        self.bounds = list(range(10, 10 + 10 * len(dist), 10))
+        self._judged = [(d, 0.0, w) for d, w in zip(dist, why, strict=True)]
+
+    def judge(self, i: int) -> tuple[float, float, str]:
+        return self._judged[i]
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_the_weak_boundaries_come_in_argsorts_order_ties_included(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    m = int(rng.integers(1, 40))
+    dist = rng.choice([0.0, 0.25, 0.5, 1.5, math.nan], size=m) if seed % 2 else rng.random(m)
+    why = rng.choice(["", "", "contrast"], size=m).tolist()
+    segs = _Judged(dist.tolist(), why)
+    only = frozenset(b for b in segs.bounds if rng.random() < 0.6)
+    expected = [i for i in np.argsort(dist).tolist() if not why[i] and segs.bounds[i] in only]
+    assert _weak_in_order(segs, only) == expected  # type: ignore[arg-type]
+    assert _weak_in_order(segs, None) == [i for i in np.argsort(dist).tolist() if not why[i]]  # type: ignore[arg-type]

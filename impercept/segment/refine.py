@@ -475,25 +475,35 @@ def _merge_weak(segs: _Segments, only: frozenset[int] | None = None) -> None:
     """Merge across boundaries with no reason to stay (``_Segments.judge``), weakest contrast
     first, until none is left; where ``only`` (sample indices) is given, across those alone."""
     while segs.bounds:
-        judged = [segs.judge(i) for i in range(len(segs.bounds))]
-        dist = np.array([j[0] for j in judged])
-        weak = np.array(
-            [not j[2] and (only is None or b in only) for j, b in zip(judged, segs.bounds, strict=True)]
-        )
-        if not np.any(weak):
+        order = _weak_in_order(segs, only)
+        if not order:
             return
         # merge the local minima among the weak ones, from the weakest, one per neighbourhood
-        taken = np.zeros(len(dist), dtype=bool)
+        taken = np.zeros(len(segs.bounds), dtype=bool)
         remove = []
-        for i in np.argsort(dist):
-            if not weak[i]:
-                continue
+        for i in order:
             if taken[max(i - 1, 0) : i + 2].any():
                 continue
             taken[i] = True
-            remove.append(int(i))
+            remove.append(i)
         for i in sorted(remove, reverse=True):
             segs.remove(i)
+
+
+def _weak_in_order(segs: _Segments, only: frozenset[int] | None) -> list[int]:
+    """Indices of the boundaries with no reason to stay (of those in ``only`` where given), in
+    the order np.argsort of every boundary's contrast puts them. Where ``only`` is given and no
+    two of the weak ones tie, their own order by contrast is that order and the boundaries
+    outside ``only`` are not judged; with a tie argsort's order may depend on the others'
+    contrasts, so every boundary is judged."""
+    which = [i for i, b in enumerate(segs.bounds) if only is None or b in only]
+    weak = [i for i in which if not segs.judge(i)[2]]
+    dist = np.array([segs.judge(i)[0] for i in weak])
+    if only is not None and np.unique(dist).size == dist.size:
+        return [weak[j] for j in np.argsort(dist, kind="stable").tolist()]
+    every = np.array([segs.judge(i)[0] for i in range(len(segs.bounds))])
+    is_weak = set(weak)
+    return [i for i in np.argsort(every).tolist() if i in is_weak]
 
 
 def contact_frame(normals: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -506,10 +516,18 @@ def contact_frame(normals: NDArray[np.float64]) -> NDArray[np.float64]:
     norm = float(np.linalg.norm(mean))
     n = mean / norm if norm > 0 else normals[:, 0]
     seed = np.eye(3)[int(np.argmin(np.abs(n)))]  # the axis least along n
-    t1 = np.cross(n, seed)
+    t1 = _cross(n, seed)
     t1 /= np.linalg.norm(t1)
-    t2 = np.cross(n, t1)
+    t2 = _cross(n, t1)
     return np.column_stack((normals, t1, t2))
+
+
+def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """a x b of two 3-vectors: the products and differences np.cross forms, on floats (the same
+    numbers, without its per-call overhead)."""
+    a0, a1, a2 = (float(x) for x in a)
+    b0, b1, b2 = (float(x) for x in b)
+    return np.array((a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0))
 
 
 def merge_within(
