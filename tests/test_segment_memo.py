@@ -8,6 +8,7 @@ import math
 
 import numpy as np
 import pytest
+from numpy.typing import NDArray
 
 from impercept import Params, estimate
 from impercept.estimate.result import EstimationResult
@@ -15,7 +16,7 @@ from impercept.read.levels import force_noise
 from impercept.segment import segment_log
 from impercept.segment.contrast import force_scale
 from impercept.segment.factor import RowBlocks
-from impercept.segment.phase_cuts import inside_contacts
+from impercept.segment.phase_cuts import cut_at_phases, inside_contacts, phase_edges, snap_edges
 from impercept.segment.phases import ForceMemo, contact_pieces
 from impercept.segment.refine import (
     _cross,
@@ -26,7 +27,7 @@ from impercept.segment.refine import (
     merge_within,
     refine_boundaries,
 )
-from impercept.segment.table import segments_from_boundaries
+from impercept.segment.table import Segment, segments_from_boundaries
 from impercept.simulate.scenarios import suite
 
 
@@ -147,3 +148,51 @@ def test_the_weak_boundaries_come_in_argsorts_order_ties_included(seed: int) -> 
     expected = [i for i in np.argsort(dist).tolist() if not why[i] and segs.bounds[i] in only]
     assert _weak_in_order(segs, only) == expected  # type: ignore[arg-type]
     assert _weak_in_order(segs, None) == [i for i in np.argsort(dist).tolist() if not why[i]]  # type: ignore[arg-type]
+
+
+def _cut_with_tables(res: EstimationResult, bounds: NDArray[np.int64], t_det: NDArray[np.float64]) -> tuple[
+    NDArray[np.int64], NDArray[np.float64]
+]:  # fmt: skip
+    """The phase cuts as first written: each round's segment table estimated, its phases found
+    afresh (segment/phase_cuts.py's module doc)."""
+    rp, noise = res.params.refinement, force_noise(res.f_N)
+    snap = max(0, round(rp.PHASE_SNAP_S / res.period_s))
+
+    def rounds(b: NDArray[np.int64], t: NDArray[np.float64]) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        for _ in range(int(rp.PHASE_ROUNDS)):
+            table = segments_from_boundaries(res, b, t)
+            edges = phase_edges(
+                contact_pieces(res.time_s, res.f_N, table, noise, res.params.phases)[0], res.n_samples
+            )
+            new, source = snap_edges(b, edges, snap)
+            if not edges or np.array_equal(new, b):
+                break
+            b, t = new, np.array([t[i] if i >= 0 else np.nan for i in source.tolist()])
+        return b, t
+
+    bounds, t_det = rounds(bounds, t_det)
+    table = segments_from_boundaries(res, bounds, t_det)
+    pieces, _ = contact_pieces(res.time_s, res.f_N, table, noise, res.params.phases)
+    inside = inside_contacts(bounds, pieces)
+    blocks = RowBlocks(res.p_m, res.f_N, res.du, res.p_r_m[0])
+    merged = merge_within(res, bounds, inside, blocks=blocks, along_frame=True) if inside else bounds
+    if merged.size == bounds.size:
+        return bounds, t_det
+    return rounds(merged, t_det[np.searchsorted(bounds, merged)])
+
+
+def _digest(s: Segment) -> tuple[object, ...]:
+    batch = None if s.batch is None else (s.batch.theta_I.tobytes(), s.batch.band.tobytes())
+    return (s.label, s.k_start, s.k_end, s.t_detected_s, s.motion, batch, repr(s.directions), repr(s.env))
+
+
+@pytest.mark.parametrize("index", [1, 3, 4])
+def test_the_cut_segments_equal_those_of_cuts_that_estimate_every_round(index: int) -> None:
+    res = _log(index)
+    segs, ref = segment_log(res)
+    assert ref is not None
+    bounds, t_det = _cut_with_tables(res, ref.boundaries, ref.t_detected_s)
+    assert [_digest(s) for s in segs] == [_digest(s) for s in segments_from_boundaries(res, bounds, t_det)]
+    refined = segments_from_boundaries(res, ref.boundaries, ref.t_detected_s)
+    cut = cut_at_phases(res, refined, ref.boundaries, ref.t_detected_s)
+    assert [_digest(s) for s in cut] == [_digest(s) for s in segs]

@@ -2,7 +2,7 @@
 
 from impercept.estimate.result import EstimationResult
 from impercept.segment.factor import RowBlocks
-from impercept.segment.phase_cuts import cut_at_phases
+from impercept.segment.phase_cuts import phase_cut_boundaries
 from impercept.segment.refine import Refinement, refine_boundaries
 from impercept.segment.table import Segment, segment_label, segments_from_boundaries, segments_from_detections
 
@@ -21,12 +21,13 @@ def segment_log(result: EstimationResult) -> tuple[tuple[Segment, ...], Refineme
     """The final segments of an estimated log and the refinement behind them (None when
     ``params.refine`` is false: the paper's on-line segmentation); with
     ``refinement.PHASE_CUTS`` the refined segments are cut at the contact phases' edges too
-    (segment/phase_cuts.py; the refinement's own boundaries stay in ``Refinement``)."""
+    (segment/phase_cuts.py; the refinement's own boundaries stay in ``Refinement``): the table is
+    estimated once, from the last boundaries."""
     if not result.params.refine:
         return segments_from_detections(result), None
     blocks = RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0])
     ref = refine_boundaries(result, blocks=blocks)
-    segments = segments_from_boundaries(result, ref.boundaries, ref.t_detected_s, blocks=blocks)
+    bounds, t_det = ref.boundaries, ref.t_detected_s
     if result.params.refinement.PHASE_CUTS:  # no segment straddles a contact's onset or release
-        segments = cut_at_phases(result, segments, ref.boundaries, ref.t_detected_s, blocks=blocks)
-    return segments, ref
+        bounds, t_det = phase_cut_boundaries(result, bounds, t_det, blocks=blocks)
+    return segments_from_boundaries(result, bounds, t_det, blocks=blocks), ref

@@ -27,6 +27,7 @@ segments are refitted and cut again (their phases' edges may move).
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,7 +40,7 @@ from impercept.segment.phases import ForceMemo, contact_pieces
 from impercept.segment.refine import merge_within
 from impercept.segment.table import Segment, segments_from_boundaries
 
-__all__ = ["cut_at_phases", "inside_contacts", "phase_edges", "snap_edges"]
+__all__ = ["cut_at_phases", "inside_contacts", "phase_cut_boundaries", "phase_edges", "snap_edges"]
 
 
 def phase_edges(pieces: Sequence[tuple[int, int, bool]], n_samples: int) -> list[int]:
@@ -91,25 +92,35 @@ def snap_edges(
 
 
 class _Pieces:
-    """``contact_pieces`` of one log's segments, kept by the segments' sample ranges (all it
-    reads of them), with the medians of the ranges in a ForceMemo: a round that leaves most
-    segments alone, or the same segments asked again, costs no recomputation (the same
-    numbers as computing them again)."""
+    """``contact_pieces`` of the segments between one log's boundaries, kept by the boundaries
+    (the segments' sample ranges, all it reads of them), with the medians of the ranges in a
+    ForceMemo: a round that leaves most segments alone, or the same boundaries asked again,
+    costs no recomputation (the same numbers as computing them again)."""
 
     def __init__(self, result: EstimationResult, noise: NDArray[np.float64]) -> None:
         self.time_s, self.f_N, self.noise = result.time_s, result.f_N, noise
+        self.n = result.n_samples
         self.prm: PhaseParams = result.params.phases
         self.memo = ForceMemo(result.f_N)
-        self._pieces: dict[tuple[tuple[int, int], ...], list[tuple[int, int, bool]]] = {}
+        self._pieces: dict[tuple[int, ...], list[tuple[int, int, bool]]] = {}
 
-    def of(self, segments: Sequence[Segment]) -> list[tuple[int, int, bool]]:
-        """The phases' sample ranges (first, last, is contact) of ``segments``."""
-        key = tuple((s.k_start, s.k_end) for s in segments)
+    def of(self, boundaries: NDArray[np.int64]) -> list[tuple[int, int, bool]]:
+        """The phases' sample ranges (first, last, is contact) of the segments between
+        ``boundaries`` (as segments_from_boundaries cuts them)."""
+        key = tuple(int(b) for b in boundaries)
         got = self._pieces.get(key)
         if got is None:
-            got = contact_pieces(self.time_s, self.f_N, segments, self.noise, self.prm, memo=self.memo)[0]
+            spans = [_Span(a, b) for a, b in zip((0, *key), (*key, self.n - 1), strict=True)]
+            got = contact_pieces(self.time_s, self.f_N, spans, self.noise, self.prm, memo=self.memo)[0]
             self._pieces[key] = got
         return list(got)
+
+
+class _Span(NamedTuple):
+    """A segment's samples k_start .. k_end (inclusive), all contact_pieces reads of it."""
+
+    k_start: int
+    k_end: int
 
 
 def cut_at_phases(
@@ -121,24 +132,35 @@ def cut_at_phases(
     blocks: RowBlocks | None = None,
 ) -> tuple[Segment, ...]:
     """``segments`` (cut at ``boundaries``, detected on-line at ``t_detected_s``) cut again at
-    their contact phases' edges (module doc); unchanged where every edge is a boundary already."""
+    their contact phases' edges (module doc); those whose samples and detection instant stay
+    are taken as they are."""
+    cut, t_det = phase_cut_boundaries(result, boundaries, t_detected_s, blocks=blocks)
+    return segments_from_boundaries(result, cut, t_det, blocks=blocks, reuse=segments)
+
+
+def phase_cut_boundaries(
+    result: EstimationResult,
+    boundaries: NDArray[np.int64],
+    t_detected_s: NDArray[np.float64],
+    *,
+    blocks: RowBlocks | None = None,
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """The boundaries and detection instants of ``cut_at_phases``'s segments: ``boundaries``
+    (detected on-line at ``t_detected_s``) cut at the phases' edges (module doc). The phases
+    read the segments' sample ranges alone, so no segment is estimated before the last cut."""
     phases = _Pieces(result, force_noise(result.f_N))
-    segments, boundaries, t_detected_s = _cut_rounds(
-        result, segments, boundaries, t_detected_s, phases, blocks
-    )
+    boundaries, t_detected_s = _cut_rounds(result, boundaries, t_detected_s, phases)
     if not result.params.refinement.PHASE_MERGE:
-        return segments
-    pieces = phases.of(segments)
-    inside = inside_contacts(boundaries, pieces)
+        return boundaries, t_detected_s
+    inside = inside_contacts(boundaries, phases.of(boundaries))
     if not inside:
-        return segments
+        return boundaries, t_detected_s
     blocks = blocks or RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0])
     merged = merge_within(result, boundaries, inside, blocks=blocks, along_frame=True)
     if merged.size == boundaries.size:
-        return segments
+        return boundaries, t_detected_s
     t_det = np.asarray(t_detected_s, dtype=np.float64)[np.searchsorted(boundaries, merged)]
-    segments = segments_from_boundaries(result, merged, t_det, blocks=blocks)
-    return _cut_rounds(result, segments, merged, t_det, phases, blocks)[0]
+    return _cut_rounds(result, merged, t_det, phases)
 
 
 def inside_contacts(boundaries: NDArray[np.int64], pieces: Sequence[tuple[int, int, bool]]) -> frozenset[int]:
@@ -155,39 +177,34 @@ def inside_contacts(boundaries: NDArray[np.int64], pieces: Sequence[tuple[int, i
 
 def _cut_rounds(
     result: EstimationResult,
-    segments: tuple[Segment, ...],
     boundaries: NDArray[np.int64],
     t_detected_s: NDArray[np.float64],
     phases: _Pieces,
-    blocks: RowBlocks | None,
-) -> tuple[tuple[Segment, ...], NDArray[np.int64], NDArray[np.float64]]:
+) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """Cut rounds (``_cut_once``) until every edge is a boundary, at most PHASE_ROUNDS."""
     boundaries = np.asarray(boundaries, dtype=np.int64)
+    t_detected_s = np.asarray(t_detected_s, dtype=np.float64)
     for _ in range(int(result.params.refinement.PHASE_ROUNDS)):  # the cut segments' phases may move a little
-        cut = _cut_once(result, segments, boundaries, t_detected_s, phases, blocks)
+        cut = _cut_once(result, boundaries, t_detected_s, phases)
         if cut is None:
             break
-        segments, boundaries, t_detected_s = cut
-    return segments, boundaries, t_detected_s
+        boundaries, t_detected_s = cut
+    return boundaries, t_detected_s
 
 
 def _cut_once(
     result: EstimationResult,
-    segments: tuple[Segment, ...],
     boundaries: NDArray[np.int64],
     t_detected_s: NDArray[np.float64],
     phases: _Pieces,
-    blocks: RowBlocks | None,
-) -> tuple[tuple[Segment, ...], NDArray[np.int64], NDArray[np.float64]] | None:
-    """One round: the segments, boundaries and detection instants cut at the phases' edges;
-    None where every edge is a boundary already."""
+) -> tuple[NDArray[np.int64], NDArray[np.float64]] | None:
+    """One round: the boundaries and detection instants cut at the phases' edges; None where
+    every edge is a boundary already."""
     prm = result.params
-    pieces = phases.of(segments)
-    edges = phase_edges(pieces, result.n_samples)
+    edges = phase_edges(phases.of(boundaries), result.n_samples)
     snap = max(0, round(prm.refinement.PHASE_SNAP_S / result.period_s))
     new, source = snap_edges(boundaries, edges, snap)
-    if not edges or np.array_equal(new, np.asarray(boundaries, dtype=np.int64)):
+    if not edges or np.array_equal(new, boundaries):
         return None
-    at = np.asarray(t_detected_s, dtype=np.float64)
-    t_det = np.array([at[i] if i >= 0 else np.nan for i in source.tolist()])
-    return segments_from_boundaries(result, new, t_det, blocks=blocks, reuse=segments), new, t_det
+    t_det = np.array([t_detected_s[i] if i >= 0 else np.nan for i in source.tolist()])
+    return new, t_det

@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Sequence
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -36,6 +37,7 @@ __all__ = [
     "ForceMemo",
     "Phase",
     "PhaseParams",
+    "SampleRange",
     "apparent_to_env",
     "contact_pieces",
     "find_phases",
@@ -46,6 +48,16 @@ __all__ = [
 
 CONTACT_KINDS = ("rigid", "soft", "mixed", "unknown")
 """A contact phase's kind; "unknown" where no segment's normal stiffness is determined."""
+
+
+class SampleRange(Protocol):
+    """Samples k_start .. k_end (inclusive): all contact_pieces reads of a segment."""
+
+    @property
+    def k_start(self) -> int: ...
+
+    @property
+    def k_end(self) -> int: ...
 
 
 @dataclasses.dataclass(frozen=True)
@@ -225,7 +237,7 @@ def _unit(v: NDArray[np.float64]) -> NDArray[np.float64] | None:
 
 def _segment_standoff(
     memo: ForceMemo,
-    segments: Sequence[Segment],
+    segments: Sequence[SampleRange],
     medians: Sequence[NDArray[np.float64]],
     f0: NDArray[np.float64],
     free_index: int,
@@ -258,7 +270,7 @@ def _segment_standoff(
 
 def _free_variation(
     memo: ForceMemo,
-    segments: Sequence[Segment],
+    segments: Sequence[SampleRange],
     contact: Sequence[bool],
     f0: NDArray[np.float64],
     skip: int,
@@ -304,7 +316,7 @@ def _level(dev: NDArray[np.float64], sigma_n: float, floor_N: float, prm: PhaseP
 
 def _side(
     f_N: NDArray[np.float64],
-    segments: Sequence[Segment],
+    segments: Sequence[SampleRange],
     run: tuple[int, int, bool] | None,
     free_index: int,
     prm: PhaseParams,
@@ -395,7 +407,7 @@ def _split_lifts(
 def _contact_pieces(
     f_N: NDArray[np.float64],
     period_s: float,
-    segments: Sequence[Segment],
+    segments: Sequence[SampleRange],
     i0: int,
     i1: int,
     sides: tuple[tuple[int, int, NDArray[np.float64], bool], tuple[int, int, NDArray[np.float64], bool]],
@@ -428,7 +440,7 @@ def _contact_pieces(
 def contact_pieces(
     time_s: NDArray[np.float64],
     f_N: NDArray[np.float64],
-    segments: Sequence[Segment],
+    segments: Sequence[SampleRange],
     force_noise_N: NDArray[np.float64],
     params: PhaseParams | None = None,
     *,
