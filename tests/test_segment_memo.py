@@ -19,8 +19,8 @@ from impercept.segment.factor import RowBlocks
 from impercept.segment.phase_cuts import cut_at_phases, inside_contacts, phase_edges, snap_edges
 from impercept.segment.phases import ForceMemo, contact_pieces
 from impercept.segment.refine import (
+    RangeMemo,
     _cross,
-    _Memo,
     _Segments,
     _weak_in_order,
     contact_frame,
@@ -93,7 +93,7 @@ def _merged_judging_every_boundary(
     blocks = RowBlocks(res.p_m, res.f_N, res.du, res.p_r_m[0])
     cu0 = np.concatenate(([0.0], np.cumsum(res.du)))
     scale = force_scale(res.f_N, res.params.refinement.FORCE_SCALE_PERCENTILE)
-    segs = _Segments(res, _Memo(blocks), list(bounds), cu0, scale, None)
+    segs = _Segments(res, RangeMemo(res, blocks), list(bounds), cu0, scale, None)
     segs.along_frame = True
     segs.set_guard(True)
     while segs.bounds:
@@ -191,6 +191,9 @@ def test_the_cut_segments_equal_those_of_cuts_that_estimate_every_round(index: i
     res = _log(index)
     segs, ref = segment_log(res)
     assert ref is not None
+    alone = refine_boundaries(res)  # with a RangeMemo of its own
+    assert ref.boundaries.tolist() == alone.boundaries.tolist()
+    assert ref.contrast.tobytes() == alone.contrast.tobytes() and ref.reason == alone.reason
     bounds, t_det = _cut_with_tables(res, ref.boundaries, ref.t_detected_s)
     assert [_digest(s) for s in segs] == [_digest(s) for s in segments_from_boundaries(res, bounds, t_det)]
     refined = segments_from_boundaries(res, ref.boundaries, ref.t_detected_s)

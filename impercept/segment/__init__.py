@@ -3,7 +3,7 @@
 from impercept.estimate.result import EstimationResult
 from impercept.segment.factor import RowBlocks
 from impercept.segment.phase_cuts import phase_cut_boundaries
-from impercept.segment.refine import Refinement, refine_boundaries
+from impercept.segment.refine import RangeMemo, Refinement, refine_boundaries
 from impercept.segment.table import Segment, segment_label, segments_from_boundaries, segments_from_detections
 
 __all__ = [
@@ -26,8 +26,9 @@ def segment_log(result: EstimationResult) -> tuple[tuple[Segment, ...], Refineme
     if not result.params.refine:
         return segments_from_detections(result), None
     blocks = RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0])
-    ref = refine_boundaries(result, blocks=blocks)
+    memo = RangeMemo(result, blocks)  # what the refinement computes, kept for the merge within contacts
+    ref = refine_boundaries(result, blocks=blocks, memo=memo)
     bounds, t_det = ref.boundaries, ref.t_detected_s
     if result.params.refinement.PHASE_CUTS:  # no segment straddles a contact's onset or release
-        bounds, t_det = phase_cut_boundaries(result, bounds, t_det, blocks=blocks)
+        bounds, t_det = phase_cut_boundaries(result, bounds, t_det, blocks=blocks, memo=memo)
     return segments_from_boundaries(result, bounds, t_det, blocks=blocks), ref

@@ -37,7 +37,7 @@ from impercept.params import PhaseParams
 from impercept.read.levels import force_noise
 from impercept.segment.factor import RowBlocks
 from impercept.segment.phases import ForceMemo, contact_pieces
-from impercept.segment.refine import merge_within
+from impercept.segment.refine import RangeMemo, merge_within
 from impercept.segment.table import Segment, segments_from_boundaries
 
 __all__ = ["cut_at_phases", "inside_contacts", "phase_cut_boundaries", "phase_edges", "snap_edges"]
@@ -144,10 +144,12 @@ def phase_cut_boundaries(
     t_detected_s: NDArray[np.float64],
     *,
     blocks: RowBlocks | None = None,
+    memo: RangeMemo | None = None,
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """The boundaries and detection instants of ``cut_at_phases``'s segments: ``boundaries``
     (detected on-line at ``t_detected_s``) cut at the phases' edges (module doc). The phases
-    read the segments' sample ranges alone, so no segment is estimated before the last cut."""
+    read the segments' sample ranges alone, so no segment is estimated before the last cut.
+    ``memo``: the refinement's RangeMemo of this log (its blocks the ones used), if kept."""
     phases = _Pieces(result, force_noise(result.f_N))
     boundaries, t_detected_s = _cut_rounds(result, boundaries, t_detected_s, phases)
     if not result.params.refinement.PHASE_MERGE:
@@ -155,8 +157,10 @@ def phase_cut_boundaries(
     inside = inside_contacts(boundaries, phases.of(boundaries))
     if not inside:
         return boundaries, t_detected_s
+    if memo is not None:
+        blocks = memo.blocks
     blocks = blocks or RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0])
-    merged = merge_within(result, boundaries, inside, blocks=blocks, along_frame=True)
+    merged = merge_within(result, boundaries, inside, blocks=blocks, along_frame=True, memo=memo)
     if merged.size == boundaries.size:
         return boundaries, t_detected_s
     t_det = np.asarray(t_detected_s, dtype=np.float64)[np.searchsorted(boundaries, merged)]

@@ -40,7 +40,8 @@ two models that predict the same force there fit best (segment/placement.py).
 
 What is computed about a sample range (its factor, batch estimate and principal directions) and
 the judgement across a boundary between two such ranges are kept across merge rounds
-(``_Memo``): the same numbers as computing them again, once.
+(``RangeMemo``, which segment_log keeps for merge_within too): the same numbers as computing
+them again, once.
 
 No penalty is left to the user: the thresholds are the on-line method's (A, U, Kv) and the
 refinement's constants, ``params.RefineParams`` (``--param refinement.NAME=VALUE``), chosen on
@@ -86,6 +87,7 @@ from impercept.segment.factor import RowBlocks, merge, placement_costs
 from impercept.segment.placement import continuous_costs
 
 __all__ = [
+    "RangeMemo",
     "Refinement",
     "contact_frame",
     "loose_candidates",
@@ -168,17 +170,38 @@ class _Piece:
         return self._principal
 
 
-class _Memo:
-    """What the refinement has computed about sample ranges, kept across merge rounds: the
-    piece of each range k0 .. k1-1 built from the log's RowBlocks (the same numbers as building
-    it again), and the judgement across a boundary between two such pieces (all of it but
-    whether the boundary stands for an on-line detection, which depends on every boundary)."""
+class RangeMemo:
+    """What the refinement has computed about one estimated log's sample ranges, kept across
+    merge rounds (and for merge_within): the piece of each range k0 .. k1-1 built from the log's
+    RowBlocks (the same numbers as building it again), the judgement across a boundary between
+    two such pieces (all of it but whether the boundary stands for an on-line detection, which
+    depends on every boundary; by whether the contrast is along the contact frame), and the
+    log's force scale and residual correlation time (functions of the log alone)."""
 
-    def __init__(self, blocks: RowBlocks) -> None:
-        self.blocks = blocks
+    def __init__(self, result: EstimationResult, blocks: RowBlocks) -> None:
+        self.result, self.blocks = result, blocks
         self.pieces: dict[tuple[int, int], _Piece] = {}
-        self.judged: dict[tuple[int, int, int], tuple[float, float, str]] = {}
+        self.judged: dict[tuple[int, int, int, bool], tuple[float, float, str]] = {}
         self.determined: dict[tuple[int, int, int], bool] = {}
+        prm = result.params
+        rp = prm.refinement
+        self.scale_N = force_scale(result.f_N, rp.FORCE_SCALE_PERCENTILE)
+        self.tau: float | None = None
+        """The residuals' correlation time, from the on-line segmentation's own fits (evidence.py)."""
+        if rp.LR_ROWS_PER_U == 0:
+            online = result.detections.kappa.astype(np.int64)
+            cu = np.cumsum(result.du)
+            self.tau = residual_tau(
+                result, blocks, _thin(online, cu, rp.MIN_SEGMENT_U * prm.U, result.n_samples)
+            )
+
+    @staticmethod
+    def of(result: EstimationResult, blocks: RowBlocks, memo: RangeMemo | None) -> RangeMemo:
+        """``memo`` (which must be this result's and blocks'), or a new one."""
+        if memo is None:
+            return RangeMemo(result, blocks)
+        assert memo.result is result and memo.blocks is blocks, "a RangeMemo serves its own log"
+        return memo
 
     def piece(self, k0: int, k1: int) -> _Piece:
         got = self.pieces.get((k0, k1))
@@ -197,7 +220,7 @@ class _Segments:
     def __init__(
         self,
         result: EstimationResult,
-        memo: _Memo,
+        memo: RangeMemo,
         bounds: list[int],
         cu0: NDArray[np.float64],
         scale_N: float,
@@ -289,8 +312,9 @@ class _Segments:
         """(contrast, LR statistic, "contrast" / "stiffness-lr" / "") across boundary i: the
         part of ``judge`` that depends on its two sides only."""
         key = self._key(i)
-        if key is not None and key in self.memo.judged:
-            return self.memo.judged[key]
+        judged_key = None if key is None else (*key, self.along_frame)
+        if judged_key is not None and judged_key in self.memo.judged:
+            return self.memo.judged[judged_key]
         a, b = self.estimate(i), self.estimate(i + 1)
         prm, rp = self.res.params, self.rp
         if a is None or b is None:
@@ -312,8 +336,8 @@ class _Segments:
             ):
                 why = "stiffness-lr"
             out = (contrast, lr, why)
-        if key is not None:
-            self.memo.judged[key] = out
+        if judged_key is not None:
+            self.memo.judged[judged_key] = out
         return out
 
     def _determined(self, i: int) -> bool:
@@ -376,7 +400,7 @@ class _Segments:
 
 def _place(
     result: EstimationResult,
-    blocks: _Memo,
+    blocks: RangeMemo,
     bounds: list[int],
     cu: NDArray[np.float64],
     extra: list[int] | None = None,
@@ -537,22 +561,16 @@ def merge_within(
     *,
     blocks: RowBlocks,
     along_frame: bool = False,
+    memo: RangeMemo | None = None,
 ) -> NDArray[np.int64]:
     """``bounds`` after the refinement's own merge step (``_merge_weak``, with on-line
     boundaries the data cannot judge kept) across the boundaries in ``only`` alone, the rest
     kept whatever their evidence; ``along_frame``: the stiffness contrast judged along the two
-    sides' contact frame (``contact_frame``) instead of the principal directions."""
-    prm = result.params
-    rp = prm.refinement
+    sides' contact frame (``contact_frame``) instead of the principal directions; ``memo``: the
+    refinement's RangeMemo of this log, if kept."""
+    memo = RangeMemo.of(result, blocks, memo)
     cu0 = np.concatenate(([0.0], np.cumsum(result.du)))
-    tau = None
-    if rp.LR_ROWS_PER_U == 0:
-        online = _thin(
-            result.detections.kappa.astype(np.int64), cu0[1:], rp.MIN_SEGMENT_U * prm.U, result.n_samples
-        )
-        tau = residual_tau(result, blocks, online)
-    scale = force_scale(result.f_N, rp.FORCE_SCALE_PERCENTILE)
-    segs = _Segments(result, _Memo(blocks), [int(b) for b in bounds], cu0, scale, tau)
+    segs = _Segments(result, memo, [int(b) for b in bounds], cu0, memo.scale_N, memo.tau)
     segs.along_frame = along_frame
     segs.set_guard(True)
     _merge_weak(segs, only)
@@ -564,10 +582,12 @@ def refine_boundaries(
     extra_candidates: NDArray[np.int64] | None = None,
     *,
     blocks: RowBlocks | None = None,
+    memo: RangeMemo | None = None,
 ) -> Refinement:
     """Final boundaries from the on-line run's detections and e series (see the module doc);
     ``extra_candidates`` (sample indices, e.g. another detector's) are considered too;
-    ``blocks``: the log's RowBlocks if already built."""
+    ``blocks``: the log's RowBlocks if already built; ``memo``: a RangeMemo of this log and
+    blocks to keep what is computed in (for merge_within after)."""
     prm = result.params
     rp = prm.refinement
     n = result.n_samples
@@ -577,15 +597,12 @@ def refine_boundaries(
     loose = loose_candidates(result, rp.LOOSE_E) if rp.LOOSE_E < 1.0 else np.zeros(0, np.int64)
     extra_c = np.zeros(0, np.int64) if extra_candidates is None else np.asarray(extra_candidates, np.int64)
     cand = np.unique(np.concatenate([online, loose, extra_c]))
-    blocks = blocks or RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0])
-    scale = force_scale(result.f_N, rp.FORCE_SCALE_PERCENTILE)
+    if memo is None:
+        memo = RangeMemo(result, blocks or RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0]))
+    assert memo.result is result and blocks in (None, memo.blocks), "a RangeMemo serves its own log"
+    scale, tau = memo.scale_N, memo.tau
     bounds = _thin(cand, cu, rp.MIN_SEGMENT_U * prm.U, n)
     extra: list[int] = []
-    # the residuals' correlation time, from the on-line segmentation's own fits (evidence.py)
-    tau = None
-    if rp.LR_ROWS_PER_U == 0:
-        tau = residual_tau(result, blocks, _thin(online, cu, rp.MIN_SEGMENT_U * prm.U, n))
-    memo = _Memo(blocks)
     bounds = _place(result, memo, bounds, cu, extra, tau=tau)
     bounds = _thin(np.asarray(bounds + extra, dtype=np.int64), cu, rp.MIN_SEGMENT_U * prm.U, n)
     segs = _Segments(result, memo, bounds, cu0, scale, tau)
