@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from impercept.params import PhaseParams
 from impercept.segment.batch import BatchEstimate
+from impercept.segment.medians import median, median_columns
 from impercept.segment.table import Segment
 
 __all__ = [
@@ -208,7 +209,7 @@ class ForceMemo:
         """The median force (3,) [N] of samples a .. b (inclusive); read-only."""
         got = self._median.get((a, b))
         if got is None:
-            got = self._median[(a, b)] = np.median(self.f_N[a : b + 1], axis=0)
+            got = self._median[(a, b)] = median_columns(self.f_N[a : b + 1])
             got.flags.writeable = False
         return got
 
@@ -219,7 +220,7 @@ class ForceMemo:
         if got is None:
             f0 = self.median(a, b)
             free_dev = np.linalg.norm(self.f_N[a : b + 1] - f0, axis=1)
-            spread = 1.4826 * float(np.median(np.abs(free_dev - np.median(free_dev))))
+            spread = 1.4826 * median(np.abs(free_dev - median(free_dev)))
             got = self._free[(a, b)] = (_force_scale(self.f_N, f0), spread)
         return got
 
@@ -309,8 +310,8 @@ def _runs(flags: Sequence[bool]) -> list[tuple[int, int, bool]]:
 def _level(dev: NDArray[np.float64], sigma_n: float, floor_N: float, prm: PhaseParams) -> tuple[float, float]:
     """(median, tolerance) of a free phase's normal force: edge_sigmas sigma or edge_spread MADs,
     at least floor_N (level_spread times the free level's variation)."""
-    med = float(np.median(dev))
-    mad = 1.4826 * float(np.median(np.abs(dev - med)))
+    med = median(dev)
+    mad = 1.4826 * median(np.abs(dev - med))
     return med, max(prm.edge_sigmas * sigma_n, prm.edge_spread * mad, floor_N)
 
 

@@ -84,6 +84,7 @@ from impercept.segment.evidence import (
     stiffness_lr,
 )
 from impercept.segment.factor import RowBlocks, merge, placement_costs
+from impercept.segment.medians import median
 from impercept.segment.placement import continuous_costs
 
 __all__ = [
@@ -453,7 +454,7 @@ def _next_to_removed(before: list[int], after: list[int]) -> set[int]:
 
 def _second_minima(cost: NDArray[np.float64], best: int, half_width: int, fraction: float) -> list[int]:
     """Local minima (over +-half_width) other than ``best`` within ``fraction`` of the range."""
-    depth = float(np.median(cost) - cost[best])
+    depth = median(cost) - float(cost[best])
     if not depth > 0:
         return []
     near = np.flatnonzero(cost <= cost[best] + fraction * depth)

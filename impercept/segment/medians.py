@@ -1,0 +1,66 @@
+"""Medians equal to numpy's, bit for bit, without np.median's per-call overhead.
+
+The median of n values is the middle one of them sorted (n odd), or the mean (a + b) / 2 of
+the two middle ones a <= b (n even), as np.median forms it (np.mean of the two: their sum,
+then divided by 2). Here the h = n // 2-th smallest comes from one partition (np.partition in
+numba) and a is the largest of the values before it: the same values whatever the algorithm,
+except where the order of equal values shows, which for floats is only +0 against -0. So
+where a middle value is zero, or not finite, or any value is NaN (np.median's NaN rule), or
+there are none, np.median itself is asked.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+from numpy.typing import NDArray
+
+__all__ = ["median", "median_columns"]
+
+
+@njit(cache=True, nogil=True)
+def _select(x: NDArray[np.float64]) -> tuple[float, bool]:  # pragma: no cover - compiled
+    """(median of x (n,), whether it is np.median's without asking it: module doc)."""
+    n = x.shape[0]
+    if n == 0:
+        return math.nan, False
+    for v in x:
+        if math.isnan(v):
+            return math.nan, False
+    h = n // 2
+    part = np.partition(x, h)
+    hi = part[h]
+    if n % 2 == 1:
+        return hi, hi != 0.0 and math.isfinite(hi)
+    lo = part[0]
+    for j in range(1, h):
+        lo = max(lo, part[j])
+    exact = lo != 0.0 and hi != 0.0 and math.isfinite(lo) and math.isfinite(hi)
+    return (lo + hi) / 2.0, exact
+
+
+@njit(cache=True, nogil=True)
+def _select_columns(x: NDArray[np.float64]) -> tuple[NDArray[np.float64], bool]:  # pragma: no cover
+    out = np.empty(x.shape[1])
+    every = True
+    for c in range(x.shape[1]):
+        out[c], exact = _select(np.ascontiguousarray(x[:, c]))
+        every = every and exact
+    return out, every
+
+
+def median(x: NDArray[np.float64]) -> float:
+    """float(np.median(x)) of a 1-D float64 array."""
+    m, exact = _select(np.ascontiguousarray(x, dtype=np.float64))
+    return float(m) if exact else float(np.median(x))
+
+
+def median_columns(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """np.median(x, axis=0) of a 2-D float64 array (n, m)."""
+    out, exact = _select_columns(np.asarray(x, dtype=np.float64))
+    if exact and x.shape[0] > 0:
+        return out
+    full: NDArray[np.float64] = np.median(x, axis=0)
+    return full

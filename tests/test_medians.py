@@ -1,0 +1,44 @@
+"""segment/medians.py: np.median's numbers, bit for bit, on values chosen to catch the cases
+where a partition's order could show (equal values, +0 and -0, infinities, NaN, even n)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from impercept.segment.medians import median, median_columns
+
+
+def _values(rng: np.random.Generator, kind: int, shape: tuple[int, ...]) -> np.ndarray:
+    if kind == 0:
+        return rng.normal(size=shape)
+    if kind == 1:
+        return rng.choice([-1.0, 0.0, -0.0, 1.0, 2.5, np.inf, -np.inf], size=shape)
+    if kind == 2:
+        return np.round(rng.normal(size=shape), 1)  # many ties
+    if kind == 3:
+        return rng.normal(size=shape) * 10.0 ** rng.integers(-300, 300, size=shape)
+    return np.where(rng.random(shape) < 0.05, np.nan, rng.normal(size=shape))
+
+
+@pytest.mark.parametrize("kind", range(5))
+def test_the_median_is_numpys(kind: int) -> None:
+    rng = np.random.default_rng(kind)
+    with np.errstate(invalid="ignore"):  # inf - inf in np.median's own mean
+        _compare(rng, kind)
+
+
+def _compare(rng: np.random.Generator, kind: int) -> None:
+    for _ in range(2000):
+        n = int(rng.integers(1, 80))
+        x = _values(rng, kind, (n,))
+        assert np.float64(median(x)).tobytes() == np.float64(np.median(x)).tobytes()
+        cols = _values(rng, kind, (n, 3))
+        assert median_columns(cols).tobytes() == np.median(cols, axis=0).tobytes()
+        assert median_columns(cols[::2]).tobytes() == np.median(cols[::2], axis=0).tobytes()  # a strided view
+
+
+def test_a_log_sized_median_is_numpys() -> None:
+    x = np.random.default_rng(9).normal(size=(100_001, 3))
+    assert median_columns(x).tobytes() == np.median(x, axis=0).tobytes()
+    assert median_columns(x[1:]).tobytes() == np.median(x[1:], axis=0).tobytes()
