@@ -9,7 +9,8 @@ with the same functions as every segment (segment/table.segments_from_boundaries
 boundary keeps its on-line detection instant (as a boundary the refinement places does), an
 added one has none (NaN). The phases of the
 cut segments are found again and cut again (at most ``RefineParams.PHASE_ROUNDS`` times): their
-edges may move by a few samples once the segments beside them are refitted.
+edges may move by a few samples once the segments beside them change (the phases read the
+segments' median forces).
 
 With ``RefineParams.PHASE_MERGE`` (the default), the boundaries inside each contact (between two
 of its segments, its edges excepted) are then judged again by the refinement's own merge test
@@ -21,7 +22,12 @@ principal directions but leaves n^T K n and t^T K t alone, while a surface turni
 sponge met sideways changes one of them. A boundary the refinement placed a few tenths of a
 second from an edge, on the contact's side, leaves a sliver between it and the edge; the sliver
 is merged with the contact's next segment when the test cannot tell them apart. The merged
-segments are refitted and cut again (their phases' edges may move).
+segments are cut again (their phases' edges may move).
+
+The phases read nothing of a segment but its sample range, so the rounds work on boundaries
+alone (``phase_cut_boundaries``) and the segment table is estimated once, from the last ones;
+what a round computes about a range is kept for the next (``_Pieces``, phases.ForceMemo, and
+the refinement's refine.RangeMemo for the merge): the same numbers as computing them again.
 """
 
 from __future__ import annotations
