@@ -166,25 +166,10 @@ def _quad(v: NDArray[np.float64], m: NDArray[np.float64], j: int) -> float:
     return acc
 
 
-@njit(cache=True, nogil=True)
-def _k_env_nb(k: float, kv: float) -> float:
-    """``_k_env`` (the same arithmetic), compiled."""
-    if not math.isfinite(kv):
-        return k
-    if k >= kv:
-        return math.inf
-    return k * kv / (kv - k) if k > 0 else k
-
-
-@njit(cache=True, nogil=True)
-def _relative_nb(k1: float, k2: float) -> float:
-    """``_relative`` (the same arithmetic), compiled."""
-    if math.isinf(k1) and math.isinf(k2):
-        return 0.0
-    if math.isinf(k1) or math.isinf(k2):
-        return 1.0
-    top = max(abs(k1), abs(k2))
-    return abs(k1 - k2) / top if top > 0 else 0.0
+_k_env_nb = njit(cache=True, nogil=True)(_k_env)
+"""``_k_env`` compiled, for _contrast_along (one source, the same arithmetic)."""
+_relative_nb = njit(cache=True, nogil=True)(_relative)
+"""``_relative`` compiled, for _contrast_along."""
 
 
 @njit(cache=True, nogil=True)
