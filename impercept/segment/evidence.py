@@ -41,7 +41,7 @@ from impercept.estimate.regressors import regressors
 from impercept.estimate.result import EstimationResult
 from impercept.params import RefineParams
 from impercept.segment.batch import BatchEstimate
-from impercept.segment.factor import RowBlocks
+from impercept.segment.factor import RowBlocks, rotate_in
 
 __all__ = [
     "LR_DOF",
@@ -74,27 +74,6 @@ def _shared_row(u: NDArray[np.float64], row: int, col0: int, x: NDArray[np.float
 
 
 @njit(cache=True, nogil=True)
-def _rotate_row(r: NDArray[np.float64], x: NDArray[np.float64]) -> None:
-    """Givens-rotate the row x into the upper-triangular r (m, m); x is destroyed."""
-    m = r.shape[0]
-    for i in range(m):
-        xi = x[i]
-        if xi == 0.0:
-            continue
-        rii = r[i, i]
-        h = math.sqrt(rii * rii + xi * xi)
-        c = rii / h
-        s = xi / h
-        r[i, i] = h
-        for j in range(i + 1, m):
-            rij = r[i, j]
-            xj = x[j]
-            r[i, j] = c * rij + s * xj
-            x[j] = c * xj - s * rij
-        x[i] = 0.0
-
-
-@njit(cache=True, nogil=True)
 def _shared_k_residual(u_a: NDArray[np.float64], u_b: NDArray[np.float64]) -> NDArray[np.float64]:
     """W_0 (3, 3): the residual of the fit with K shared, from the 26 rows of both factors
     (``_shared_row``), each Givens-rotated into an upper-triangular R (20, 20); W_0 = R_ff^T R_ff
@@ -104,9 +83,9 @@ def _shared_k_residual(u_a: NDArray[np.float64], u_b: NDArray[np.float64]) -> ND
     x = np.empty(20)
     for row in range(13):
         _shared_row(u_a, row, 3, x)
-        _rotate_row(r, x)
+        rotate_in(r, x)
         _shared_row(u_b, row, 10, x)
-        _rotate_row(r, x)
+        rotate_in(r, x)
     w0 = np.zeros((3, 3))
     for a in range(3):
         for b in range(3):

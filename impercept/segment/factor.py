@@ -22,15 +22,26 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ["NA", "RowBlocks", "add_rows", "logdet_s", "merge", "placement_costs", "segment_factor"]
+__all__ = [
+    "NA",
+    "RowBlocks",
+    "add_rows",
+    "logdet_s",
+    "merge",
+    "placement_costs",
+    "regressor_row",
+    "rotate_in",
+    "segment_factor",
+]
 
 NA = 13
 """Columns of a row: 10 regressors psi_s, then the 3 force components phi."""
 
 
 @njit(cache=True, nogil=True)
-def _row(p: NDArray[np.float64], f: NDArray[np.float64], p0: NDArray[np.float64], k: int,
-         out: NDArray[np.float64]) -> None:  # fmt: skip
+def regressor_row(p: NDArray[np.float64], p0: NDArray[np.float64], k: int, out: NDArray[np.float64]) -> None:
+    """The regressors psi_s (10,) of sample k (k >= 2) into out[:10], eq. (9) through the bilinear
+    transform: 1, the position about p0 (K), its central difference (B), its second difference (M)."""
     out[0] = 1.0
     for a in range(3):
         q0 = p[k, a] - p0[a]
@@ -39,13 +50,21 @@ def _row(p: NDArray[np.float64], f: NDArray[np.float64], p0: NDArray[np.float64]
         out[1 + a] = 0.25 * (q0 + q2) + 0.5 * q1
         out[4 + a] = 0.5 * (p[k, a] - p[k - 2, a])
         out[7 + a] = (p[k, a] - p[k - 1, a]) - (p[k - 1, a] - p[k - 2, a])
+
+
+@njit(cache=True, nogil=True)
+def _row(p: NDArray[np.float64], f: NDArray[np.float64], p0: NDArray[np.float64], k: int,
+         out: NDArray[np.float64]) -> None:  # fmt: skip
+    regressor_row(p, p0, k, out)
+    for a in range(3):
         out[10 + a] = f[k, a] + 2.0 * f[k - 1, a] + f[k - 2, a]
 
 
 @njit(cache=True, nogil=True)
-def _rotate_in(u: NDArray[np.float64], x: NDArray[np.float64]) -> None:
-    """Givens-rotate the row x (13,) into the upper-triangular u (13, 13); x is destroyed."""
-    for i in range(NA):
+def rotate_in(u: NDArray[np.float64], x: NDArray[np.float64]) -> None:
+    """Givens-rotate the row x (m,) into the upper-triangular u (m, m); x is destroyed."""
+    m = u.shape[0]
+    for i in range(m):
         xi = x[i]
         if xi == 0.0:
             continue
@@ -54,7 +73,7 @@ def _rotate_in(u: NDArray[np.float64], x: NDArray[np.float64]) -> None:
         c = uii / r
         s = xi / r
         u[i, i] = r
-        for j in range(i + 1, NA):
+        for j in range(i + 1, m):
             uij = u[i, j]
             xj = x[j]
             u[i, j] = c * uij + s * xj
@@ -71,7 +90,7 @@ def add_rows(u: NDArray[np.float64], p: NDArray[np.float64], f: NDArray[np.float
     for k in range(max(k0, 2), k1):
         if du[k] > 0.0:
             _row(p, f, p0, k, x)
-            _rotate_in(u, x)
+            rotate_in(u, x)
             n += 1
     return n
 
@@ -99,7 +118,7 @@ def merge(u1: NDArray[np.float64], u2: NDArray[np.float64]) -> NDArray[np.float6
     for i in range(NA):
         for j in range(NA):
             x[j] = u2[i, j]
-        _rotate_in(u, x)
+        rotate_in(u, x)
     return u
 
 
@@ -137,7 +156,7 @@ def _range_factor(us: NDArray[np.float64], counts: NDArray[np.int64], size: int,
         for i in range(NA):
             for c in range(NA):
                 x[c] = us[j, i, c]
-            _rotate_in(u, x)
+            rotate_in(u, x)
         n += counts[j]
     return u, n
 
@@ -204,7 +223,7 @@ def placement_costs(
             k = lo + j - 1
             if k >= 2 and du[k] > 0.0:
                 _row(p, f, p0, k, x)
-                _rotate_in(u, x)
+                rotate_in(u, x)
                 n += 1
         nl[j] = n
         left[j] = logdet_s(u, n * s0_sq) if n > 0 else 0.0
@@ -215,7 +234,7 @@ def placement_costs(
             k = lo + j
             if k >= 2 and du[k] > 0.0:
                 _row(p, f, p0, k, x)
-                _rotate_in(u, x)
+                rotate_in(u, x)
                 n += 1
         nr[j] = n
         right[j] = logdet_s(u, n * s0_sq) if n > 0 else 0.0

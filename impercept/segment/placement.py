@@ -29,24 +29,11 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from impercept.segment.factor import NA, add_rows
+from impercept.segment.factor import NA, add_rows, regressor_row
 
 __all__ = ["continuous_costs"]
 
 _NR = 10  # regressors psi_s
-
-
-@njit(cache=True, nogil=True)
-def _regressor_row(p: NDArray[np.float64], p0: NDArray[np.float64], k: int, out: NDArray[np.float64]) -> None:
-    """psi_s at sample k (k >= 2), as factor._row builds it (without phi)."""
-    out[0] = 1.0
-    for a in range(3):
-        q0 = p[k, a] - p0[a]
-        q1 = p[k - 1, a] - p0[a]
-        q2 = p[k - 2, a] - p0[a]
-        out[1 + a] = 0.25 * (q0 + q2) + 0.5 * q1
-        out[4 + a] = 0.5 * (p[k, a] - p[k - 2, a])
-        out[7 + a] = (p[k, a] - p[k - 1, a]) - (p[k - 1, a] - p[k - 2, a])
 
 
 @njit(cache=True, nogil=True)
@@ -165,7 +152,7 @@ def continuous_costs(
     m = hi - lo + 1
     xs = np.empty((m, _NR))
     for j in range(m):
-        _regressor_row(p, p0, max(lo + j, 2), xs[j])
+        regressor_row(p, p0, max(lo + j, 2), xs[j])
     th = np.empty((2, m, _NR, 3))
     g = np.empty((2, m, 3, 3))
     h = np.empty((2, m))
