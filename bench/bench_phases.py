@@ -29,7 +29,7 @@ import argparse
 import dataclasses
 import math
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +41,7 @@ from impercept.read import read_log
 from impercept.read.levels import force_noise
 from impercept.segment import segment_log
 from impercept.segment.phases import Phase, PhaseParams, find_phases
+from impercept.segment.score import match_boundaries
 from impercept.simulate.family_b.experiments import B_FAMILIES, suite_b
 from impercept.simulate.family_c.experiments import C_FAMILIES, suite_c
 from impercept.simulate.hand_wiping import hand_wiping, random_strokes
@@ -77,18 +78,12 @@ class Tally:
         return f"{self.rate:.3f} ({self.found}/{self.edges}, {self.false} false, {self.logs} logs)"
 
 
-def match(true_s: Iterable[float], found_s: Iterable[float], tol_s: float) -> tuple[int, int]:
-    """(true edges matched, found edges left over): nearest first, each found edge used once."""
-    pairs = sorted(
-        (abs(f - t), i, j) for i, t in enumerate(true_s) for j, f in enumerate(found_s) if abs(f - t) <= tol_s
-    )
-    used_t: set[int] = set()
-    used_f: set[int] = set()
-    for _, i, j in pairs:
-        if i not in used_t and j not in used_f:
-            used_t.add(i)
-            used_f.add(j)
-    return len(used_t), len(list(found_s)) - len(used_f)
+def match(true_s: Sequence[float], found_s: Sequence[float], tol_s: float) -> tuple[int, int]:
+    """(true edges matched, found edges left over): segment.score's matching, nearest pairs
+    first, each edge used once."""
+    m = match_boundaries(found_s, true_s, tolerance_s=tol_s)
+    matched = sum(j >= 0 for j in m.matched_change)
+    return matched, len(found_s) - matched
 
 
 def true_edges(sim: SimulatedLog) -> tuple[list[float], list[float]]:
