@@ -154,9 +154,9 @@ class RealRow:
     one_per_contact: bool
 
 
-def score_real(path: Path, prm: PhaseParams, ruler: str = RULERS[0]) -> RealRow | None:
-    """One live demonstration's row, by the project's one force-derived ruler (bench/real_edges.py);
-    None where the reader refuses it."""
+def score_real(path: Path, prm: PhaseParams, rulers: Sequence[str] = RULERS) -> list[RealRow] | None:
+    """One live demonstration's row by each of ``rulers`` (the project's force-derived rulers,
+    bench/real_edges.py), from one analysis; None where the reader refuses it."""
     try:
         rec = read_log(path)
     except ImperceptError:
@@ -169,17 +169,22 @@ def score_real(path: Path, prm: PhaseParams, ruler: str = RULERS[0]) -> RealRow 
     contact = [p for p in phases if p.is_contact]
     last = rec.time_s.shape[0] - 1
     bounds = np.array([s.t_start_s for s in segments[1:]])
-    on, off = counted_edges(rec, ruler)
-    n1, f1 = match(on, [p.t_start_s for p in contact if p.k_start > 0], REAL_TOL_S)
-    n2, f2 = match(off, [p.t_end_s for p in contact if p.k_end < last], REAL_TOL_S)
-    seg_found = sum(
-        int(bounds.size > 0 and float(np.min(np.abs(bounds - e))) <= REAL_TOL_S) for e in [*on, *off]
-    )
-    truth = contacts(rec, ruler)
-    per_contact = [sum(_overlaps(a, b, p.t_start_s, p.t_end_s) for p in contact) for a, b in truth]
-    per_phase = [sum(_overlaps(a, b, p.t_start_s, p.t_end_s) for a, b in truth) for p in contact]
-    one = all(c == 1 for c in per_contact) and all(c <= 1 for c in per_phase)
-    return RealRow(path.stem, len(truth), len(contact), len(on) + len(off), n1 + n2, seg_found, f1 + f2, one)
+    rows = []
+    for ruler in rulers:
+        on, off = counted_edges(rec, ruler)
+        n1, f1 = match(on, [p.t_start_s for p in contact if p.k_start > 0], REAL_TOL_S)
+        n2, f2 = match(off, [p.t_end_s for p in contact if p.k_end < last], REAL_TOL_S)
+        seg_found = sum(
+            int(bounds.size > 0 and float(np.min(np.abs(bounds - e))) <= REAL_TOL_S) for e in [*on, *off]
+        )
+        truth = contacts(rec, ruler)
+        per_contact = [sum(_overlaps(a, b, p.t_start_s, p.t_end_s) for p in contact) for a, b in truth]
+        per_phase = [sum(_overlaps(a, b, p.t_start_s, p.t_end_s) for a, b in truth) for p in contact]
+        one = all(c == 1 for c in per_contact) and all(c <= 1 for c in per_phase)
+        rows.append(
+            RealRow(path.stem, len(truth), len(contact), len(on) + len(off), n1 + n2, seg_found, f1 + f2, one)
+        )
+    return rows
 
 
 def _overlaps(a0: float, a1: float, b0: float, b1: float) -> bool:
@@ -314,9 +319,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     other: list[RealRow] = []
     if not args.no_real and REAL.is_dir():
         for name in DEMOS:
-            for ruler, into in zip(RULERS, (real, other), strict=True):
-                row = score_real(REAL / f"wiping-{name}.csv", prm, ruler)
-                if row is not None:
+            rows_by_ruler = score_real(REAL / f"wiping-{name}.csv", prm)
+            if rows_by_ruler is not None:
+                for into, row in zip((real, other), rows_by_ruler, strict=True):
                     into.append(row)
     hand = hand_lines(prm)
     text = markdown(rows, real, args.held_out, time.perf_counter() - t0, hand, other)
