@@ -16,7 +16,7 @@ from impercept.read.levels import force_noise
 from impercept.segment import segment_log
 from impercept.segment.contrast import force_scale
 from impercept.segment.factor import RowBlocks
-from impercept.segment.phase_cuts import cut_at_phases, inside_contacts, phase_edges, snap_edges
+from impercept.segment.phase_cuts import inside_contacts, phase_cut_boundaries, phase_edges, snap_edges
 from impercept.segment.phases import ForceMemo, contact_pieces
 from impercept.segment.refine import (
     RangeMemo,
@@ -196,6 +196,6 @@ def test_the_cut_segments_equal_those_of_cuts_that_estimate_every_round(index: i
     assert ref.contrast.tobytes() == alone.contrast.tobytes() and ref.reason == alone.reason
     bounds, t_det = _cut_with_tables(res, ref.boundaries, ref.t_detected_s)
     assert [_digest(s) for s in segs] == [_digest(s) for s in segments_from_boundaries(res, bounds, t_det)]
-    refined = segments_from_boundaries(res, ref.boundaries, ref.t_detected_s)
-    cut = cut_at_phases(res, refined, ref.boundaries, ref.t_detected_s)
+    no_memo = phase_cut_boundaries(res, ref.boundaries, ref.t_detected_s)
+    cut = segments_from_boundaries(res, *no_memo)
     assert [_digest(s) for s in cut] == [_digest(s) for s in segs]

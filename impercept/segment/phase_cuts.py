@@ -44,9 +44,8 @@ from impercept.read.levels import force_noise
 from impercept.segment.factor import RowBlocks
 from impercept.segment.phases import ForceMemo, contact_pieces
 from impercept.segment.refine import RangeMemo, merge_within
-from impercept.segment.table import Segment, segments_from_boundaries
 
-__all__ = ["cut_at_phases", "inside_contacts", "phase_cut_boundaries", "phase_edges", "snap_edges"]
+__all__ = ["inside_contacts", "phase_cut_boundaries", "phase_edges", "snap_edges"]
 
 
 def phase_edges(pieces: Sequence[tuple[int, int, bool]], n_samples: int) -> list[int]:
@@ -129,21 +128,6 @@ class _Span(NamedTuple):
     k_end: int
 
 
-def cut_at_phases(
-    result: EstimationResult,
-    segments: tuple[Segment, ...],
-    boundaries: NDArray[np.int64],
-    t_detected_s: NDArray[np.float64],
-    *,
-    blocks: RowBlocks | None = None,
-) -> tuple[Segment, ...]:
-    """``segments`` (cut at ``boundaries``, detected on-line at ``t_detected_s``) cut again at
-    their contact phases' edges (module doc); those whose samples and detection instant stay
-    are taken as they are."""
-    cut, t_det = phase_cut_boundaries(result, boundaries, t_detected_s, blocks=blocks)
-    return segments_from_boundaries(result, cut, t_det, blocks=blocks, reuse=segments)
-
-
 def phase_cut_boundaries(
     result: EstimationResult,
     boundaries: NDArray[np.int64],
@@ -152,9 +136,10 @@ def phase_cut_boundaries(
     blocks: RowBlocks | None = None,
     memo: RangeMemo | None = None,
 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """The boundaries and detection instants of ``cut_at_phases``'s segments: ``boundaries``
-    (detected on-line at ``t_detected_s``) cut at the phases' edges (module doc). The phases
-    read the segments' sample ranges alone, so no segment is estimated before the last cut.
+    """The final segments' boundaries and detection instants: ``boundaries`` (detected on-line
+    at ``t_detected_s``) cut at the phases' edges (module doc); segment_log estimates the table
+    from them. The phases read the segments' sample ranges alone, so no segment is estimated
+    before the last cut.
     ``memo``: the refinement's RangeMemo of this log (its blocks the ones used), if kept."""
     phases = _Pieces(result, force_noise(result.f_N))
     boundaries, t_detected_s = _cut_rounds(result, boundaries, t_detected_s, phases)

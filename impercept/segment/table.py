@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -189,14 +188,11 @@ def segments_from_boundaries(
     t_detected_s: NDArray[np.float64] | None = None,
     *,
     blocks: RowBlocks | None = None,
-    reuse: Sequence[Segment] = (),
 ) -> tuple[Segment, ...]:
     """Cut the log at sample indices ``boundaries`` (B,), sorted; segment i runs from
     boundaries[i-1] (0 for the first) to boundaries[i] (the last sample for the last), both
     included as on the paper's figures. t_detected_s (B,): when the change ending each segment
-    was detected (NaN: it was not, on-line). A segment of ``reuse`` (segments of the same result)
-    with the same samples and detection instant is taken as it is, relabelled: everything else
-    in it depends on those alone."""
+    was detected (NaN: it was not, on-line)."""
     n = result.n_samples
     blocks = blocks or RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0])
     bounds = [int(b) for b in boundaries]
@@ -204,17 +200,11 @@ def segments_from_boundaries(
     ends = [*bounds, n - 1]
     prm = result.params
     p0 = result.p_r_m[0]
-    known = {(seg.k_start, seg.k_end, seg.t_detected_s): seg for seg in reuse}
     out = []
     for i, (k0, k1) in enumerate(zip(starts, ends, strict=True)):
         t_det = None
         if i < len(bounds) and t_detected_s is not None and np.isfinite(t_detected_s[i]):
             t_det = float(t_detected_s[i])
-        same = known.get((int(k0), int(k1), t_det))
-        if same is not None:
-            label = segment_label(i)
-            out.append(same if same.label == label else dataclasses.replace(same, label=label))
-            continue
         end, best = _online(result, k0, k1)
         a, b = _inner(result.du, k0, k1 + 1, prm.U * BATCH_MARGIN_U)
         a = max(a, k0 + 2)  # rows k0, k0+1 would reach back across the boundary
