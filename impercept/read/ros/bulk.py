@@ -6,6 +6,7 @@ kernels cannot walk is decoded message by message by rosbags: the numbers are ro
 
 from __future__ import annotations
 
+import abc
 from collections.abc import Callable
 from typing import Any
 
@@ -30,7 +31,29 @@ def _joined(raws: list[bytes]) -> tuple[NDArray[np.uint8], NDArray[np.int64], ND
     return np.frombuffer(b"".join(raws), dtype=np.uint8), ends - lengths, ends
 
 
-class BulkVector:
+class _Pending(abc.ABC):
+    """Raw messages and their log times [ns] waiting for a bulk decode: ``add`` one, and every
+    BLOCK of them is decoded (``flush``, per topic kind); ``generic`` once the bulk path gave up,
+    ``checked`` once the first message was checked against the generic path."""
+
+    def __init__(self) -> None:
+        self.raws: list[bytes] = []
+        self.logs: list[int] = []
+        self.generic = False
+        self.checked = False
+
+    def add(self, raw: bytes, log_ns: int) -> None:
+        self.raws.append(raw)
+        self.logs.append(log_ns)
+        if len(self.raws) >= BLOCK:
+            self.flush()
+
+    @abc.abstractmethod
+    def flush(self) -> None:
+        """Decode what is pending."""
+
+
+class BulkVector(_Pending):
     """A vector topic (cdr_fast ``layout``): header stamps and (x, y, z) per message.
 
     ``one(msg, log_ns)``: what the generic path makes of a decoded message, (stamp, xyz), the
@@ -40,20 +63,11 @@ class BulkVector:
         self, layout: int, ros1: bool, header_time: bool, deserialize: Deserialize,
         one: Callable[[Any, int], tuple[int, tuple[float, float, float]]],
     ) -> None:  # fmt: skip
+        super().__init__()
         self.layout, self.ros1, self.header_time = layout, ros1, header_time
         self.deserialize, self.one = deserialize, one
-        self.raws: list[bytes] = []
-        self.logs: list[int] = []
         self.stamps: list[NDArray[np.int64]] = []
         self.values: list[NDArray[np.float64]] = []
-        self.generic = False
-        self.checked = False
-
-    def add(self, raw: bytes, log_ns: int) -> None:
-        self.raws.append(raw)
-        self.logs.append(log_ns)
-        if len(self.raws) >= BLOCK:
-            self.flush()
 
     def add_block(
         self,
@@ -115,7 +129,7 @@ class BulkVector:
         return self.stamps[0], self.values[0]
 
 
-class BulkTf:
+class BulkTf(_Pending):
     """A /tf or /tf_static topic into a TfBuilder. ``one(build, msg, log_ns)``: the generic
     path's handling of a decoded message (the fallback, and the first message's check)."""
 
@@ -123,19 +137,10 @@ class BulkTf:
         self, build: TfBuilder, static: bool, ros1: bool, deserialize: Deserialize,
         one: Callable[[TfBuilder, Any, int], None],
     ) -> None:  # fmt: skip
+        super().__init__()
         self.build, self.static, self.ros1 = build, static, ros1
         self.deserialize, self.one = deserialize, one
-        self.raws: list[bytes] = []
-        self.logs: list[int] = []
-        self.generic = False
-        self.checked = False
         self.names: dict[bytes, str] = {}
-
-    def add(self, raw: bytes, log_ns: int) -> None:
-        self.raws.append(raw)
-        self.logs.append(log_ns)
-        if len(self.raws) >= BLOCK:
-            self.flush()
 
     def add_block(
         self,
