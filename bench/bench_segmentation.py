@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from impercept import Params, estimate
 from impercept.estimate.result import EstimationResult
 from impercept.segment import segment_log
-from impercept.segment.directions import k_env_band
+from impercept.segment.directions import k_env_band, k_env_from_apparent
 from impercept.segment.score import Score, match_boundaries, score_boundaries, total
 from impercept.segment.table import Segment
 from impercept.simulate.board_sponge import sponge_force
@@ -113,7 +113,7 @@ def stiffness_checks(case: Case) -> list[tuple[float, float, float]]:
         band = float(seg.batch.band[1 + a, a])
         if not k < kv:
             continue
-        k_env = k * kv / (kv - k)
+        k_env = k_env_from_apparent(k, kv)
         out.append((truth, k_env, k_env_band(k, band, kv) / abs(k_env)))
     return out
 

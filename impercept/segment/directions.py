@@ -9,10 +9,24 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["UNKNOWN_BAND_FRACTION", "Direction", "along", "along_many", "k_env_band", "principal_directions"]
+__all__ = [
+    "MAX_FRICTION_ANGLE_DEG",
+    "UNKNOWN_BAND_FRACTION",
+    "Direction",
+    "along",
+    "along_many",
+    "contact_normal",
+    "k_env_band",
+    "k_env_from_apparent",
+    "principal_directions",
+]
 
 UNKNOWN_BAND_FRACTION = 0.5
 """A band wider than this fraction of Kv cannot tell free from rigid: the direction is unknown."""
+
+MAX_FRICTION_ANGLE_DEG = 45.0
+"""The contact normal is looked for within this angle of the mean force: friction tilts the
+force off the normal by atan(f_t / f_n) <= atan(mu), and mu <= 1 (``contact_normal``)."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -93,11 +107,9 @@ def _label(k: float, band: float, kv: float) -> tuple[str, float | None]:
         return "free", None
     if k < -band:
         return "non-passive", None  # an environment stores energy: its stiffness is never negative
-    if not math.isfinite(kv):
-        return "soft", k  # no virtual effector: the apparent stiffness is the environment's
-    if k >= kv - band:  # through the virtual effector nothing looks stiffer than Kv
+    if math.isfinite(kv) and k >= kv - band:  # through the virtual effector nothing looks stiffer than Kv
         return "rigid", None
-    return "soft", k * kv / (kv - k)
+    return "soft", k_env_from_apparent(k, kv)  # Kv = inf: the apparent stiffness is the environment's
 
 
 def along(
@@ -138,8 +150,57 @@ def along_many(
     return tuple(out)
 
 
+def k_env_from_apparent(k: float, kv: float) -> float:
+    """The environment's own stiffness k_env behind the apparent k seen through the virtual
+    effector: springs in series, k = k_env Kv / (k_env + Kv), so k_env = k Kv / (Kv - k)
+    (ALGORITHM.md); inf at or beyond Kv (rigid); k itself without a virtual effector (Kv = inf)
+    and where k <= 0 (no environment's stiffness: passed on as it is). The one formula of the
+    segment table, the phases and the bench; contrast.py's numba-compiled ``_k_env`` is its twin
+    (a copy kept in that file so numba's cache, which watches one file, never goes stale;
+    tests/test_k_env.py holds the two equal)."""
+    if not math.isfinite(kv):
+        return k
+    if k >= kv:
+        return math.inf
+    return k * kv / (kv - k) if k > 0 else k
+
+
 def k_env_band(k: float, band: float, kv: float) -> float:
-    """Half-width of k_env = k Kv / (Kv - k) from k's band (first order: dk_env/dk = Kv^2 / (Kv - k)^2)."""
+    """Half-width of k_env = k Kv / (Kv - k) from k's band (first order: dk_env/dk = Kv^2 / (Kv - k)^2);
+    inf at or beyond Kv; the band itself without a virtual effector."""
     if not math.isfinite(kv):
         return band
+    if k >= kv:
+        return math.inf
     return band * kv * kv / (kv - k) ** 2
+
+
+def contact_normal(
+    theta_I: NDArray[np.float64], mean_force_N: NDArray[np.float64]
+) -> NDArray[np.float64] | None:
+    """The contact normal n (3,): the left eigenvector of K (n^T K = k_n n^T) nearest the
+    direction of the mean force, within MAX_FRICTION_ANGLE_DEG of it, signed like it; None if K
+    is not finite, there is no force, or no real left eigenvector lies that close.
+
+    Why a left eigenvector (docs/k-env-normal.md): the normal force of a contact depends only on
+    the indentation along its normal, f_n = k x_n, whatever friction does across it: sticking
+    (K = k n n^T + K_t (I - n n^T)) or sliding (K = k (n + mu t) n^T). Both give n^T K = k n^T,
+    and the virtual effector keeps it (K_app = K (I + K / Kv)^-1, so n^T K_app = k_app n^T with
+    k_app = k Kv / (k + Kv)). The mean force is tilted off n by friction (atan(f_t / f_n), up to
+    atan(mu)), and along that tilt v^T K v takes sin^2 of the tangent's stick (K_t, rigid: Kv):
+    the spring reads stiffer. theta_I (10, 3) with K[a, b] = theta_I[1 + b, a]."""
+    k = theta_I[1:4, :].T
+    norm = float(np.linalg.norm(mean_force_N))
+    if not (np.all(np.isfinite(k)) and norm > 0 and math.isfinite(norm)):
+        return None
+    f = mean_force_N / norm
+    vals, vecs = np.linalg.eig(k.T)  # columns u with K^T u = lambda u, i.e. u^T K = lambda u^T
+    best, best_cos = None, math.cos(math.radians(MAX_FRICTION_ANGLE_DEG))
+    for j in range(3):
+        if vals[j].imag != 0.0 or np.any(vecs[:, j].imag != 0.0):
+            continue  # a complex pair: no real direction
+        u = vecs[:, j].real / np.linalg.norm(vecs[:, j].real)
+        c = float(u @ f)
+        if abs(c) >= best_cos:
+            best, best_cos = (u if c > 0 else -u), abs(c)
+    return best

@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from impercept.params import PhaseParams
 from impercept.segment.batch import BatchEstimate
+from impercept.segment.directions import k_env_band, k_env_from_apparent
 from impercept.segment.medians import median, median_columns
 from impercept.segment.table import Segment
 
@@ -134,11 +135,7 @@ def normal_stiffness(batch: BatchEstimate, n: NDArray[np.float64], a_param: floa
 def apparent_to_env(k: float, band: float, kv: float) -> tuple[float, float]:
     """(k_env, band) from the apparent k = k_env Kv / (k_env + Kv): k_env = k Kv / (Kv - k),
     dk_env/dk = Kv^2 / (Kv - k)^2; inf at or beyond Kv; k itself without a virtual effector."""
-    if not math.isfinite(kv):
-        return k, band
-    if k >= kv:
-        return math.inf, math.inf
-    return k * kv / (kv - k), band * kv**2 / (kv - k) ** 2
+    return k_env_from_apparent(k, kv), k_env_band(k, band, kv)
 
 
 def stiffness_kind(k: float, band: float, kv: float) -> str:

@@ -6,8 +6,11 @@ and where their bands were narrowest, and the environment's stiffness where a us
 
 - per axis, from the diagonal of K: k_aa = K_aa [``K_xx`` ...] and the environment's own
   k_env,aa = k Kv / (Kv - k) with its band [``k_env_xx_N_per_m``, ``k_env_xx_band_N_per_m``, ..];
-- along the contact normal n, the direction of the segment's mean force (unit, sign of the mean
-  force applied by the tip) [``normal_x`` .. ``normal_z``]: k_n = n^T K n with its band
+- along the contact normal n [``normal_x`` .. ``normal_z``] (unit, signed like the mean force
+  applied by the tip): the left eigenvector of K nearest the direction of the segment's mean
+  force (segment/directions.py ``contact_normal``: friction tilts the mean force off the normal,
+  and along the tilt the tangent's stick adds to the spring) where the stiffness along it is
+  soft, else the mean force's direction: k_n = n^T K n with its band
   sqrt(A (n^T S n)(n^T G_KK n)) [``k_normal_N_per_m``, ``k_normal_band_N_per_m``] and k_env,n
   [``k_env_normal_N_per_m``, ``k_env_normal_band_N_per_m``];
 - the principal directions of sym(K) [``dir1_..``], each labelled free / soft / rigid /
@@ -30,7 +33,14 @@ from numpy.typing import NDArray
 from impercept.estimate.kernel import MIN_MOVING
 from impercept.estimate.result import EstimationResult
 from impercept.segment.batch import BatchEstimate, batch_estimate
-from impercept.segment.directions import Direction, along_many, k_env_band, principal_directions
+from impercept.segment.directions import (
+    Direction,
+    along_many,
+    contact_normal,
+    k_env_band,
+    k_env_from_apparent,
+    principal_directions,
+)
 from impercept.segment.factor import RowBlocks
 
 __all__ = [
@@ -62,7 +72,8 @@ class EnvStiffness:
     k_env_axes_band: tuple[float | None, float | None, float | None]
     axis_labels: tuple[str, str, str]
     normal: NDArray[np.float64] | None
-    """(3,) unit direction of the mean force; None without force."""
+    """(3,) unit contact normal (module doc): where soft, the left eigenvector of K nearest the
+    mean force, else the mean force's direction; None without force."""
     normal_dir: Direction | None
     """k_normal, its band, label and k_env along ``normal``."""
     k_env_normal_band: float | None
@@ -70,7 +81,7 @@ class EnvStiffness:
 
 def _env(k: float, band: float, label: str, kv: float) -> tuple[float | None, float | None]:
     if label == "soft":
-        return (k * kv / (kv - k) if math.isfinite(kv) else k), k_env_band(k, band, kv)
+        return k_env_from_apparent(k, kv), k_env_band(k, band, kv)
     if label == "rigid":
         return math.inf, None
     return None, None
@@ -82,10 +93,13 @@ def env_stiffness(
     """``EnvStiffness`` of a batch estimate and its segment's mean force (3,) [N]."""
     norm = float(np.linalg.norm(mean_force_N))
     normal = mean_force_N / norm if norm > 0 and math.isfinite(norm) else None
-    vecs = np.eye(3) if normal is None else np.column_stack((np.eye(3), normal))
+    eigen = None if normal is None else contact_normal(batch.theta_I, normal)
+    vecs = np.column_stack([np.eye(3), *(v for v in (normal, eigen) if v is not None)])
     dirs = along_many(batch.theta_I, batch.s_eff, batch.g, vecs, kv=kv, a_param=a_param)
     axes = dirs[:3]
     nd = None if normal is None else dirs[3]
+    if eigen is not None and dirs[4].label == "soft":  # the normal behind friction's tilt
+        normal, nd = eigen, dirs[4]
     envs = [_env(d.k_N_per_m, d.band_N_per_m, d.label, kv) for d in axes]
     ne = (None, None) if nd is None else _env(nd.k_N_per_m, nd.band_N_per_m, nd.label, kv)
     return EnvStiffness(
