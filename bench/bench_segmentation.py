@@ -2,13 +2,16 @@
 and ruptures' Pelt on the same regressors (its penalty the best on the suite), side by side.
 
 python -m bench.bench_segmentation [--size small|full] [--peer-subset 12] [--no-peer] [--b-takes 12]
-    [--c-takes 12]
+    [--c-takes 12] [--c-clean-takes 12]
 
 Sets, per experiment: simulator A's tuning split (even positions of the suite: the only data
 any default was chosen on), A's held-out split (odd positions), simulator B (simulate/
 family_b: independent physics; a development set since its errors were studied, see
 docs/segmentation.md; ``--explain`` lists the development sets' errors and their causes) and
-simulator C (simulate/family_c: a third independent physics, the held-out set nobody tunes on).
+simulator C (simulate/family_c: a third independent physics, the held-out set nobody tunes on;
+its takes 0 .. 11's k_env along the normal were studied once, to find why it missed (docs/
+k-env-normal.md), so the k_env check is also run on C's takes 50 .. 61, "C clean (k_env)", which
+no one looked at before that fix was final).
 Tuned-on and held-out are printed side by side and written as a markdown table to
 docs/generated/segmentation.md. The speed ratio against Pelt is given in CPU time
 (time.process_time of this process, the least of three runs for the refinement), which other
@@ -18,7 +21,8 @@ A boundary counts when within 0.15 s of a true change not already matched (gains
 of contact, the spring bottoming out); near a stick/slip switch it counts neither way
 (impercept/segment/score.py). Segment stiffness: each refined segment's batch estimate along
 its majority phase's constrained axis, the virtual effector removed, against the truth, where
-its band is narrower than 10%.
+its band is narrower than 10%. Along the contact normal (segment/table.py: the left eigenvector
+of K nearest the mean force), "within 5%" counts the soft segments whose k_env band is under 5%.
 """
 
 from __future__ import annotations
@@ -40,7 +44,7 @@ from impercept.segment.score import Score, match_boundaries, score_boundaries, t
 from impercept.segment.table import Segment
 from impercept.simulate.board_sponge import sponge_force
 from impercept.simulate.family_b.experiments import ScenarioB, suite_b
-from impercept.simulate.family_c.experiments import ScenarioC, run_c, suite_c
+from impercept.simulate.family_c.experiments import CLEAN_FIRST, ScenarioC, run_c, suite_c
 from impercept.simulate.log import SimulatedLog
 from impercept.simulate.mousepad_sponge import run_mousepad_sponge
 from impercept.simulate.scenarios import FAMILIES, Scenario, suite
@@ -242,6 +246,18 @@ def _normal_line(cases: Sequence[Case], along_axis: bool = False) -> tuple[str, 
     return f"{within} of {len(narrow)}", f"{worst:.1%}"
 
 
+def _sets(family: str, args: argparse.Namespace, params: Params) -> dict[str, list[Case]]:
+    """The sets of one experiment, by name (module doc)."""
+    a_all = suite(family, args.size)
+    return {
+        "A tuned-on": [Case(sc, params) for sc in a_all[0::2]],
+        "A held-out": [Case(sc, params) for sc in a_all[1::2]],
+        "B (development)": [Case(sc, params) for sc in suite_b(family, args.b_takes)],
+        "C (held-out)": [Case(sc, params) for sc in suite_c(family, args.c_takes)],
+        "C clean (k_env)": [Case(sc, params) for sc in suite_c(family, args.c_clean_takes, CLEAN_FIRST)],
+    }
+
+
 def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--size", default="small", choices=("small", "full"))
@@ -249,6 +265,7 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
     ap.add_argument("--no-peer", action="store_true")
     ap.add_argument("--b-takes", type=int, default=12, help="takes per experiment of simulator B")
     ap.add_argument("--c-takes", type=int, default=12, help="takes per experiment of simulator C")
+    ap.add_argument("--c-clean-takes", type=int, default=12, help=f"C's takes {CLEAN_FIRST} on, for k_env")
     ap.add_argument("--markdown", default="docs/generated/segmentation.md", help="'' for nowhere")
     ap.add_argument("--explain", action="store_true", help="list the development sets' errors, with causes")
     args = ap.parse_args(argv)
@@ -258,20 +275,15 @@ def main(argv: Sequence[str] | None = None, out: Callable[[str], None] = print) 
         f"Segmentation F1 (tolerance 0.15 s; stick/slip neither way): simulator A {args.size} suite split by "
         f"position (even: tuned on, odd: held out), simulator B {args.b_takes} takes per experiment "
         f"(a development set: its errors were studied), simulator C {args.c_takes} takes per experiment "
-        "(never tuned on).",
+        f"(never tuned on; its k_env along the normal was studied once) and C's takes {CLEAN_FIRST} on "
+        f"({args.c_clean_takes} per experiment, not looked at before that k_env fix was final).",
         "",
         "| experiment | set | logs | on-line F1 | refined F1 | refined tp / fp / miss "
         "| k_env normal within 5 % (band < 5 %) | worst | k_env axis within 5 % (band < 5 %) | worst |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for family in FAMILIES:
-        a_all = suite(family, args.size)
-        sets = {
-            "A tuned-on": [Case(sc, params) for sc in a_all[0::2]],
-            "A held-out": [Case(sc, params) for sc in a_all[1::2]],
-            "B (development)": [Case(sc, params) for sc in suite_b(family, args.b_takes)],
-            "C (held-out)": [Case(sc, params) for sc in suite_c(family, args.c_takes)],
-        }
+        sets = _sets(family, args, params)
         for name, cases in sets.items():
             n = sum(c.result.n_samples for c in cases)
             t_on = sum(c.t_online_s for c in cases)

@@ -29,7 +29,17 @@ from impercept.simulate.family_c.sponge import depth_for_force, sponge_static
 from impercept.simulate.family_c.truth import SLIP_M_PER_S, contact_levels, debounce, truth_changes
 from impercept.simulate.log import SimulatedLog
 
-__all__ = ["C_FAMILIES", "PhysicsC", "RunC", "ScenarioC", "run_c", "simulate_c", "suite_c", "take_c"]
+__all__ = [
+    "CLEAN_FIRST",
+    "C_FAMILIES",
+    "PhysicsC",
+    "RunC",
+    "ScenarioC",
+    "run_c",
+    "simulate_c",
+    "suite_c",
+    "take_c",
+]
 
 C_FAMILIES = ("weighing-machine", "mousepad-sponge")
 C_RATES_HZ = (100.0, 200.0, 500.0, 1000.0, 100.0, 250.0)
@@ -109,10 +119,22 @@ def take_c(family: str, i: int) -> ScenarioC:
     )
 
 
-def suite_c(family: str, n: int = 12) -> tuple[ScenarioC, ...]:
-    """n takes of one experiment (fixed seeds): stiffness 150 to 2000 N/m (log-uniform), hand
-    600 to 2500 N/m, rate 100 Hz to 1 kHz, noise, speed, tremor and sensor bandwidth drawn."""
-    return tuple(take_c(family, i) for i in range(n))
+def suite_c(family: str, n: int = 12, first: int = 0) -> tuple[ScenarioC, ...]:
+    """n takes of one experiment from take ``first`` on (fixed seeds): stiffness 150 to 2000 N/m
+    (log-uniform), hand 600 to 2500 N/m, rate 100 Hz to 1 kHz, noise, speed, tremor and sensor
+    bandwidth drawn. Takes 0 .. 23 were looked at (their structure, and 0 .. 11's k_env along the
+    normal); ``CLEAN_FIRST`` on were not, until the k_env check was final (bench_segmentation).
+    first + n <= 100 keeps the run seeds (11000 + 100 family + i) of the experiments apart."""
+    if first + n > 100:
+        raise ValueError(
+            f"suite_c: takes {first} .. {first + n - 1} would share run seeds with the next experiment"
+        )
+    return tuple(take_c(family, i) for i in range(first, first + n))
+
+
+CLEAN_FIRST = 50
+"""The first take of family C's clean k_env set: no one looked at takes 50 on before the check
+along the contact normal was fixed (takes 0 .. 11 were studied to find its error)."""
 
 
 @dataclasses.dataclass(frozen=True)
