@@ -109,6 +109,27 @@ class RefineParams:
         are free (an impact on a plate with mass makes the force jump). On A's tuning split and
         simulator B, 1 gives the weighing machine F1 0.948 / 0.923 against 0.990 / 0.941 and the
         mousepad-sponge 0.979 / 0.885 against 0.946 / 0.920.
+    STICK_MERGE: 1 (the default): after the last round, the boundaries are judged once more with
+        the stiffness contrast along the two sides' contact normals and those principal
+        directions along which the stiffer side is not rigid and determined
+        (segment/refine.slip_directions), and merged where nothing is left to keep them: friction
+        sticking holds the tip tangentially as a rigid constraint would and sliding frees it, so
+        stick and slip on one surface change the stiffness along such a direction alone, while a
+        contact gained or lost changes it along its normal, and a soft contact met sideways is
+        not rigid. Once at the end, not in every round: merged first, a surface's stick and slip
+        pieces blend into a tangential stiffness a soft sponge met sideways no longer differs
+        from (in every round: mousepad-sponge A tuned-on 0.899). On A's tuning split and
+        simulator B, 1 gives the weighing machine F1 1.000 / 0.970 against 0.990 / 0.941 and the
+        mousepad-sponge 0.946 / 0.939 against 0.946 / 0.920; the real demonstrations' table is
+        unchanged. A rigid wall met sideways while pushing on a surface is merged too unless its
+        force turns the contact normal; 0: not.
+    PLACE_LOCAL: 1: in each placement the two models are fitted to the data within the search
+        window's reach beyond each end of the window (as far as the neighbours go) instead of the
+        whole neighbouring segments (a long hysteretic sponge contact fits one linear model badly
+        near its onset, which pulls the boundary away from it); 0 (the default): whole segments.
+        On A's tuning split and simulator B (STICK_MERGE 0), 1 gives the weighing machine F1
+        0.948 / 0.950 against 0.990 / 0.941 and the mousepad-sponge 0.945 / 0.949 against
+        0.946 / 0.920.
     """
 
     LOOSE_E: float = 0.5
@@ -134,6 +155,8 @@ class RefineParams:
     PHASE_MERGE: float = 1.0
     CONTRAST_ALONG_NORMALS: float = 0.0
     CONTINUOUS_PLACEMENT: float = 0.0
+    STICK_MERGE: float = 1.0
+    PLACE_LOCAL: float = 0.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

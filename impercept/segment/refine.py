@@ -32,6 +32,10 @@ offers more, so the final segments are built in three steps, each linear in the 
    than ``FORCE_JUMP`` of the log's force scale. A change of the offset c alone (friction
    changing sign with the stroke, a preload), of B or of M does not keep a boundary. Then the
    boundaries left are placed once more, and merged and placed again (``ROUNDS``).
+4. **Stick and slip** (``STICK_MERGE``): last, the boundaries are judged once more without the
+   directions along which the stiffer side is rigid and determined (``slip_directions``: the
+   tip sticking holds it there as a rigid constraint would), the contact normals always kept,
+   and merged where nothing is left to keep them.
 
 Two physical variants are parameters, off by default (docs/segmentation.md has their scores):
 ``CONTRAST_ALONG_NORMALS`` judges the stiffness contrast along the two sides' contact normals
@@ -94,6 +98,7 @@ __all__ = [
     "loose_candidates",
     "merge_within",
     "refine_boundaries",
+    "slip_directions",
 ]
 
 LR_FLOOR_N = 1e-6
@@ -182,7 +187,7 @@ class RangeMemo:
     def __init__(self, result: EstimationResult, blocks: RowBlocks) -> None:
         self.result, self.blocks = result, blocks
         self.pieces: dict[tuple[int, int], _Piece] = {}
-        self.judged: dict[tuple[int, int, int, bool], tuple[float, float, str]] = {}
+        self.judged: dict[tuple[int, int, int, int], tuple[float, float, str]] = {}
         self.determined: dict[tuple[int, int, int], bool] = {}
         prm = result.params
         rp = prm.refinement
@@ -247,6 +252,8 @@ class _Segments:
         """Whether on-line boundaries the data cannot judge are kept (from the second round)."""
         self.along_frame = False
         """Whether the contrast is judged along the contact frame (``contact_frame``) instead."""
+        self.stick = False
+        """Whether the contrast leaves out the directions the tip sticks along (``slip_directions``)."""
 
     def set_guard(self, on: bool) -> None:
         if on != self.guard:
@@ -313,7 +320,7 @@ class _Segments:
         """(contrast, LR statistic, "contrast" / "stiffness-lr" / "") across boundary i: the
         part of ``judge`` that depends on its two sides only."""
         key = self._key(i)
-        judged_key = None if key is None else (*key, self.along_frame)
+        judged_key = None if key is None else (*key, int(self.along_frame) + 2 * int(self.stick))
         if judged_key is not None and judged_key in self.memo.judged:
             return self.memo.judged[judged_key]
         a, b = self.estimate(i), self.estimate(i + 1)
@@ -326,6 +333,9 @@ class _Segments:
             normals = self.normals(i) if rp.CONTRAST_ALONG_NORMALS > 0 else None
             if self.along_frame:
                 normals = contact_frame(self.normals(i))
+            elif self.stick:
+                vecs = np.concatenate((self.principal(i)[1], self.principal(i + 1)[1]), axis=1)
+                normals = slip_directions(self.normals(i), vecs, a, b, prm.A, prm.Kv, rp.DETERMINED * prm.Kv)
             principal = (self.principal(i), self.principal(i + 1))
             contrast = boundary_contrast(a, b, prm.A, prm.Kv, motion, x, self.scale_N, rp, principal, normals)
             lr = self.lr(i) if math.isfinite(self.lr_thr) else math.nan  # off: reported at the end
@@ -425,6 +435,9 @@ def _place(
         hi = min(right_edge - 2 * MIN_MOVING, int(np.searchsorted(cu, cu[b] + reach)))
         if hi <= lo:
             continue
+        if rp.PLACE_LOCAL > 0:  # each side's model from the data within the window's reach beyond it
+            left_edge = max(left_edge, min(lo, int(np.searchsorted(cu, cu[lo] - reach))))
+            right_edge = min(right_edge, max(hi, int(np.searchsorted(cu, cu[hi] + reach))))
         ul, nl = blocks.factor(left_edge, lo)
         ur, nr = blocks.factor(hi, right_edge)
         costs = continuous_costs if rp.CONTINUOUS_PLACEMENT > 0 else placement_costs
@@ -547,6 +560,38 @@ def contact_frame(normals: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.column_stack((normals, t1, t2))
 
 
+def slip_directions(
+    normals: NDArray[np.float64],
+    vecs: NDArray[np.float64],
+    a: BatchEstimate,
+    b: BatchEstimate,
+    a_param: float,
+    kv: float,
+    limit: float,
+) -> NDArray[np.float64]:
+    """(3, m): the two sides' contact normals (3, 2), then those of the directions ``vecs``
+    (3, j; the two sides' principal directions) along which the stiffer side is not rigid and
+    determined, i.e. not k >= Kv - band (the contrast's own "within its band of Kv is rigid")
+    with band <= ``limit`` (DETERMINED x Kv): sticking friction holds the tip there as a rigid
+    constraint would (LuGre's pre-sliding stiffness sigma0 F_n is thousands of N/m, rigid
+    through Kv) and sliding leaves it free, so along such a direction the stiffness changes
+    with stick and slip on one surface. A contact gained or lost changes the stiffness along
+    its normal (always judged), a soft one met sideways (a sponge beside a pad) is not rigid."""
+    keep = [normals]
+    for j in range(vecs.shape[1]):
+        v = vecs[:, j]
+        ks, bands = [], []
+        for side in (a, b):  # v^T K v and its band sqrt(A (v^T S v)(v^T G_KK v)), as contrast.py
+            ks.append(float(v @ side.theta_I[1:4, :].T @ v))
+            s, g = float(v @ side.s_eff @ v), float(v @ side.g[1:4, 1:4] @ v)
+            bands.append(math.sqrt(max(0.0, a_param * s * g)))
+        stiff = int(np.argmax(ks))
+        if not (ks[stiff] >= kv - bands[stiff] and bands[stiff] <= limit):
+            keep.append(vecs[:, j : j + 1])
+    out: NDArray[np.float64] = np.concatenate(keep, axis=1)
+    return out
+
+
 def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
     """a x b of two 3-vectors: the products and differences np.cross forms, on floats (the same
     numbers, without its per-call overhead)."""
@@ -626,6 +671,10 @@ def refine_boundaries(
         judged = [segs.judge(i) for i in range(len(segs.bounds))]
         if all(j[2] for j in judged):
             break
+    if rp.STICK_MERGE > 0:  # last, once: merge where only the tip sticking or slipping differs
+        segs.stick = True
+        segs._distances = [None] * len(segs.bounds)
+        _merge_weak(segs)
     judged = [segs.judge(i) for i in range(len(segs.bounds))]
     bounds_arr = np.asarray(segs.bounds, dtype=np.int64)
     return Refinement(
