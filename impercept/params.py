@@ -123,13 +123,6 @@ class RefineParams:
         mousepad-sponge 0.946 / 0.939 against 0.946 / 0.920; the real demonstrations' table is
         unchanged. A rigid wall met sideways while pushing on a surface is merged too unless its
         force turns the contact normal; 0: not.
-    PLACE_LOCAL: 1: in each placement the two models are fitted to the data within the search
-        window's reach beyond each end of the window (as far as the neighbours go) instead of the
-        whole neighbouring segments (a long hysteretic sponge contact fits one linear model badly
-        near its onset, which pulls the boundary away from it); 0 (the default): whole segments.
-        On A's tuning split and simulator B (STICK_MERGE 0), 1 gives the weighing machine F1
-        0.948 / 0.950 against 0.990 / 0.941 and the mousepad-sponge 0.945 / 0.949 against
-        0.946 / 0.920.
     """
 
     LOOSE_E: float = 0.5
@@ -156,7 +149,6 @@ class RefineParams:
     CONTRAST_ALONG_NORMALS: float = 0.0
     CONTINUOUS_PLACEMENT: float = 0.0
     STICK_MERGE: float = 1.0
-    PLACE_LOCAL: float = 0.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

@@ -435,9 +435,6 @@ def _place(
         hi = min(right_edge - 2 * MIN_MOVING, int(np.searchsorted(cu, cu[b] + reach)))
         if hi <= lo:
             continue
-        if rp.PLACE_LOCAL > 0:  # each side's model from the data within the window's reach beyond it
-            left_edge = max(left_edge, min(lo, int(np.searchsorted(cu, cu[lo] - reach))))
-            right_edge = min(right_edge, max(hi, int(np.searchsorted(cu, cu[hi] + reach))))
         ul, nl = blocks.factor(left_edge, lo)
         ur, nr = blocks.factor(hi, right_edge)
         costs = continuous_costs if rp.CONTINUOUS_PLACEMENT > 0 else placement_costs
