@@ -116,7 +116,9 @@ class RefineParams:
         sticking holds the tip tangentially as a rigid constraint would and sliding frees it, so
         stick and slip on one surface change the stiffness along such a direction alone, while a
         contact gained or lost changes it along its normal, and a soft contact met sideways is
-        not rigid. Once at the end, not in every round: merged first, a surface's stick and slip
+        not rigid; only where both sides touch something (their largest principal stiffness
+        beyond its band: a tip stuck after free motion is a contact gained). Once at the end,
+        not in every round: merged first, a surface's stick and slip
         pieces blend into a tangential stiffness a soft sponge met sideways no longer differs
         from (in every round: mousepad-sponge A tuned-on 0.899). On A's tuning split and
         simulator B, 1 gives the weighing machine F1 1.000 / 0.970 against 0.990 / 0.941 and the

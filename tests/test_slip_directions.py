@@ -37,7 +37,9 @@ def _est(k_diag: tuple[float, float, float], band: float) -> BatchEstimate:
 def _dirs(a: BatchEstimate, b: BatchEstimate) -> NDArray[np.float64]:
     normals = np.array([[0.0, 0.0], [0.0, 0.0], [1.0, 1.0]])  # both sides push along z
     vecs = np.concatenate((principal_of(a)[1], principal_of(b)[1]), axis=1)
-    return slip_directions(normals, vecs, a, b, A, KV, LIMIT)
+    out = slip_directions(normals, vecs, a, b, A, KV, LIMIT)
+    assert out is not None
+    return out
 
 
 def _has(dirs: NDArray[np.float64], axis: int) -> bool:
@@ -66,11 +68,17 @@ def test_soft_or_undetermined_tangent_and_a_contact_gained_stay() -> None:
     assert math.isclose(stiffness_contrast(slide, sponge, A, KV, directions=dirs), 2.0)
     vague = _est((650.0, 0.0, 690.0), 400.0)  # rigid within a band wider than Kv / 2
     assert _has(_dirs(slide, vague), 0)
-    free, pad = _est((0.0, 0.0, 0.0), 60.0), _est((650.0, 650.0, 650.0), 60.0)  # touch, stuck
-    dirs = _dirs(free, pad)
-    assert dirs.shape[1] == 2  # every principal direction rigid: the normals alone
-    # along the normal: 0 against 650 (rigid within its band): 5.4 bands, relative change 1
-    assert math.isclose(stiffness_contrast(free, pad, A, KV, directions=dirs), 2.0)
+    stuck = _est((650.0, 650.0, 690.0), 60.0)  # sliding against stuck in x and y, the pad in z
+    dirs = _dirs(slide, stuck)
+    assert dirs.shape[1] == 2  # x, y stuck and z on the pad: rigid on the stiffer side, the normals left
+    assert stiffness_contrast(slide, stuck, A, KV, directions=dirs) < 1.0
+    # free motion (no stiffness beyond its band: 0 +- 60) against a stuck tip is a contact gained:
+    # no direction is left out (None: the principal directions, as the rounds judge)
+    free = _est((0.0, 0.0, 50.0), 60.0)
+    normals = np.array([[0.0, 0.0], [0.0, 0.0], [1.0, 1.0]])
+    vecs = np.concatenate((principal_of(free)[1], principal_of(stuck)[1]), axis=1)
+    assert slip_directions(normals, vecs, free, stuck, A, KV, LIMIT) is None
+    assert slip_directions(normals, vecs, stuck, free, A, KV, LIMIT) is None
 
 
 def test_b_take_loses_its_stick_slip_boundary_only() -> None:

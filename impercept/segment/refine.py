@@ -565,7 +565,7 @@ def slip_directions(
     a_param: float,
     kv: float,
     limit: float,
-) -> NDArray[np.float64]:
+) -> NDArray[np.float64] | None:
     """(3, m): the two sides' contact normals (3, 2), then those of the directions ``vecs``
     (3, j; the two sides' principal directions) along which the stiffer side is not rigid and
     determined, i.e. not k >= Kv - band (the contrast's own "within its band of Kv is rigid")
@@ -573,20 +573,31 @@ def slip_directions(
     constraint would (LuGre's pre-sliding stiffness sigma0 F_n is thousands of N/m, rigid
     through Kv) and sliding leaves it free, so along such a direction the stiffness changes
     with stick and slip on one surface. A contact gained or lost changes the stiffness along
-    its normal (always judged), a soft one met sideways (a sponge beside a pad) is not rigid."""
+    its normal (always judged), a soft one met sideways (a sponge beside a pad) is not rigid.
+    None (judge along the principal directions, as the rounds do) unless both sides touch
+    something (their largest principal stiffness beyond its band): a tip stuck after free
+    motion is a contact gained, not friction's switch."""
+    for side in (a, b):  # friction needs a contact on both sides: some stiffness beyond its band
+        lam, vec = principal_of(side)
+        if not lam[2] > _band(side, vec[:, 2], a_param):
+            return None
     keep = [normals]
     for j in range(vecs.shape[1]):
         v = vecs[:, j]
-        ks, bands = [], []
-        for side in (a, b):  # v^T K v and its band sqrt(A (v^T S v)(v^T G_KK v)), as contrast.py
-            ks.append(float(v @ side.theta_I[1:4, :].T @ v))
-            s, g = float(v @ side.s_eff @ v), float(v @ side.g[1:4, 1:4] @ v)
-            bands.append(math.sqrt(max(0.0, a_param * s * g)))
+        ks = [float(v @ side.theta_I[1:4, :].T @ v) for side in (a, b)]
+        bands = [_band(side, v, a_param) for side in (a, b)]
         stiff = int(np.argmax(ks))
         if not (ks[stiff] >= kv - bands[stiff] and bands[stiff] <= limit):
             keep.append(vecs[:, j : j + 1])
     out: NDArray[np.float64] = np.concatenate(keep, axis=1)
     return out
+
+
+def _band(est: BatchEstimate, v: NDArray[np.float64], a_param: float) -> float:
+    """The band of v^T K v along the unit vector v (3,): sqrt(A (v^T S v)(v^T G_KK v)), as
+    contrast.py's."""
+    s, g = float(v @ est.s_eff @ v), float(v @ est.g[1:4, 1:4] @ v)
+    return math.sqrt(max(0.0, a_param * s * g))
 
 
 def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
