@@ -26,7 +26,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-__all__ = ["DEFAULT_ELEMENTS", "FigureData", "draw_figure", "save_figure"]
+__all__ = ["DEFAULT_ELEMENTS", "Curves", "FigureData", "draw_curves", "draw_figure", "save_figure"]
 
 DEFAULT_ELEMENTS = ("K_xx", "K_yy", "K_zz")
 MAX_POINTS = 100_000
@@ -170,10 +170,26 @@ def _draw_events(axes: Sequence[Axes], data: FigureData, canvas: _Canvas) -> Non
     many = (starts.size + detected.size) * LINE_SPACING_PX > canvas.columns
     low, lw = (0.9, 0.5) if many else (0.0, 0.9)
     for ax in axes:  # one collection per kind and panel, however many events
-        trans = ax.get_xaxis_transform()
-        ax.vlines(detected, low, 1.0, transform=trans, colors="black", lw=0.8 * lw, linestyles=":")
-        ax.vlines(starts, low, 1.0, transform=trans, colors="black", lw=lw)
+        _vlines(ax, detected, low, lw=0.8 * lw, linestyles=":")
+        _vlines(ax, starts, low, lw=lw, linestyles="solid")
         ax.set_xlim(t0, t1)
+
+
+def _vlines(ax: Axes, x: NDArray[np.float64], low: float, *, lw: float, linestyles: str) -> None:
+    """What ``ax.vlines(x, low, 1.0, transform=ax.get_xaxis_transform(), colors="black", ...)``
+    adds, from a plain array: the same paths (vlines builds them from a masked array, a few
+    microseconds each, and then takes the data limits path by path)."""
+    from matplotlib.collections import LineCollection  # noqa: PLC0415
+
+    verts = np.empty((x.size, 2, 2))
+    verts[:, :, 0] = x[:, None]
+    verts[:, 0, 1], verts[:, 1, 1] = low, 1.0
+    lines = LineCollection(verts, colors="black", linestyles=linestyles)  # type: ignore[arg-type]
+    ax.add_collection(lines, autolim=False)
+    lines.set(transform=ax.get_xaxis_transform(), linewidth=lw)
+    if x.size:  # x in data, y in axes units: only the x data limits grow (as vlines does)
+        ax.update_datalim([(float(x.min()), 0.0), (float(x.max()), 1.0)], updatex=True, updatey=False)
+        ax._request_autoscale_view()  # type: ignore[attr-defined]
 
 
 def _letters(fig: Figure, ax: Axes, data: FigureData, canvas: _Canvas, size: float) -> None:
@@ -192,7 +208,11 @@ def _letters(fig: Figure, ax: Axes, data: FigureData, canvas: _Canvas, size: flo
     from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: PLC0415
 
     renderer = FigureCanvasAgg(fig).get_renderer()  # type: ignore[no-untyped-call]
-    fig.draw_without_rendering()
+    engine = fig.get_layout_engine()
+    if engine is None:
+        fig.draw_without_rendering()
+    else:  # where the panels go is all the letters' boxes need: the layout, not a whole draw
+        engine.execute(fig)
     right = -math.inf
     gap = 0.4 * size * fig.dpi / 72.0
     for text in texts:
@@ -249,6 +269,43 @@ def draw_figure(
 ) -> Figure:
     """A matplotlib Figure (Agg, no display needed) of ``size_in`` inches at ``dpi``: position,
     force, the elements with their bands and e, time-aligned; the key above the panels."""
+    return draw_curves(data, elements=elements, size_in=size_in, window_s=window_s, dpi=dpi).finish(data)
+
+
+@dataclasses.dataclass(frozen=True)
+class Curves:
+    """A figure with its curves drawn (``draw_curves``), waiting for the segments: ``finish``
+    adds the boundaries, detections, key, title and letters. Curves first and marks later give
+    the figure ``draw_figure`` draws, artist for artist (an analysis draws its curves while it
+    segments)."""
+
+    fig: Figure
+    axes: Sequence[Axes]
+    canvas: _Canvas
+    size_in: tuple[float, float]
+    fs: float
+
+    def finish(self, data: FigureData) -> Figure:
+        """The figure with ``data``'s detections and segments (its curves are not looked at)."""
+        fig, axes, canvas, fs = self.fig, self.axes, self.canvas, self.fs
+        _draw_events(axes, data, canvas)
+        _key(fig, self.size_in, fs)
+        window = f"{canvas.t0:.6g} to {canvas.t1:.6g} s"
+        fig.suptitle(f"{data.title}, {window}" if data.title else window, fontsize=1.1 * fs)
+        _letters(fig, axes[0], data, canvas, 0.9 * fs)
+        return fig
+
+
+def draw_curves(
+    data: FigureData,
+    *,
+    elements: Sequence[str] = DEFAULT_ELEMENTS,
+    size_in: tuple[float, float] = (10.0, 9.0),
+    window_s: tuple[float, float] | None = None,
+    dpi: float = 120.0,
+) -> Curves:
+    """The first part of ``draw_figure``: the panels and their curves, from ``data``'s samples
+    only (its detections and segments are not looked at)."""
     from matplotlib.figure import Figure  # noqa: PLC0415 - only the report layer needs matplotlib
     from matplotlib.layout_engine import ConstrainedLayoutEngine  # noqa: PLC0415
     from matplotlib.ticker import MaxNLocator  # noqa: PLC0415
@@ -300,12 +357,7 @@ def draw_figure(
             ax.yaxis.set_major_locator(MaxNLocator(nbins=nbins, min_n_ticks=2))
     ax_e.xaxis.set_major_locator(MaxNLocator(nbins=max(3, int(size_in[0] * 72.0 / (5.0 * fs)))))
     fig.align_ylabels(axes)
-    _draw_events(axes, data, canvas)
-    _key(fig, size_in, fs)
-    window = f"{canvas.t0:.6g} to {canvas.t1:.6g} s"
-    fig.suptitle(f"{data.title}, {window}" if data.title else window, fontsize=1.1 * fs)
-    _letters(fig, axes[0], data, canvas, 0.9 * fs)
-    return fig
+    return Curves(fig, axes, canvas, size_in, fs)
 
 
 def save_figure(fig: Figure, path: Path, *, dpi: int = 120) -> Path:
