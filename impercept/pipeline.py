@@ -10,11 +10,12 @@ Usable from a notebook::
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import queue
 import threading
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -29,6 +30,7 @@ from impercept.read import Recording, read_log
 from impercept.read.levels import force_noise
 from impercept.report.atomic import atomic_directory
 from impercept.report.figure import MAX_POINTS, FigureData, draw_figure, save_figure
+from impercept.report.figure_beside import FigureBeside
 from impercept.report.files import (
     EstimatesCsvWriter,
     chunk_columns,
@@ -43,10 +45,24 @@ from impercept.segment import Refinement, Segment, segment_log
 from impercept.segment.checks import check_segments
 from impercept.segment.phases import Phase, find_phases
 
-__all__ = ["Analysis", "Progress", "analyze_log", "analyze_recording", "analyze_to_folder", "write_results"]
+__all__ = [
+    "FIGURE_BESIDE_FROM",
+    "Analysis",
+    "Progress",
+    "analyze_log",
+    "analyze_recording",
+    "analyze_to_folder",
+    "figure_data",
+    "write_results",
+]
 
 Progress = Callable[[int, int], None]
 """progress(done, total): called as the estimation advances, in samples."""
+
+FIGURE_BESIDE_FROM = 500_000
+"""``impercept analyze`` of one log draws the figure in a second process from this many samples
+on (analyze_to_folder's figure_beside_from): the figure then costs a second or more, and
+starting the process (matplotlib imported there) well under that, on the other core."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -69,20 +85,7 @@ class Analysis:
 
     def figure_data(self, max_points: int = MAX_POINTS) -> FigureData:
         """What the figure draws: the kept rows, thinned to at most ``max_points`` per line."""
-        res = self.result
-        step = max(1, -(-res.sample_rows.shape[0] // max_points))
-        rows = res.sample_rows[::step]
-        elements = {}
-        for name in ELEMENT_NAMES:
-            value, band = res.element(name)
-            elements[name] = (value[::step], band[::step])
-        return FigureData(
-            time_s=res.time_s[rows], p_r_m=res.p_r_m[rows], f_N=res.f_N[rows], e=res.e[rows],
-            elements=elements,
-            t_detected_s=res.detections.t_detected_s,
-            segments=[(s.label, s.t_start_s, s.t_end_s) for s in self.segments],
-            kv=res.params.Kv, title=self.recording.source.name,
-        )  # fmt: skip
+        return figure_data(self.result, self.segments, self.recording.source.name, max_points)
 
     def plot(self, path: Path | None = None, **options: Any) -> Any:
         """The Fig. 4/5-style matplotlib Figure; also written to ``path`` (.png/.pdf/.svg) if given."""
@@ -90,6 +93,27 @@ class Analysis:
         if path is not None:
             save_figure(fig, Path(path))
         return fig
+
+
+def figure_data(
+    result: EstimationResult, segments: Sequence[Segment], title: str, max_points: int = MAX_POINTS
+) -> FigureData:
+    """What the figure of ``result`` and ``segments`` draws: the kept rows, thinned to at most
+    ``max_points`` per line (Analysis.figure_data)."""
+    res = result
+    step = max(1, -(-res.sample_rows.shape[0] // max_points))
+    rows = res.sample_rows[::step]
+    elements = {}
+    for name in ELEMENT_NAMES:
+        value, band = res.element(name)
+        elements[name] = (value[::step], band[::step])
+    return FigureData(
+        time_s=res.time_s[rows], p_r_m=res.p_r_m[rows], f_N=res.f_N[rows], e=res.e[rows],
+        elements=elements,
+        t_detected_s=res.detections.t_detected_s,
+        segments=[(s.label, s.t_start_s, s.t_end_s) for s in segments],
+        kv=res.params.Kv, title=title,
+    )  # fmt: skip
 
 
 def analyze_recording(
@@ -201,22 +225,38 @@ def analyze_to_folder(
     parquet: bool = False,
     provenance: Mapping[str, Any] | None = None,
     progress: Progress | None = None,
+    figure_beside_from: int | None = None,
 ) -> tuple[Analysis, Path]:
     """``analyze_log`` then ``write_results`` in one pass (what ``impercept analyze`` runs):
     estimates.csv is written in the background as the estimation hands over its rows, and then
     while the segments are refined, which on a two-core machine hides most of its cost on long
-    logs. Same files, same numbers."""
+    logs. Same files, same numbers.
+
+    figure_beside_from: a log of at least this many samples has its figure drawn by a second
+    process (report/figure_beside.py) while this one segments and writes the reports; None
+    (the default): never, as when several logs are analysed at once (FIGURE_BESIDE_FROM is
+    what ``impercept analyze`` of one log uses)."""
     config = config or {}
     recording, used = _for_period(read_log(path, config), params)
     final = Path(outdir) / (name or recording.name)
-    with atomic_directory(final) as tmp, _CsvInBackground(tmp / "estimates.csv", recording) as csv_out:
+    beside = figure and figure_beside_from is not None and recording.time_s.shape[0] >= figure_beside_from
+    with contextlib.ExitStack() as stack:
+        tmp = stack.enter_context(atomic_directory(final))
+        fig_out = stack.enter_context(FigureBeside(tmp / "impedance.png")) if beside else None
+        csv_out = stack.enter_context(_CsvInBackground(tmp / "estimates.csv", recording))
         result = estimate(recording.time_s, recording.p_r_m, recording.f_N, used,
                           every=output_every(config), progress=progress, sink=csv_out.put)  # fmt: skip
+        if fig_out is not None:
+            fig_out.curves(figure_data(result, (), recording.source.name))
         segments, refinement = segment_log(result)
         analysis = Analysis(_checked(recording, result, segments), result, segments, refinement)
-        _write_rest(analysis, tmp, figure=figure, mcap=mcap, parquet=parquet,
+        if fig_out is not None:
+            fig_out.finish(figure_data(result, segments, recording.source.name))
+        _write_rest(analysis, tmp, figure=figure and fig_out is None, mcap=mcap, parquet=parquet,
                     provenance=provenance, progress=progress)  # fmt: skip
         csv_out.finish()  # raises here, inside the atomic folder, if the writer failed
+        if fig_out is not None:
+            fig_out.wait()  # as does the figure's process
     return analysis, final
 
 

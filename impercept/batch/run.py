@@ -45,7 +45,7 @@ from impercept.batch.task import (
 )
 from impercept.errors import ImperceptError, OutputError
 from impercept.params import Params
-from impercept.pipeline import Progress
+from impercept.pipeline import FIGURE_BESIDE_FROM, Progress
 from impercept.read.entry import safe_resolve
 from impercept.report.overview import write_overview
 
@@ -315,7 +315,8 @@ class _Batch:
         index: dict[Any, int] = {}
         inline = isinstance(ex, InlineExecutor) and len(self.jobs) == 1
         for i, job in enumerate(self.jobs):
-            index[ex.submit(analyze_one, *((job, progress) if inline else (job,)))] = i
+            # one log in this process: a long one's figure may use the second core (pipeline.py)
+            index[ex.submit(analyze_one, *((job, progress, FIGURE_BESIDE_FROM) if inline else (job,)))] = i
         for fut in ex.completed():
             job = self.jobs[index[fut]]
             try:

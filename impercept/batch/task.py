@@ -184,9 +184,13 @@ def _test_crash(name: str) -> None:
     os.kill(os.getpid(), signal.SIGSEGV if how == "segv" else signal.SIGKILL)
 
 
-def analyze_one(job: LogJob, progress: Progress | None = None) -> LogResult:
+def analyze_one(
+    job: LogJob, progress: Progress | None = None, figure_beside_from: int | None = None
+) -> LogResult:
     """Analyse one log into OUTDIR/NAME/ (or find it up to date); never raises for a bad log:
-    an ImperceptError becomes its message, anything else "internal error (...)"."""
+    an ImperceptError becomes its message, anything else "internal error (...)".
+    ``figure_beside_from``: analyze_to_folder's (a second process for a long log's figure; only
+    when this log is the only one running)."""
     name, source = job.name, job.source
     if job.error is not None:
         return LogResult(name, source, status=FAILED, error=job.error)
@@ -203,7 +207,7 @@ def analyze_one(job: LogJob, progress: Progress | None = None) -> LogResult:
         _test_crash(job.name)
         analysis, folder = analyze_to_folder(
             job.path, Path(job.outdir), params, job.config, name=job.name, provenance=prov, progress=progress,
-            **job.write,
+            figure_beside_from=figure_beside_from, **job.write,
         )  # fmt: skip
         res = analysis.result
         return LogResult(
