@@ -11,8 +11,8 @@ sqlite3 storage. The CDR messages are serialised by numpy (the layout checked ag
 serialiser on the first messages). Each measurement runs in its own process; its wall time and
 peak memory (the child's max RSS, from os.wait4) are printed as one table. For the CSV, the
 floor (Arrow's reader and one estimator pass with every output, in one process) is measured
-too, and analyze's time over it printed, then analyze's CPU seconds per phase (bench/long_phases.py,
-one more run; --no-phases skips it).
+too, and analyze's time over it printed, then analyze's CPU seconds per phase and when each phase
+ran, what overlapped what (bench/long_phases.py, one more run; --no-phases skips it).
 """
 
 from __future__ import annotations
@@ -253,9 +253,10 @@ def place_bag(tmp: Path, folder: Path) -> None:
     tmp.rename(folder)
 
 
-def measure(argv: list[str]) -> tuple[float, float, float, int, str]:
-    """(wall time [s], CPU time [s], peak RSS [MiB], exit status, last output line) of one child
-    process. On a shared machine the CPU time is the steadier number."""
+def measure(argv: list[str], last: int = 1) -> tuple[float, float, float, int, str]:
+    """(wall time [s], CPU time [s], peak RSS [MiB], exit status, last ``last`` output lines) of
+    one child process (and the processes it waited for). On a shared machine the CPU time is the
+    steadier number."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, cwd=ROOT)
     assert proc.stdout is not None
@@ -265,7 +266,7 @@ def measure(argv: list[str]) -> tuple[float, float, float, int, str]:
     proc.returncode = os.waitstatus_to_exitcode(status)
     lines = out.strip().splitlines()
     cpu = usage.ru_utime + usage.ru_stime
-    return wall, cpu, usage.ru_maxrss / 1024, proc.returncode, lines[-1] if lines else ""
+    return wall, cpu, usage.ru_maxrss / 1024, proc.returncode, "\n".join(lines[-last:])
 
 
 def _impercept() -> str:
@@ -365,8 +366,10 @@ def _over_floor(
         if what == "impercept analyze"
     ]
     if phases_of is not None:
-        *_, rc, out = measure([sys.executable, "-m", "bench.long_phases", str(phases_of), *extra])
-        lines.append(f"{name}: analyze {flag} " + (out if rc == 0 else f"exit {rc}: {out[:60]}"))
+        *_, rc, out = measure([sys.executable, "-m", "bench.long_phases", str(phases_of), *extra], last=2)
+        if rc != 0:
+            out = f"exit {rc}: {out[:60]}"
+        lines += [f"{name}: analyze {flag} {line}" for line in out.splitlines()]
     return lines
 
 

@@ -14,10 +14,11 @@ from bench.long_phases import PHASES
 
 def test_every_phase_is_timed_and_they_fit_in_the_process() -> None:
     log = ROOT / "sample_logs" / "weighing-machine.csv"
-    out = subprocess.run(
+    lines = subprocess.run(
         [sys.executable, "-m", "bench.long_phases", str(log), "--every", "10"],
         capture_output=True, text=True, cwd=ROOT, check=True,
-    ).stdout.strip().splitlines()[-1]  # fmt: skip
+    ).stdout.strip().splitlines()  # fmt: skip
+    out, spans = lines[-2], lines[-1]
     head, tail = out.removeprefix("cpu s by phase: ").split("; ")
     times = {label: float(v) for label, v in (part.rsplit(" ", 1) for part in head.split(", "))}
     # a phase that was never called (a name the pipeline no longer uses) would be missing
@@ -31,3 +32,9 @@ def test_every_phase_is_timed_and_they_fit_in_the_process() -> None:
     assert abs(main - sum(summed)) <= 0.05 * (len(summed) + 1) + 1e-9
     assert abs(main + others - process) <= 0.15 + 1e-9
     assert times["estimates.csv (thread)"] <= others + 0.05
+    # the wall line: the main thread's phases one after the other, from the imports on
+    main_spans = spans.removeprefix("wall s from start: ").split(" | ")[0].split(", ")
+    labels = [part.rsplit(" ", 1)[0] for part in main_spans]
+    assert labels[:3] == ["imports", "read", "estimate"] and "wait estimates.csv" in labels
+    ends = [float(x) for part in main_spans for x in part.rsplit(" ", 1)[1].split("-")]
+    assert ends == sorted(ends)

@@ -9,6 +9,7 @@ column instead of a polyline that paints a block."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 from collections.abc import Mapping, Sequence
@@ -373,6 +374,7 @@ def save_figure(fig: Figure, path: Path, *, dpi: int = 120) -> Path:
         fig.savefig(tmp, dpi=dpi, format=suffix[1:])
         tmp.replace(path)
     except OSError as exc:
-        tmp.unlink(missing_ok=True)
+        with contextlib.suppress(OSError):  # where nothing could be written, nothing is left
+            tmp.unlink(missing_ok=True)
         raise OutputError(f"{path}: cannot write the figure: {exc.strerror}") from None
     return path
