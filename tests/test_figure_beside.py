@@ -58,5 +58,5 @@ def test_leaving_early_stops_the_process_and_writes_nothing(tmp_path: Path) -> N
     with pytest.raises(KeyboardInterrupt), FigureBeside(path) as beside:
         beside.curves(_small_figure())
         raise KeyboardInterrupt
-    assert not beside._proc.is_alive()
+    assert beside._proc.poll() is not None
     assert list(tmp_path.iterdir()) == []

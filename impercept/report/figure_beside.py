@@ -4,8 +4,10 @@ The figure's cost is matplotlib's artists and the Agg draw, not the numbers: abo
 a half on an hour-long log, all of it holding the GIL. Drawn by a process of its own it runs on
 the second core while this one refines the segments, groups the phases and writes the reports:
 
-- ``FigureBeside(path)`` starts the process (``spawn``: nothing of this process's threads or
-  locks is inherited); it imports matplotlib while the estimation runs;
+- ``FigureBeside(path)`` starts the process (``python -m impercept.report.figure_beside``, a
+  fresh interpreter: nothing of this process's threads or locks is inherited, and the script
+  that runs the analysis is not imported again, as multiprocessing's spawn would); it imports
+  matplotlib while the estimation runs;
 - ``curves(data)`` hands it the samples once they are estimated: it draws the panels and their
   curves (figure.draw_curves) while the segments are refined;
 - ``finish(data)`` hands it the detections and segments: it adds them (Curves.finish) and
@@ -14,19 +16,21 @@ the second core while this one refines the segments, groups the phases and write
   save_figure raises it) in this process, so that the results folder is not renamed into place.
 
 The figure is the one draw_figure draws in this process, artist for artist in the same order:
-the same bytes. Leaving the ``with`` block early (an error, Ctrl-C) stops the process. The
-process ignores SIGINT (the terminal sends it to both): this process stops it.
+the same bytes. Leaving the ``with`` block early (an error, Ctrl-C) stops the process. It runs
+in a session of its own (the terminal's Ctrl-C reaches this process only, which stops it), and
+it ends by itself when this process dies (its pipe closes).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import multiprocessing
 import os
 import queue
-import signal
+import subprocess
+import sys
 import threading
 import time
+from collections.abc import Callable
 from multiprocessing.connection import Connection
 from pathlib import Path
 from typing import Any
@@ -42,12 +46,17 @@ _DONE = object()
 """The sender thread's last item."""
 STOP_WAIT_S = 5.0
 """How long ``__exit__`` waits for a stopped process before killing it."""
+_PACKAGE_ROOT = str(Path(__file__).resolve().parents[2])
+"""The folder holding the impercept package: first on the process's path, so that it runs this
+code whatever the current folder."""
+
+Times = dict[str, tuple[float, float, float]]
+"""Stage -> (CPU s, time.monotonic() at its start, at its end)."""
 
 
-def _draw(conn: Connection, path: str) -> None:
+def _draw(recv: Callable[[], Any], send: Callable[[Any], None], path: Path) -> None:
     """The process's body: curves, then marks and the PNG; sends back (error or None, times)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C: the analysing process stops this one
-    times: dict[str, tuple[float, float, float]] = {}  # stage -> (cpu s, wall start, wall end)
+    times: Times = {}
 
     def stage(name: str, c0: float, w0: float) -> None:
         times[name] = (time.process_time() - c0, w0, time.monotonic())
@@ -58,29 +67,25 @@ def _draw(conn: Connection, path: str) -> None:
         import matplotlib.figure  # noqa: F401, PLC0415
 
         stage("figure imports", c0, w0)
-        first = conn.recv()
-        if first is None:
-            return
+        first = recv()
         c0, w0 = time.process_time(), time.monotonic()
         curves = draw_curves(first)
         stage("figure curves", c0, w0)
-        marks = conn.recv()
-        if marks is None:
-            return
+        marks = recv()
         c0, w0 = time.process_time(), time.monotonic()
         fig = curves.finish(marks)
         stage("figure marks", c0, w0)
         c0, w0 = time.process_time(), time.monotonic()
-        save_figure(fig, Path(path))
+        save_figure(fig, path)
         stage("png", c0, w0)
-        conn.send((None, times))
+        send((None, times))
+    except EOFError:  # the analysing process left early or died: nothing is wanted
+        return
     except BaseException as exc:  # handed to the analysing process by wait()
         try:
-            conn.send((exc, times))
+            send((exc, times))
         except Exception:  # an exception that does not pickle: its text
-            conn.send((RuntimeError(f"{type(exc).__name__}: {exc}"), times))
-    conn.close()
-    os._exit(0)  # the answer is sent: no teardown of matplotlib for the waiting process to wait for
+            send((RuntimeError(f"{type(exc).__name__}: {exc}"), times))
 
 
 class FigureBeside:
@@ -88,20 +93,33 @@ class FigureBeside:
 
     def __init__(self, path: Path) -> None:
         self._path = Path(path)
-        ctx = multiprocessing.get_context("spawn")
-        self._conn, child = ctx.Pipe(duplex=True)
-        self._proc = ctx.Process(
-            target=_draw, args=(child, str(self._path)), name="impercept-figure", daemon=True
-        )
-        self._proc.start()
-        child.close()
+        child_reads, parent_writes = os.pipe()  # (read end, write end)
+        parent_reads, child_writes = os.pipe()
+        env = {
+            **os.environ,
+            "PYTHONPATH": os.pathsep.join(filter(None, [_PACKAGE_ROOT, os.environ.get("PYTHONPATH")])),
+        }
+        try:
+            self._proc = subprocess.Popen(
+                [sys.executable, "-m", __name__, str(child_reads), str(child_writes), str(self._path)],
+                pass_fds=(child_reads, child_writes), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                stderr=subprocess.PIPE, env=env, start_new_session=True,
+            )  # fmt: skip
+        except OSError as exc:
+            for fd in (child_reads, parent_writes, parent_reads, child_writes):
+                os.close(fd)
+            raise OutputError(f"{self._path}: cannot start the process drawing the figure: {exc}") from None
+        os.close(child_reads)
+        os.close(child_writes)
+        self._send_conn = Connection(parent_writes, readable=False)
+        self._recv_conn = Connection(parent_reads, writable=False)
         # sent by a thread: a pipe holds 64 KiB, the samples several MB, and the process may
         # still be starting when they are ready; the analysis goes on meanwhile
         self._outbox: queue.SimpleQueue[Any] = queue.SimpleQueue()
         self._sender = threading.Thread(target=self._send_all, name="impercept-figure-send", daemon=True)
         self._sender.start()
-        self.times: dict[str, tuple[float, float, float]] = {}
-        """The process's stages once ``wait`` returned: name -> (cpu s, monotonic start, end)."""
+        self.times: Times = {}
+        """The process's stages once ``wait`` returned (Times)."""
 
     def __enter__(self) -> FigureBeside:
         return self
@@ -109,44 +127,57 @@ class FigureBeside:
     def curves(self, data: FigureData) -> None:
         """Hand over the samples (``data``'s detections and segments are not looked at); only
         the elements drawn (DEFAULT_ELEMENTS) are sent."""
-        self._send(dataclasses.replace(data, elements={k: data.elements[k] for k in DEFAULT_ELEMENTS}))
+        self._outbox.put(dataclasses.replace(data, elements={k: data.elements[k] for k in DEFAULT_ELEMENTS}))
 
     def finish(self, data: FigureData) -> None:
         """Hand over the detections and segments (``data``'s samples are not looked at, nor sent)."""
         none = np.empty(0)
-        self._send(dataclasses.replace(data, time_s=none, p_r_m=none, f_N=none, e=none, elements={}))
-
-    def _send(self, obj: Any) -> None:
-        self._outbox.put(obj)
+        self._outbox.put(dataclasses.replace(data, time_s=none, p_r_m=none, f_N=none, e=none, elements={}))
 
     def _send_all(self) -> None:
         while (obj := self._outbox.get()) is not _DONE:
             try:
-                self._conn.send(obj)
+                self._send_conn.send(obj)
             except OSError:  # the process is gone: wait() says why
                 return
 
     def wait(self) -> None:
         """Return once the PNG is written; raise the process's error if it had one."""
         try:
-            error, self.times = self._conn.recv()
+            error, self.times = self._recv_conn.recv()
         except (EOFError, OSError):
-            self._proc.join()
+            err = self._proc.stderr.read() if self._proc.stderr is not None else b""
+            self._proc.wait()
+            last = err.decode(errors="replace").strip().splitlines()[-1:] or ["no message"]
             raise OutputError(
                 f"{self._path}: the process drawing the figure ended before writing it "
-                f"(exit code {self._proc.exitcode})"
+                f"(exit code {self._proc.returncode}: {last[0]})"
             ) from None
-        self._proc.join()
         if error is not None:
             raise error
 
     def __exit__(self, *exc: object) -> None:
-        if self._proc.is_alive():  # left early: the PNG is not wanted
+        if self._proc.poll() is None and not self.times:  # left early: the PNG is not wanted
             self._proc.terminate()
-            self._proc.join(STOP_WAIT_S)
-            if self._proc.is_alive():
-                self._proc.kill()
-                self._proc.join()
+        try:
+            self._proc.wait(timeout=STOP_WAIT_S)
+        except subprocess.TimeoutExpired:
+            self._proc.kill()
+            self._proc.wait()
         self._outbox.put(_DONE)
         self._sender.join()  # returns: the process is gone, so a send in progress fails
-        self._conn.close()
+        for closing in (self._send_conn, self._recv_conn, self._proc.stderr):
+            if closing is not None:
+                closing.close()
+
+
+def _serve(argv: list[str]) -> None:
+    """``python -m impercept.report.figure_beside IN_FD OUT_FD PATH``: what FigureBeside starts."""
+    inbox, outbox = Connection(int(argv[0]), writable=False), Connection(int(argv[1]), readable=False)
+    _draw(inbox.recv, outbox.send, Path(argv[2]))
+    outbox.close()
+    os._exit(0)  # the answer is sent: no teardown of matplotlib for the waiting process to wait for
+
+
+if __name__ == "__main__":
+    _serve(sys.argv[1:])
