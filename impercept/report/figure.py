@@ -187,10 +187,22 @@ def _vlines(ax: Axes, x: NDArray[np.float64], low: float, *, lw: float, linestyl
     verts[:, 0, 1], verts[:, 1, 1] = low, 1.0
     lines = LineCollection(verts, colors="black", linestyles=linestyles)  # type: ignore[arg-type]
     ax.add_collection(lines, autolim=False)
-    lines.set(transform=ax.get_xaxis_transform(), linewidth=lw)
+    lines.set(transform=_x_data_y_axes(ax), linewidth=lw)
     if x.size:  # x in data, y in axes units: only the x data limits grow (as vlines does)
         ax.update_datalim([(float(x.min()), 0.0), (float(x.max()), 1.0)], updatex=True, updatey=False)
         ax._request_autoscale_view()  # type: ignore[attr-defined]
+
+
+def _x_data_y_axes(ax: Axes) -> Any:
+    """``ax.get_xaxis_transform()`` (x in data, y in axes units) as an affine transform where
+    the x axis is linear: on e's log panel the blended transform is not affine (its y scale is
+    not), so each of thousands of lines would be transformed path by path; the x data
+    -> pixels map is the same matrix (transData's affine part: transLimits then transAxes)."""
+    from matplotlib.transforms import blended_transform_factory  # noqa: PLC0415
+
+    if ax.get_xscale() != "linear":
+        return ax.get_xaxis_transform()
+    return blended_transform_factory(ax.transLimits + ax.transAxes, ax.transAxes)
 
 
 def _letters(fig: Figure, ax: Axes, data: FigureData, canvas: _Canvas, size: float) -> None:
