@@ -35,10 +35,18 @@ __all__ = [
 
 
 def _value_columns() -> list[str]:
-    cols = []
+    return list(_VALUE_COLUMNS)
+
+
+def _columns_of_values() -> tuple[str, ...]:
+    cols: list[str] = []
     for name in ELEMENT_NAMES:
         cols += [name, f"{name}_band"]
-    return cols
+    return tuple(cols)
+
+
+_VALUE_COLUMNS = _columns_of_values()
+"""Each element of ELEMENT_NAMES, then its band."""
 
 
 ESTIMATE_COLUMNS = [
@@ -263,8 +271,7 @@ def _env_doc(env: EnvStiffness) -> dict[str, Any]:
 
 def _named(theta: NDArray[np.float64], band: NDArray[np.float64]) -> dict[str, float | None]:
     vals = _elements_interleaved(theta, band).tolist()
-    names = _value_columns()
-    return {n: (None if math.isnan(v) else v) for n, v in zip(names, vals, strict=True)}
+    return {n: (None if math.isnan(v) else v) for n, v in zip(_VALUE_COLUMNS, vals, strict=True)}
 
 
 def report_json(
@@ -337,6 +344,8 @@ def json_safe(obj: Any) -> Any:
     if isinstance(obj, dict):
         return {k: json_safe(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
+        if all(type(v) is float and math.isfinite(v) for v in obj):  # a long list of numbers: as it is
+            return list(obj)
         return [json_safe(v) for v in obj]
     return obj
 
