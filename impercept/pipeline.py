@@ -15,10 +15,12 @@ import dataclasses
 import functools
 import queue
 import threading
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from impercept.errors import ParameterError
 from impercept.estimate import EstimationResult, estimate
@@ -236,6 +238,46 @@ def analyze_to_folder(
     process (report/figure_beside.py) while this one segments and writes the reports; None
     (the default): never, as when several logs are analysed at once (FIGURE_BESIDE_FROM is
     what ``impercept analyze`` of one log uses)."""
+    with small_pages():
+        return _analyze_to_folder(path, outdir, params, config, name=name, figure=figure, mcap=mcap,
+                                  parquet=parquet, provenance=provenance, progress=progress,
+                                  figure_beside_from=figure_beside_from)  # fmt: skip
+
+
+@contextlib.contextmanager
+def small_pages() -> Iterator[None]:
+    """numpy's advice to the kernel to back its arrays with huge pages (MADV_HUGEPAGE, on by
+    default on Linux) off inside the block, then as it was. Where transparent huge pages are
+    given on advice with defrag on advice too (a common setting), each fresh huge page can make
+    the kernel compact memory first: measured here, 0.04 to 1.8 s of system time per 320 MB
+    first touched, against a steady 0.1 s in small pages; an hour-long log's analysis first
+    touches a few GB (the full-rate outputs, the kept rows, the chunks). Numbers unchanged."""
+    multiarray = getattr(getattr(np, "_core", None), "multiarray", None)
+    advise = getattr(multiarray, "_set_madvise_hugepage", None)
+    if advise is None:  # another numpy: its own default
+        yield
+        return
+    before = advise(False)
+    try:
+        yield
+    finally:
+        advise(before)
+
+
+def _analyze_to_folder(
+    path: Path | str,
+    outdir: Path,
+    params: Params | None,
+    config: Mapping[str, Any] | None,
+    *,
+    name: str | None,
+    figure: bool,
+    mcap: bool,
+    parquet: bool,
+    provenance: Mapping[str, Any] | None,
+    progress: Progress | None,
+    figure_beside_from: int | None,
+) -> tuple[Analysis, Path]:
     config = config or {}
     recording, used = _for_period(read_log(path, config), params)
     final = Path(outdir) / (name or recording.name)

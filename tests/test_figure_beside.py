@@ -11,7 +11,7 @@ import pytest
 from conftest import SAMPLE_LOG
 
 from impercept.errors import OutputError
-from impercept.pipeline import analyze_to_folder
+from impercept.pipeline import analyze_to_folder, small_pages
 from impercept.report.figure import FigureData, draw_figure, save_figure
 from impercept.report.figure_beside import FigureBeside
 
@@ -60,3 +60,16 @@ def test_leaving_early_stops_the_process_and_writes_nothing(tmp_path: Path) -> N
         raise KeyboardInterrupt
     assert beside._proc.poll() is not None
     assert list(tmp_path.iterdir()) == []
+
+
+def test_small_pages_turns_numpy_huge_page_advice_off_inside_and_back_after() -> None:
+    """pipeline.small_pages (analyze_to_folder runs inside it): numpy's MADV_HUGEPAGE advice off
+    in the block, as it was after it, also when the block raises."""
+    advise = np._core.multiarray._set_madvise_hugepage
+    for before in (True, False):
+        advise(before)
+        with pytest.raises(RuntimeError), small_pages():
+            assert advise(False) is False  # off inside (and left off)
+            raise RuntimeError
+        assert advise(before) is before
+    advise(True)
