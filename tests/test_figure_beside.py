@@ -66,10 +66,11 @@ def test_small_pages_turns_numpy_huge_page_advice_off_inside_and_back_after() ->
     """pipeline.small_pages (analyze_to_folder runs inside it): numpy's MADV_HUGEPAGE advice off
     in the block, as it was after it, also when the block raises."""
     advise = np._core.multiarray._set_madvise_hugepage
+    original = advise(True)
     for before in (True, False):
         advise(before)
         with pytest.raises(RuntimeError), small_pages():
             assert advise(False) is False  # off inside (and left off)
             raise RuntimeError
         assert advise(before) is before
-    advise(True)
+    advise(original)
