@@ -28,9 +28,12 @@ def _small_figure() -> FigureData:
 
 
 def test_analyze_draws_the_same_png_beside_as_in_process(tmp_path: Path) -> None:
-    """figure_beside_from=0: the sample log's figure comes from the second process, byte for byte
-    the one drawn here from the same analysis."""
-    analysis, folder = analyze_to_folder(SAMPLE_LOG, tmp_path / "out", figure_beside_from=0)
+    """figure_beside_from=0: a log's figure comes from the second process, byte for byte the one
+    drawn here from the same analysis."""
+    log = tmp_path / "short.csv"  # the first 2.5 s: contacts, segments, detections, quickly
+    log.write_text("".join(SAMPLE_LOG.read_text().splitlines(keepends=True)[:2501]))
+    analysis, folder = analyze_to_folder(log, tmp_path / "out", figure_beside_from=0)
+    assert len(analysis.segments) > 1 and len(analysis.result.detections) > 0
     here = save_figure(draw_figure(analysis.figure_data()), tmp_path / "here.png")
     assert (folder / "impedance.png").read_bytes() == here.read_bytes()
     assert sorted(p.name for p in folder.iterdir()) == sorted(
