@@ -4,10 +4,10 @@ The figure's cost is matplotlib's artists and the Agg draw, not the numbers: abo
 a half on an hour-long log, all of it holding the GIL. Drawn by a process of its own it runs on
 the second core while this one refines the segments, groups the phases and writes the reports:
 
-- ``FigureBeside(path)`` starts the process (``python -m impercept.report.figure_beside``, a
-  fresh interpreter: nothing of this process's threads or locks is inherited, and the script
-  that runs the analysis is not imported again, as multiprocessing's spawn would); it imports
-  matplotlib while the estimation runs;
+- ``FigureBeside(path)`` starts the process (a fresh interpreter, ``python -c``: nothing of
+  this process's threads or locks is inherited, and the script that runs the analysis is not
+  imported again, as multiprocessing's spawn would); it imports matplotlib while the
+  estimation runs;
 - ``curves(data)`` hands it the samples once they are estimated: it draws the panels and their
   curves (figure.draw_curves) while the segments are refined;
 - ``finish(data)`` hands it the detections and segments: it adds them (Curves.finish) and
@@ -47,8 +47,14 @@ _DONE = object()
 STOP_WAIT_S = 5.0
 """How long ``__exit__`` waits for a stopped process before killing it."""
 _PACKAGE_ROOT = str(Path(__file__).resolve().parents[2])
-"""The folder holding the impercept package: first on the process's path, so that it runs this
-code whatever the current folder."""
+"""The folder holding this impercept package: put on the process's path if it is not there (a
+caller that found impercept by changing sys.path), so that it runs this code."""
+_START = (
+    "import sys; root = sys.argv[1]; "
+    "sys.path.insert(0, root) if root not in sys.path else None; "
+    "from impercept.report.figure_beside import _serve; _serve(sys.argv[2:])"
+)
+"""What the process runs (``python -c``): no script of the caller's is run again."""
 
 Times = dict[str, tuple[float, float, float]]
 """Stage -> (CPU s, time.monotonic() at its start, at its end)."""
@@ -95,15 +101,12 @@ class FigureBeside:
         self._path = Path(path)
         child_reads, parent_writes = os.pipe()  # (read end, write end)
         parent_reads, child_writes = os.pipe()
-        env = {
-            **os.environ,
-            "PYTHONPATH": os.pathsep.join(filter(None, [_PACKAGE_ROOT, os.environ.get("PYTHONPATH")])),
-        }
         try:
+            fds = [str(child_reads), str(child_writes)]
             self._proc = subprocess.Popen(
-                [sys.executable, "-m", __name__, str(child_reads), str(child_writes), str(self._path)],
+                [sys.executable, "-c", _START, _PACKAGE_ROOT, *fds, str(self._path)],
                 pass_fds=(child_reads, child_writes), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-                stderr=subprocess.PIPE, env=env, start_new_session=True,
+                stderr=subprocess.PIPE, start_new_session=True,
             )  # fmt: skip
         except OSError as exc:
             for fd in (child_reads, parent_writes, parent_reads, child_writes):
@@ -172,12 +175,8 @@ class FigureBeside:
 
 
 def _serve(argv: list[str]) -> None:
-    """``python -m impercept.report.figure_beside IN_FD OUT_FD PATH``: what FigureBeside starts."""
+    """The process's start (_START) with ``IN_FD OUT_FD PATH``: what FigureBeside starts."""
     inbox, outbox = Connection(int(argv[0]), writable=False), Connection(int(argv[1]), readable=False)
     _draw(inbox.recv, outbox.send, Path(argv[2]))
     outbox.close()
     os._exit(0)  # the answer is sent: no teardown of matplotlib for the waiting process to wait for
-
-
-if __name__ == "__main__":
-    _serve(sys.argv[1:])
