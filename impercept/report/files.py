@@ -191,6 +191,8 @@ def segment_columns() -> list[str]:
 
 
 def _field(v: object) -> str:
+    if type(v) is float:  # most fields: checked first
+        return "" if math.isnan(v) else repr(v)
     if v is None:
         return ""
     if isinstance(v, float):
@@ -226,7 +228,7 @@ def segments_csv(segments: Sequence[Segment]) -> str:
             row += [None] * 3 if env.normal is None else env.normal.tolist()
             row += [None] * 3 if nd is None else [nd.k_N_per_m, nd.band_N_per_m, nd.label]
             row += [None if nd is None else nd.k_env_N_per_m, env.k_env_normal_band]
-        lines.append(",".join(_field(v) for v in row))
+        lines.append(",".join(map(_field, row)))
     return "\n".join(lines) + "\n"
 
 
