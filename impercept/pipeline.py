@@ -284,7 +284,9 @@ def _analyze_to_folder(
     beside = figure and figure_beside_from is not None and recording.time_s.shape[0] >= figure_beside_from
     with contextlib.ExitStack() as stack:
         tmp = stack.enter_context(atomic_directory(final))
-        fig_out = stack.enter_context(FigureBeside(tmp / "impedance.png")) if beside else None
+        fig_out = FigureBeside.start(tmp / "impedance.png") if beside else None
+        if fig_out is not None:
+            stack.enter_context(fig_out)
         csv_out = stack.enter_context(_CsvInBackground(tmp / "estimates.csv", recording))
         result = estimate(recording.time_s, recording.p_r_m, recording.f_N, used,
                           every=output_every(config), progress=progress, sink=csv_out.put)  # fmt: skip

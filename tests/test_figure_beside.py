@@ -77,3 +77,21 @@ def test_small_pages_turns_numpy_huge_page_advice_off_inside_and_back_after() ->
             raise RuntimeError
         assert advise(before) is before
     advise(original)
+
+
+def test_no_process_to_be_had_draws_the_figure_here(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Where the process cannot start (a process limit): FigureBeside.start gives None, its pipes
+    closed, and analyze_to_folder draws the figure in this process: the PNG is still written."""
+    from impercept.report import figure_beside  # noqa: PLC0415 - the module whose Popen fails
+
+    def refuse(*_args: object, **_kwargs: object) -> None:
+        raise BlockingIOError(11, "Resource temporarily unavailable")
+
+    monkeypatch.setattr(figure_beside.subprocess, "Popen", refuse)
+    fds = len(list(Path("/proc/self/fd").iterdir()))
+    assert FigureBeside.start(tmp_path / "x.png") is None
+    assert len(list(Path("/proc/self/fd").iterdir())) == fds
+    log = tmp_path / "short.csv"
+    log.write_text("".join(SAMPLE_LOG.read_text().splitlines(keepends=True)[:1501]))
+    _, folder = analyze_to_folder(log, tmp_path / "out", figure_beside_from=0)
+    assert (folder / "impedance.png").stat().st_size > 0

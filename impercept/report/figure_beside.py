@@ -108,10 +108,10 @@ class FigureBeside:
                 pass_fds=(child_reads, child_writes), stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                 stderr=subprocess.PIPE, start_new_session=True,
             )  # fmt: skip
-        except OSError as exc:
+        except (OSError, ValueError):  # no process to be had (limits; no pass_fds off POSIX)
             for fd in (child_reads, parent_writes, parent_reads, child_writes):
                 os.close(fd)
-            raise OutputError(f"{self._path}: cannot start the process drawing the figure: {exc}") from None
+            raise
         os.close(child_reads)
         os.close(child_writes)
         self._send_conn = Connection(parent_writes, readable=False)
@@ -123,6 +123,15 @@ class FigureBeside:
         self._sender.start()
         self.times: Times = {}
         """The process's stages once ``wait`` returned (Times)."""
+
+    @classmethod
+    def start(cls, path: Path) -> FigureBeside | None:
+        """A FigureBeside, or None where no process can be started (the figure is then drawn
+        in the analysing process, as for a short log)."""
+        try:
+            return cls(path)
+        except (OSError, ValueError):
+            return None
 
     def __enter__(self) -> FigureBeside:
         return self
