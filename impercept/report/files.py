@@ -35,10 +35,18 @@ __all__ = [
 
 
 def _value_columns() -> list[str]:
-    cols = []
+    return list(_VALUE_COLUMNS)
+
+
+def _columns_of_values() -> tuple[str, ...]:
+    cols: list[str] = []
     for name in ELEMENT_NAMES:
         cols += [name, f"{name}_band"]
-    return cols
+    return tuple(cols)
+
+
+_VALUE_COLUMNS = _columns_of_values()
+"""Each element of ELEMENT_NAMES, then its band."""
 
 
 ESTIMATE_COLUMNS = [
@@ -183,6 +191,8 @@ def segment_columns() -> list[str]:
 
 
 def _field(v: object) -> str:
+    if type(v) is float:  # most fields: checked first
+        return "" if math.isnan(v) else repr(v)
     if v is None:
         return ""
     if isinstance(v, float):
@@ -218,7 +228,7 @@ def segments_csv(segments: Sequence[Segment]) -> str:
             row += [None] * 3 if env.normal is None else env.normal.tolist()
             row += [None] * 3 if nd is None else [nd.k_N_per_m, nd.band_N_per_m, nd.label]
             row += [None if nd is None else nd.k_env_N_per_m, env.k_env_normal_band]
-        lines.append(",".join(_field(v) for v in row))
+        lines.append(",".join(map(_field, row)))
     return "\n".join(lines) + "\n"
 
 
@@ -263,8 +273,7 @@ def _env_doc(env: EnvStiffness) -> dict[str, Any]:
 
 def _named(theta: NDArray[np.float64], band: NDArray[np.float64]) -> dict[str, float | None]:
     vals = _elements_interleaved(theta, band).tolist()
-    names = _value_columns()
-    return {n: (None if math.isnan(v) else v) for n, v in zip(names, vals, strict=True)}
+    return {n: (None if math.isnan(v) else v) for n, v in zip(_VALUE_COLUMNS, vals, strict=True)}
 
 
 def report_json(
@@ -337,6 +346,8 @@ def json_safe(obj: Any) -> Any:
     if isinstance(obj, dict):
         return {k: json_safe(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
+        if all(type(v) is float and math.isfinite(v) for v in obj):  # a long list of numbers: as it is
+            return list(obj)
         return [json_safe(v) for v in obj]
     return obj
 
