@@ -35,6 +35,8 @@ from numpy.typing import NDArray
 
 from impercept.params import RefineParams
 from impercept.segment.batch import BatchEstimate
+from impercept.segment.forcenorms import deviation_norms
+from impercept.segment.medians import median_columns
 
 _DEFAULT = RefineParams()
 
@@ -262,5 +264,5 @@ def force_scale(f_N: NDArray[np.float64], percentile: float = _DEFAULT.FORCE_SCA
     (at most 10^6 samples of it, evenly spaced)."""
     step = max(1, f_N.shape[0] // 1_000_000)
     f = f_N[::step]
-    dev = np.linalg.norm(f - np.median(f, axis=0), axis=1)
+    dev = deviation_norms(f, median_columns(f))  # norm(f - median(f, axis=0), axis=1), bit for bit
     return float(np.percentile(dev, percentile)) if dev.size else 0.0

@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from impercept.params import PhaseParams
 from impercept.segment.batch import BatchEstimate
+from impercept.segment.forcenorms import deviation_norms
 from impercept.segment.medians import median, median_columns
 from impercept.segment.table import Segment
 
@@ -196,6 +197,11 @@ class ForceMemo:
         self.f_N = f_N
         self._median: dict[tuple[int, int], NDArray[np.float64]] = {}
         self._free: dict[tuple[int, int], tuple[float, float]] = {}
+        self._scale: dict[bytes, float] = {}
+        self.contacts: dict[tuple[object, ...], list[tuple[int, int]]] = {}
+        """``_contact_pieces`` of a contact, by all it reads besides f_N: its samples, its sides'
+        samples, the free-level segment's, f0's bytes, the floor, the period, the noise's bytes
+        and the parameters (contact_pieces keeps them: the same numbers as computing them again)."""
 
     @staticmethod
     def of(f_N: NDArray[np.float64], memo: ForceMemo | None) -> ForceMemo:
@@ -219,9 +225,13 @@ class ForceMemo:
         got = self._free.get((a, b))
         if got is None:
             f0 = self.median(a, b)
-            free_dev = np.linalg.norm(self.f_N[a : b + 1] - f0, axis=1)
+            free_dev = deviation_norms(self.f_N[a : b + 1], f0)  # norm(f - f0, axis=1)
             spread = 1.4826 * median(np.abs(free_dev - median(free_dev)))
-            got = self._free[(a, b)] = (_force_scale(self.f_N, f0), spread)
+            key = f0.tobytes()
+            scale = self._scale.get(key)
+            if scale is None:  # the force scale is a function of f0 alone: free segments share it
+                scale = self._scale[key] = _force_scale(self.f_N, f0)
+            got = self._free[(a, b)] = (scale, spread)
         return got
 
 
@@ -292,7 +302,7 @@ def _free_variation(
 
 def _force_scale(f_N: NDArray[np.float64], f0: NDArray[np.float64]) -> float:
     """The log's force scale [N]: the 98th percentile of |f - f0|."""
-    dev = np.linalg.norm(f_N - f0, axis=1)
+    dev = deviation_norms(f_N, f0)  # np.linalg.norm(f_N - f0, axis=1), bit for bit
     return float(np.percentile(dev, 98)) if dev.size else 0.0
 
 
@@ -305,6 +315,11 @@ def _runs(flags: Sequence[bool]) -> list[tuple[int, int, bool]]:
         else:
             runs.append((i, i, f))
     return runs
+
+
+def _run_range(segments: Sequence[SampleRange], run: tuple[int, int, bool] | None) -> tuple[int, int] | None:
+    """(first, last) sample of a run of segments (None: no run), all ``_side`` reads of it."""
+    return None if run is None else (segments[run[0]].k_start, segments[run[1]].k_end)
 
 
 def _level(dev: NDArray[np.float64], sigma_n: float, floor_N: float, prm: PhaseParams) -> tuple[float, float]:
@@ -438,6 +453,35 @@ def _contact_pieces(
     return [(on + a, on + b) for a, b in lifts]
 
 
+def _kept_contact_pieces(
+    memo: ForceMemo,
+    period_s: float,
+    segments: Sequence[SampleRange],
+    run: tuple[int, int],
+    beside: tuple[tuple[int, int, bool] | None, tuple[int, int, bool] | None],
+    f0: NDArray[np.float64],
+    free_index: int,
+    noise: NDArray[np.float64],
+    floor: float,
+    prm: PhaseParams,
+) -> list[tuple[int, int]]:
+    """``_contact_pieces`` of the run of contact segments run[0] .. run[1] with the runs beside it,
+    kept in the memo by all it reads (``ForceMemo.contacts``)."""
+    i0, i1 = run
+    base = segments[free_index]
+    key = (segments[i0].k_start, segments[i1].k_end, _run_range(segments, beside[0]),
+           _run_range(segments, beside[1]), base.k_start, base.k_end, f0.tobytes(), floor,
+           period_s, noise.tobytes(), prm)  # fmt: skip
+    found = memo.contacts.get(key)
+    if found is None:
+        f_N = memo.f_N
+        sides = (_side(f_N, segments, beside[0], free_index, prm, period_s, True),
+                 _side(f_N, segments, beside[1], free_index, prm, period_s, False))  # fmt: skip
+        found = _contact_pieces(f_N, period_s, segments, i0, i1, sides, f0, free_index, noise, floor, prm)
+        memo.contacts[key] = found
+    return found
+
+
 def contact_pieces(
     time_s: NDArray[np.float64],
     f_N: NDArray[np.float64],
@@ -474,9 +518,8 @@ def contact_pieces(
             continue
         before = runs[r - 1] if r > 0 else None
         after = runs[r + 1] if r + 1 < len(runs) else None
-        sides = (_side(f_N, segments, before, free_index, prm, period_s, True),
-                 _side(f_N, segments, after, free_index, prm, period_s, False))  # fmt: skip
-        found = _contact_pieces(f_N, period_s, segments, i0, i1, sides, f0, free_index, noise, floor, prm)
+        found = _kept_contact_pieces(memo, period_s, segments, (i0, i1), (before, after), f0, free_index,
+                                     noise, floor, prm)  # fmt: skip
         for a, b in found:
             if spans and a <= spans[-1][1] + 1:  # refined edges met: one contact
                 spans[-1] = (spans[-1][0], max(b, spans[-1][1]), spans[-1][2], i1)
