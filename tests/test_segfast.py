@@ -23,6 +23,7 @@ from impercept.segment.batch import BatchEstimate, batch_estimate
 from impercept.segment.contrast import force_scale
 from impercept.segment.factor import segment_factor
 from impercept.segment.forcenorms import deviation_norms
+from impercept.segment.loose import loose_starts
 from impercept.simulate.scenarios import suite
 
 
@@ -164,3 +165,30 @@ def test_segment_log_with_the_numpy_batch_gives_the_same_segments(
                 assert (x is None) == (y is None)
                 if x is not None and y is not None:
                     assert x == y or math.isclose(x, y, rel_tol=1e-9)
+
+
+def _loose_numpy(e: NDArray[np.float64], kap: NDArray[np.int64], threshold: float) -> NDArray[np.int64]:
+    """refine.loose_candidates as it was in numpy (main 9ba54bd), line for line."""
+    n = e.shape[0]
+    bad = ~(e > threshold)
+    idx = np.arange(n)
+    last_bad = np.maximum.accumulate(np.where(bad, idx, -1))
+    holds = (kap >= 0) & (last_bad <= kap)
+    starts = np.flatnonzero(holds & ~np.concatenate(([False], holds[:-1])))
+    out: NDArray[np.int64] = np.unique(kap[starts]).astype(np.int64)
+    return out
+
+
+def test_loose_starts_equal_the_numpy_scan() -> None:
+    rng = np.random.default_rng(4)
+    for n in (0, 1, 2, 50, 5000):
+        e = rng.random(n) * 2.0
+        e[rng.random(n) < 0.05] = np.nan
+        kap = np.full(n, -1, dtype=np.int64)  # kappa(k): a recent instant, or -1 before any estimate
+        for k in range(n):
+            kap[k] = -1 if rng.random() < 0.1 else max(-1, k - int(rng.integers(0, 30)))
+        for thr in (0.5, 1.0, 1.9):
+            assert np.array_equal(loose_starts(e, kap, thr), _loose_numpy(e, kap, thr))
+    e = np.full(10, 2.0)
+    kap = np.arange(10, dtype=np.int64) - 3  # e above throughout: one stretch, from kappa = 0
+    assert loose_starts(e, kap, 1.0).tolist() == _loose_numpy(e, kap, 1.0).tolist() == [0]

@@ -265,4 +265,4 @@ def force_scale(f_N: NDArray[np.float64], percentile: float = _DEFAULT.FORCE_SCA
     step = max(1, f_N.shape[0] // 1_000_000)
     f = f_N[::step]
     dev = deviation_norms(f, median_columns(f))  # norm(f - median(f, axis=0), axis=1), bit for bit
-    return float(np.percentile(dev, percentile)) if dev.size else 0.0
+    return float(np.percentile(dev, percentile, overwrite_input=True)) if dev.size else 0.0

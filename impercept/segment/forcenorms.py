@@ -26,11 +26,15 @@ def _norms(f: NDArray[np.float64], f0: NDArray[np.float64], out: NDArray[np.floa
         out[k] = math.sqrt(acc)
 
 
-def deviation_norms(f: NDArray[np.float64], f0: NDArray[np.float64]) -> NDArray[np.float64]:
-    """np.linalg.norm(f - f0, axis=1) of forces f (n, m) about f0 (m,), float64."""
+def deviation_norms(
+    f: NDArray[np.float64], f0: NDArray[np.float64], out: NDArray[np.float64] | None = None
+) -> NDArray[np.float64]:
+    """np.linalg.norm(f - f0, axis=1) of forces f (n, m) about f0 (m,), float64 (into ``out`` (n,)
+    if given)."""
     f = np.asarray(f, dtype=np.float64)
     f0 = np.ascontiguousarray(np.broadcast_to(np.asarray(f0, dtype=np.float64), (f.shape[1],)))
-    out = np.empty(f.shape[0])
+    out = np.empty(f.shape[0]) if out is None else out
+    assert out.shape == (f.shape[0],) and out.dtype == np.float64
     if f.shape[1] == 0:
         out[:] = 0.0
         return out

@@ -198,6 +198,7 @@ class ForceMemo:
         self._median: dict[tuple[int, int], NDArray[np.float64]] = {}
         self._free: dict[tuple[int, int], tuple[float, float]] = {}
         self._scale: dict[bytes, float] = {}
+        self._dev: NDArray[np.float64] | None = None
         self.contacts: dict[tuple[object, ...], list[tuple[int, int]]] = {}
         """``_contact_pieces`` of a contact, by all it reads besides f_N: its samples, its sides'
         samples, the free-level segment's, f0's bytes, the floor, the period, the noise's bytes
@@ -230,7 +231,9 @@ class ForceMemo:
             key = f0.tobytes()
             scale = self._scale.get(key)
             if scale is None:  # the force scale is a function of f0 alone: free segments share it
-                scale = self._scale[key] = _force_scale(self.f_N, f0)
+                if self._dev is None:  # one buffer for every f0's |f - f0| (fresh memory is slow)
+                    self._dev = np.empty(self.f_N.shape[0])
+                scale = self._scale[key] = _force_scale(self.f_N, f0, self._dev)
             got = self._free[(a, b)] = (scale, spread)
         return got
 
@@ -300,10 +303,13 @@ def _free_variation(
     return max(devs, default=0.0)
 
 
-def _force_scale(f_N: NDArray[np.float64], f0: NDArray[np.float64]) -> float:
-    """The log's force scale [N]: the 98th percentile of |f - f0|."""
-    dev = deviation_norms(f_N, f0)  # np.linalg.norm(f_N - f0, axis=1), bit for bit
-    return float(np.percentile(dev, 98)) if dev.size else 0.0
+def _force_scale(
+    f_N: NDArray[np.float64], f0: NDArray[np.float64], out: NDArray[np.float64] | None = None
+) -> float:
+    """The log's force scale [N]: the 98th percentile of |f - f0| (``out``: a buffer (N,) for
+    |f - f0|, left partitioned)."""
+    dev = deviation_norms(f_N, f0, out)  # np.linalg.norm(f_N - f0, axis=1), bit for bit
+    return float(np.percentile(dev, 98, overwrite_input=True)) if dev.size else 0.0
 
 
 def _runs(flags: Sequence[bool]) -> list[tuple[int, int, bool]]:

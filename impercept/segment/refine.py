@@ -84,6 +84,7 @@ from impercept.segment.evidence import (
     stiffness_lr,
 )
 from impercept.segment.factor import RowBlocks, merge, placement_costs
+from impercept.segment.loose import loose_starts
 from impercept.segment.medians import median
 from impercept.segment.placement import continuous_costs
 
@@ -131,15 +132,7 @@ def loose_candidates(result: EstimationResult, threshold: float) -> NDArray[np.i
     on-line run, so after a missed change it compares with an estimate that still remembers
     the old constraint, which is what a looser test wants to catch.
     """
-    e = result.e
-    n = e.shape[0]
-    kap = result.kappa
-    bad = ~(e > threshold)  # NaN counts as not above
-    idx = np.arange(n)
-    last_bad = np.maximum.accumulate(np.where(bad, idx, -1))
-    holds = (kap >= 0) & (last_bad <= kap)
-    starts = np.flatnonzero(holds & ~np.concatenate(([False], holds[:-1])))
-    return np.unique(kap[starts]).astype(np.int64)
+    return loose_starts(result.e, result.kappa, threshold)  # one compiled pass (segment/loose.py)
 
 
 class _Piece:
@@ -187,6 +180,7 @@ class RangeMemo:
         prm = result.params
         rp = prm.refinement
         self.scale_N = force_scale(result.f_N, rp.FORCE_SCALE_PERCENTILE)
+        self._cu0: NDArray[np.float64] | None = None
         self.tau: float | None = None
         """The residuals' correlation time, from the on-line segmentation's own fits (evidence.py)."""
         if rp.LR_ROWS_PER_U == 0:
@@ -203,6 +197,16 @@ class RangeMemo:
             return RangeMemo(result, blocks)
         assert memo.result is result and memo.blocks is blocks, "a RangeMemo serves its own log"
         return memo
+
+    @property
+    def cu0(self) -> NDArray[np.float64]:
+        """(N + 1,): cu0[k] = du[0] + ... + du[k-1], the log's forgetting distance (made once)."""
+        if self._cu0 is None:
+            du = self.result.du
+            self._cu0 = np.empty(du.shape[0] + 1)
+            self._cu0[0] = 0.0
+            np.cumsum(du, out=self._cu0[1:])  # = np.concatenate(([0.0], np.cumsum(du)))
+        return self._cu0
 
     def piece(self, k0: int, k1: int) -> _Piece:
         got = self.pieces.get((k0, k1))
@@ -570,7 +574,7 @@ def merge_within(
     sides' contact frame (``contact_frame``) instead of the principal directions; ``memo``: the
     refinement's RangeMemo of this log, if kept."""
     memo = RangeMemo.of(result, blocks, memo)
-    cu0 = np.concatenate(([0.0], np.cumsum(result.du)))
+    cu0 = memo.cu0
     segs = _Segments(result, memo, [int(b) for b in bounds], cu0, memo.scale_N, memo.tau)
     segs.along_frame = along_frame
     segs.set_guard(True)
@@ -592,8 +596,6 @@ def refine_boundaries(
     prm = result.params
     rp = prm.refinement
     n = result.n_samples
-    cu0 = np.concatenate(([0.0], np.cumsum(result.du)))
-    cu = cu0[1:]  # cu[k] = du[0] + ... + du[k]
     online = result.detections.kappa.astype(np.int64)
     loose = loose_candidates(result, rp.LOOSE_E) if rp.LOOSE_E < 1.0 else np.zeros(0, np.int64)
     extra_c = np.zeros(0, np.int64) if extra_candidates is None else np.asarray(extra_candidates, np.int64)
@@ -601,6 +603,8 @@ def refine_boundaries(
     if memo is None:
         memo = RangeMemo(result, blocks or RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0]))
     assert memo.result is result and blocks in (None, memo.blocks), "a RangeMemo serves its own log"
+    cu0 = memo.cu0
+    cu = cu0[1:]  # cu[k] = du[0] + ... + du[k]
     scale, tau = memo.scale_N, memo.tau
     bounds = _thin(cand, cu, rp.MIN_SEGMENT_U * prm.U, n)
     extra: list[int] = []
