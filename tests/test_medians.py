@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from impercept.segment.medians import median, median_columns
+from impercept.segment.medians import LARGE, median, median_columns
 
 
 def _values(rng: np.random.Generator, kind: int, shape: tuple[int, ...]) -> np.ndarray:
@@ -42,3 +42,17 @@ def test_a_log_sized_median_is_numpys() -> None:
     x = np.random.default_rng(9).normal(size=(100_001, 3))
     assert median_columns(x).tobytes() == np.median(x, axis=0).tobytes()
     assert median_columns(x[1:]).tobytes() == np.median(x[1:], axis=0).tobytes()
+
+
+@pytest.mark.parametrize("kind", range(5))
+def test_the_median_of_more_values_is_numpys(kind: int) -> None:
+    """Both sides of medians.LARGE (numba's partition below, numpy's from it on)."""
+    rng = np.random.default_rng(10 + kind)
+    with np.errstate(invalid="ignore"):
+        for _ in range(300):
+            n = int(rng.integers(LARGE - 3, 4 * LARGE))
+            x = _values(rng, kind, (n,))
+            assert np.float64(median(x)).tobytes() == np.float64(np.median(x)).tobytes()
+            cols = _values(rng, kind, (n, 3))
+            assert median_columns(cols).tobytes() == np.median(cols, axis=0).tobytes()
+            assert median_columns(cols[1::3]).tobytes() == np.median(cols[1::3], axis=0).tobytes()
