@@ -247,6 +247,7 @@ class _Segments:
         self.ranged = [True] * len(self.pieces)
         """Whether each piece is the memo's for its range (False: built by a merge)."""
         self._distances: list[tuple[float, float, str] | None] = [None] * len(bounds)
+        self._at: NDArray[np.float64] | None = None
         self.guard = False
         """Whether on-line boundaries the data cannot judge are kept (from the second round)."""
         self.along_frame = False
@@ -291,8 +292,9 @@ class _Segments:
         j = int(np.argmin(gap))
         if gap[j] > self.res.params.U:
             return False
-        at = self.cu0[np.asarray(self.bounds, dtype=np.int64) + 1]
-        return bool(np.all(np.abs(at - self.online_cu[j]) >= gap[j]))
+        if self._at is None:  # every boundary's forgetting distance, until the boundaries change
+            self._at = self.cu0[np.asarray(self.bounds, dtype=np.int64) + 1]
+        return bool(np.all(np.abs(self._at - self.online_cu[j]) >= gap[j]))
 
     def normals(self, i: int) -> NDArray[np.float64]:
         """(3, 2): the contact normals of segments i and i+1, each the unit direction of its mean
@@ -382,6 +384,7 @@ class _Segments:
         left = self.bounds[i - 1] if i > 0 else 0
         right = self.bounds[i + 1] if i + 1 < len(self.bounds) else self.res.n_samples
         self.bounds[i] = b
+        self._at = None
         for j, (k0, k1) in ((i, (left, b)), (i + 1, (b, right))):
             self.pieces[j] = self.memo.piece(k0, k1)
             self.ranged[j] = True
@@ -397,6 +400,7 @@ class _Segments:
         self.ranged[i : i + 2] = [False]
         self.motion[i : i + 2] = [self.motion[i] + self.motion[i + 1]]
         del self.bounds[i]
+        self._at = None
         del self._distances[i]
         for j in (i - 1, i):  # the boundaries on either side of the merged segment
             if 0 <= j < len(self._distances):
@@ -651,8 +655,9 @@ def _detected(
     out = np.full(bounds.shape[0], np.nan)
     if len(det) == 0:
         return out
+    at = cu[det.kappa]  # each detection's change instant, in forgetting distance
     for i, b in enumerate(bounds.tolist()):
-        gap = np.abs(cu[det.kappa] - cu[b])
+        gap = np.abs(at - cu[b])
         j = int(np.argmin(gap))
         if gap[j] <= result.params.U:
             out[i] = det.t_detected_s[j]
