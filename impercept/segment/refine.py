@@ -206,6 +206,7 @@ class RangeMemo:
             self._cu0 = np.empty(du.shape[0] + 1)
             self._cu0[0] = 0.0
             np.cumsum(du, out=self._cu0[1:])  # = np.concatenate(([0.0], np.cumsum(du)))
+            self._cu0.flags.writeable = False  # shared by the refinement and merge_within
         return self._cu0
 
     def piece(self, k0: int, k1: int) -> _Piece:
