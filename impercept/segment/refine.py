@@ -88,6 +88,7 @@ from impercept.segment.evidence import (
     stiffness_lr,
 )
 from impercept.segment.factor import RowBlocks, merge, placement_costs
+from impercept.segment.loose import loose_starts
 from impercept.segment.medians import median
 from impercept.segment.placement import continuous_costs
 
@@ -136,15 +137,7 @@ def loose_candidates(result: EstimationResult, threshold: float) -> NDArray[np.i
     on-line run, so after a missed change it compares with an estimate that still remembers
     the old constraint, which is what a looser test wants to catch.
     """
-    e = result.e
-    n = e.shape[0]
-    kap = result.kappa
-    bad = ~(e > threshold)  # NaN counts as not above
-    idx = np.arange(n)
-    last_bad = np.maximum.accumulate(np.where(bad, idx, -1))
-    holds = (kap >= 0) & (last_bad <= kap)
-    starts = np.flatnonzero(holds & ~np.concatenate(([False], holds[:-1])))
-    return np.unique(kap[starts]).astype(np.int64)
+    return loose_starts(result.e, result.kappa, threshold)  # one compiled pass (segment/loose.py)
 
 
 class _Piece:
@@ -192,6 +185,7 @@ class RangeMemo:
         prm = result.params
         rp = prm.refinement
         self.scale_N = force_scale(result.f_N, rp.FORCE_SCALE_PERCENTILE)
+        self._cu0: NDArray[np.float64] | None = None
         self.tau: float | None = None
         """The residuals' correlation time, from the on-line segmentation's own fits (evidence.py)."""
         if rp.LR_ROWS_PER_U == 0:
@@ -208,6 +202,17 @@ class RangeMemo:
             return RangeMemo(result, blocks)
         assert memo.result is result and memo.blocks is blocks, "a RangeMemo serves its own log"
         return memo
+
+    @property
+    def cu0(self) -> NDArray[np.float64]:
+        """(N + 1,): cu0[k] = du[0] + ... + du[k-1], the log's forgetting distance (made once)."""
+        if self._cu0 is None:
+            du = self.result.du
+            self._cu0 = np.empty(du.shape[0] + 1)
+            self._cu0[0] = 0.0
+            np.cumsum(du, out=self._cu0[1:])  # = np.concatenate(([0.0], np.cumsum(du)))
+            self._cu0.flags.writeable = False  # shared by the refinement and merge_within
+        return self._cu0
 
     def piece(self, k0: int, k1: int) -> _Piece:
         got = self.pieces.get((k0, k1))
@@ -248,6 +253,7 @@ class _Segments:
         self.ranged = [True] * len(self.pieces)
         """Whether each piece is the memo's for its range (False: built by a merge)."""
         self._distances: list[tuple[float, float, str] | None] = [None] * len(bounds)
+        self._at: NDArray[np.float64] | None = None
         self.guard = False
         """Whether on-line boundaries the data cannot judge are kept (from the second round)."""
         self.along_frame = False
@@ -294,8 +300,9 @@ class _Segments:
         j = int(np.argmin(gap))
         if gap[j] > self.res.params.U:
             return False
-        at = self.cu0[np.asarray(self.bounds, dtype=np.int64) + 1]
-        return bool(np.all(np.abs(at - self.online_cu[j]) >= gap[j]))
+        if self._at is None:  # every boundary's forgetting distance, until the boundaries change
+            self._at = self.cu0[np.asarray(self.bounds, dtype=np.int64) + 1]
+        return bool(np.all(np.abs(self._at - self.online_cu[j]) >= gap[j]))
 
     def normals(self, i: int) -> NDArray[np.float64]:
         """(3, 2): the contact normals of segments i and i+1, each the unit direction of its mean
@@ -388,6 +395,7 @@ class _Segments:
         left = self.bounds[i - 1] if i > 0 else 0
         right = self.bounds[i + 1] if i + 1 < len(self.bounds) else self.res.n_samples
         self.bounds[i] = b
+        self._at = None
         for j, (k0, k1) in ((i, (left, b)), (i + 1, (b, right))):
             self.pieces[j] = self.memo.piece(k0, k1)
             self.ranged[j] = True
@@ -403,6 +411,7 @@ class _Segments:
         self.ranged[i : i + 2] = [False]
         self.motion[i : i + 2] = [self.motion[i] + self.motion[i + 1]]
         del self.bounds[i]
+        self._at = None
         del self._distances[i]
         for j in (i - 1, i):  # the boundaries on either side of the merged segment
             if 0 <= j < len(self._distances):
@@ -623,7 +632,7 @@ def merge_within(
     sides' contact frame (``contact_frame``) instead of the principal directions; ``memo``: the
     refinement's RangeMemo of this log, if kept."""
     memo = RangeMemo.of(result, blocks, memo)
-    cu0 = np.concatenate(([0.0], np.cumsum(result.du)))
+    cu0 = memo.cu0
     segs = _Segments(result, memo, [int(b) for b in bounds], cu0, memo.scale_N, memo.tau)
     segs.along_frame = along_frame
     segs.set_guard(True)
@@ -645,8 +654,6 @@ def refine_boundaries(
     prm = result.params
     rp = prm.refinement
     n = result.n_samples
-    cu0 = np.concatenate(([0.0], np.cumsum(result.du)))
-    cu = cu0[1:]  # cu[k] = du[0] + ... + du[k]
     online = result.detections.kappa.astype(np.int64)
     loose = loose_candidates(result, rp.LOOSE_E) if rp.LOOSE_E < 1.0 else np.zeros(0, np.int64)
     extra_c = np.zeros(0, np.int64) if extra_candidates is None else np.asarray(extra_candidates, np.int64)
@@ -654,6 +661,8 @@ def refine_boundaries(
     if memo is None:
         memo = RangeMemo(result, blocks or RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0]))
     assert memo.result is result and blocks in (None, memo.blocks), "a RangeMemo serves its own log"
+    cu0 = memo.cu0
+    cu = cu0[1:]  # cu[k] = du[0] + ... + du[k]
     scale, tau = memo.scale_N, memo.tau
     bounds = _thin(cand, cu, rp.MIN_SEGMENT_U * prm.U, n)
     extra: list[int] = []
@@ -704,8 +713,9 @@ def _detected(
     out = np.full(bounds.shape[0], np.nan)
     if len(det) == 0:
         return out
+    at = cu[det.kappa]  # each detection's change instant, in forgetting distance
     for i, b in enumerate(bounds.tolist()):
-        gap = np.abs(cu[det.kappa] - cu[b])
+        gap = np.abs(at - cu[b])
         j = int(np.argmin(gap))
         if gap[j] <= result.params.U:
             out[i] = det.t_detected_s[j]
