@@ -10,6 +10,8 @@ import os
 # The CLI subprocesses the tests start inherit it.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import hashlib
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +19,43 @@ import pytest
 from numpy.typing import NDArray
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def _numba_cache_of_this_worker(worker: str | None) -> None:
+    """Under pytest-xdist (pyproject's ``-n logical``), give each worker its own numba cache.
+
+    numba's cache=True index is not safe against two processes compiling one function for two
+    signatures at once (numba/core/caching.py: both read an empty index, both name their code
+    ``<fn>.1.nbc``, and the index kept may point at the other signature's machine code, loaded
+    unchecked). Three of the package's functions have two signatures (tf_cdr._align,
+    medians._select_columns, evidence._shared_row). Each worker therefore compiles into
+    .pytest_cache/numba/<worker>, first seeded with the package's own __pycache__ caches (those
+    the README's ``impercept analyze`` step just wrote on a fresh clone), one function's index
+    and code files together, so that a worker never mixes another process's index with its own
+    code. The CLI subprocesses a test starts inherit NUMBA_CACHE_DIR. Set before numba loads:
+    the test modules import impercept (and numba) after conftest.
+    """
+    if worker is None or "NUMBA_CACHE_DIR" in os.environ:
+        return
+    base = ROOT / ".pytest_cache" / "numba" / worker
+    for index in (ROOT / "impercept").rglob("__pycache__/*.nbi"):
+        package = str(index.parent.parent)  # numba: dirname(abspath(py_file)); ROOT is absolute
+        hashed = hashlib.sha1(package.encode()).hexdigest()  # caching.get_suitable_cache_subpath
+        into = base / f"{Path(package).name}_{hashed}"
+        mine = into / index.name
+        if mine.exists() and mine.stat().st_mtime >= index.stat().st_mtime:
+            continue  # this worker's own, newer than the package's
+        try:
+            into.mkdir(parents=True, exist_ok=True)
+            for code in index.parent.glob(index.name.removesuffix(".nbi") + ".*.nbc"):
+                shutil.copy2(code, into / code.name)
+            shutil.copy2(index, mine)  # last: an index only ever names code copied with it
+        except OSError:
+            continue  # numba then compiles, as on a cold cache
+    os.environ["NUMBA_CACHE_DIR"] = str(base)
+
+
+_numba_cache_of_this_worker(os.environ.get("PYTEST_XDIST_WORKER"))
 SAMPLE_LOG = ROOT / "sample_logs" / "weighing-machine.csv"
 SHARED_DATA = ROOT / "tests" / "data" / "shared"
 """Real files written by others (tests/data/README.md: sources and licences), in the repository."""
