@@ -12,6 +12,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import hashlib
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -90,3 +92,19 @@ def group_relative_error(
 def shared_data() -> Path:
     assert SHARED_DATA.is_dir(), f"{SHARED_DATA} is missing: it is part of the repository"
     return SHARED_DATA
+
+
+@pytest.fixture(scope="session")
+def sample_results(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """``impercept analyze sample_logs/weighing-machine.csv -o OUT``, the README's own command with
+    its defaults, run once (per xdist worker) as a real subprocess; returns OUT, which holds only
+    ``weighing-machine/``. Tests that read its files share it and write nothing inside it (their
+    plots go to their own tmp_path): it stood for five identical runs of 2.5 s of CPU each."""
+    out = tmp_path_factory.mktemp("sample-results")
+    done = subprocess.run(
+        [sys.executable, "-m", "impercept.cli", "analyze", str(SAMPLE_LOG), "-o", str(out)],
+        cwd=ROOT, capture_output=True, text=True, check=False, env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert [p.name for p in out.iterdir()] == ["weighing-machine"]
+    return out

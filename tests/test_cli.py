@@ -25,10 +25,8 @@ def run(*args: str | Path, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]
     )
 
 
-def test_analyze_writes_interface_files(tmp_path: Path) -> None:
-    out = run("analyze", SAMPLE_LOG, "-o", tmp_path)
-    assert out.returncode == 0, out.stderr
-    folder = tmp_path / "weighing-machine"
+def test_analyze_writes_interface_files(sample_results: Path, tmp_path: Path) -> None:
+    folder = sample_results / "weighing-machine"  # analyze SAMPLE_LOG -o OUT, run in conftest
     assert sorted(p.name for p in folder.iterdir()) == [
         "estimates.csv",
         "impedance.png",
@@ -79,11 +77,10 @@ def test_analyze_writes_interface_files(tmp_path: Path) -> None:
     assert paper_starts == [d["t_change_s"] for d in report["detections"]]
 
 
-def test_estimates_csv_round_trips_the_numbers(tmp_path: Path) -> None:
+def test_estimates_csv_round_trips_the_numbers(sample_results: Path) -> None:
     from impercept.pipeline import analyze_log  # noqa: PLC0415
 
-    assert run("analyze", SAMPLE_LOG, "-o", tmp_path).returncode == 0
-    table = np.genfromtxt(tmp_path / "weighing-machine" / "estimates.csv", delimiter=",", skip_header=1)
+    table = np.genfromtxt(sample_results / "weighing-machine" / "estimates.csv", delimiter=",", skip_header=1)
     res = analyze_log(SAMPLE_LOG).result
     np.testing.assert_array_equal(table[:, 11], res.element("c_x")[0])
     np.testing.assert_array_equal(table[:, 12], res.element("c_x")[1])

@@ -62,9 +62,8 @@ def test_direction_with_little_motion_is_unknown_not_free() -> None:
     assert by_axis[1].label == "free" and by_axis[2].label == "free"
 
 
-def test_segments_csv_and_report_agree(tmp_path: Path) -> None:
-    assert run("analyze", SAMPLE_LOG, "-o", tmp_path).returncode == 0
-    folder = tmp_path / "weighing-machine"
+def test_segments_csv_and_report_agree(sample_results: Path) -> None:
+    folder = sample_results / "weighing-machine"
     report = json.loads((folder / "report.json").read_text())
     rows = (folder / "segments.csv").read_text().splitlines()
     header = rows[0].split(",")
@@ -85,9 +84,8 @@ def test_segments_csv_and_report_agree(tmp_path: Path) -> None:
     assert first["dir1_label"] == seg0["directions"][0]["label"]
 
 
-def test_figure_files_are_valid_images_of_the_asked_size(tmp_path: Path) -> None:
-    assert run("analyze", SAMPLE_LOG, "-o", tmp_path).returncode == 0
-    folder = tmp_path / "weighing-machine"
+def test_figure_files_are_valid_images_of_the_asked_size(sample_results: Path, tmp_path: Path) -> None:
+    folder = sample_results / "weighing-machine"
     png = imread(folder / "impedance.png")
     assert png.shape[:2] == (9 * 120, 10 * 120)  # default 10x9 in at 120 dpi
     assert png[..., :3].std() > 0.05  # not blank
@@ -107,26 +105,24 @@ def test_figure_files_are_valid_images_of_the_asked_size(tmp_path: Path) -> None
     assert svg.get("width") == "576pt" and svg.get("height") == "432pt"
 
 
-def test_readme_figure_is_the_readme_command_output(tmp_path: Path) -> None:
+def test_readme_figure_is_the_readme_command_output(sample_results: Path) -> None:
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     image = re.search(r"!\[[^\]]*\]\(([^)]+\.png)\)", readme)
     assert image, "the README shows the sample log's figure"
     shipped = imread(Path(__file__).resolve().parents[1] / image.group(1))
-    assert run("analyze", SAMPLE_LOG, "-o", tmp_path).returncode == 0
-    assert imread(tmp_path / "weighing-machine" / "impedance.png").shape == shipped.shape
+    assert imread(sample_results / "weighing-machine" / "impedance.png").shape == shipped.shape
 
 
 @pytest.mark.parametrize(
     ("target", "needle"),
     [("folder", "not an impercept results folder"), ("element", "unknown element 'K_qq'; elements are: c_x")],
 )
-def test_plot_refuses_with_one_line(tmp_path: Path, target: str, needle: str) -> None:
-    assert run("analyze", SAMPLE_LOG, "-o", tmp_path).returncode == 0
+def test_plot_refuses_with_one_line(sample_results: Path, target: str, needle: str) -> None:
     if target == "folder":
-        out = run("plot", tmp_path)
+        out = run("plot", sample_results)
         assert "results folders inside it: weighing-machine" in out.stderr
     else:
-        out = run("plot", tmp_path / "weighing-machine", "--elements", "K_zz,K_qq")
+        out = run("plot", sample_results / "weighing-machine", "--elements", "K_zz,K_qq")
     assert out.returncode in (1, 2) and needle in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
 
