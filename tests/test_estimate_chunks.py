@@ -6,12 +6,26 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from impercept import Params, estimate
-from impercept.estimate.estimator import PROGRESS_CHUNK, KeptRows
+from impercept.estimate import estimator
+from impercept.estimate.estimator import KeptRows
 from impercept.pipeline import analyze_to_folder
 from impercept.report.files import write_estimates_csv
 from impercept.simulate.weighing_machine import simulate_weighing_machine
+
+CHUNK = 8191
+"""The estimator's chunk (PROGRESS_CHUNK, 131072 samples) made smaller for these tests, read at
+each call of estimate(): the chunk boundaries are the property under test, not the chunk's size,
+and three simulated runs (21603 samples: two whole chunks and a part, two boundaries) cross them
+as the 37 runs of 2 * 131072 + 1000 samples did. 8191 is prime: no ``every`` (7, 10) divides it,
+so every boundary falls inside a stride, as 131072's does for 7 and 10."""
+
+
+@pytest.fixture(autouse=True)
+def small_chunks(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(estimator, "PROGRESS_CHUNK", CHUNK)
 
 
 def _long_log() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -19,7 +33,7 @@ def _long_log() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     p, f = [], []
     n = 0
     seed = 0
-    while n < 2 * PROGRESS_CHUNK + 1000:
+    while n < 2 * CHUNK + 1000:
         log = simulate_weighing_machine(seed)
         p.append(log.p_r_m)
         f.append(log.f_N)
@@ -42,6 +56,7 @@ def test_chunked_every_and_sink_agree_bit_for_bit_with_one_pass() -> None:
 
         res = estimate(t, p, f, params, every=every, sink=got.append, progress=progress)
         assert done[-1] == t.shape[0] and len(done) == len(got) >= 3
+        assert done[:2] == [CHUNK, 2 * CHUNK]  # the chunks are the small ones
         for name in ("p_m", "du", "e", "kappa", "valid", "cond"):
             assert np.array_equal(getattr(res, name), getattr(whole, name), equal_nan=True), name
         rows = np.arange(0, t.shape[0], every)
@@ -64,7 +79,11 @@ def test_estimates_csv_streamed_by_analyze_is_the_one_written_at_once(tmp_path: 
         fh.write("time_s,x_m,y_m,z_m,fx_N,fy_N,fz_N\n")
         np.savetxt(fh, np.column_stack([t, p, f]), fmt="%.17g", delimiter=",")
     every = {"output": {"every": 10}}
-    analysis, folder = analyze_to_folder(log, tmp_path / "out", config=every, figure=False)
+    done: list[int] = []
+    analysis, folder = analyze_to_folder(
+        log, tmp_path / "out", config=every, figure=False, progress=lambda d, _n: done.append(d)
+    )
+    assert done == [CHUNK, 2 * CHUNK, t.shape[0]]  # streamed in three chunks
     write_estimates_csv(analysis.result, tmp_path / "at-once.csv")
     streamed = (folder / "estimates.csv").read_bytes()
     assert streamed == (tmp_path / "at-once.csv").read_bytes()
