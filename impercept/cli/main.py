@@ -16,7 +16,6 @@ from impercept.errors import ImperceptError
 from impercept.estimate.model import ELEMENT_NAMES
 from impercept.params import load_config
 from impercept.pipeline import output_every
-from impercept.read.inspect import inspect_log
 from impercept.read.validate import Limits
 from impercept.report.figure import DEFAULT_ELEMENTS, draw_figure, save_figure
 from impercept.report.figure_phases import shade_phases
@@ -248,6 +247,9 @@ def inspect(log: Path, kinematics: Path | None, config_path: Path | None) -> Non
     Example:
       impercept inspect sample_logs/weighing-machine.bag
     """
+    # the container readers' modules (ROS, MCAP): only for this command, not analyze's start-up
+    from impercept.read.inspect import inspect_log  # noqa: PLC0415
+
     try:
         config = load_config(config_path) if config_path is not None else {}
         if kinematics is not None:

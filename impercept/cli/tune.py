@@ -12,7 +12,6 @@ from impercept.cli.options import Reporter, config_options, params_from_options,
 from impercept.errors import ImperceptError
 from impercept.read import read_log
 from impercept.report.atomic import atomic_write_text
-from impercept.simulate.log import truth_path
 from impercept.tuning import STEPS, TUNED, load_truth, tune
 
 __all__ = ["tune_command"]
@@ -58,6 +57,9 @@ def tune_command(
       impercept tune demo1.csv demo2.csv --truth demo1.truth.csv --truth demo2.truth.csv -o tuned.toml
       impercept analyze demos/ --config tuned.toml
     """
+    # the simulator's writers (ROS bag libraries) come with truth_path: only for this command
+    from impercept.simulate.log import truth_path  # noqa: PLC0415
+
     rep = Reporter(quiet)
     if truth_paths and len(truth_paths) != len(logs):
         rep.error(f"{len(logs)} logs but {len(truth_paths)} --truth files: give one per log, in order")
