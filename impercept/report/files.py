@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -232,27 +232,45 @@ def segments_csv(segments: Sequence[Segment]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _segment_doc(s: Segment) -> dict[str, Any]:
-    def est(e: Any) -> dict[str, Any] | None:
-        if e is None:
-            return None
-        return {"t_s": e.t_s, **_named(e.theta_I, e.band)}
+def _segment_docs(segments: Sequence[Segment]) -> list[dict[str, Any]]:
+    """report.json's "segments": each segment's estimates under their names (NaN as None), all
+    segments' values taken out of their arrays in one pass."""
+    batch = _named_all([(s.batch.theta_I, s.batch.band) for s in segments if s.batch is not None])
+    ends = _named_all([(s.end.theta_I, s.end.band) for s in segments if s.end is not None])
+    bests = _named_all([(s.best.theta_I, s.best.band) for s in segments if s.best is not None])
+    docs = []
+    for s in segments:
+        docs.append({
+            "segment": s.label,
+            "t_start_s": s.t_start_s,
+            "t_end_s": s.t_end_s,
+            "t_detected_s": s.t_detected_s,
+            "n_samples": s.n_samples,
+            "motion": s.motion,
+            "batch": None if s.batch is None else {"n_samples": s.batch.n_samples, **next(batch)},
+            "end": None if s.end is None else {"t_s": s.end.t_s, **next(ends)},
+            "best": None if s.best is None else {"t_s": s.best.t_s, **next(bests)},
+            "directions": [d.as_dict() for d in s.directions],
+            "env": None if s.env is None else _env_doc(s.env),
+        })  # fmt: skip
+    return docs
 
-    return {
-        "segment": s.label,
-        "t_start_s": s.t_start_s,
-        "t_end_s": s.t_end_s,
-        "t_detected_s": s.t_detected_s,
-        "n_samples": s.n_samples,
-        "motion": s.motion,
-        "batch": None
-        if s.batch is None
-        else {"n_samples": s.batch.n_samples, **_named(s.batch.theta_I, s.batch.band)},
-        "end": est(s.end),
-        "best": est(s.best),
-        "directions": [d.as_dict() for d in s.directions],
-        "env": None if s.env is None else _env_doc(s.env),
-    }
+
+def _named_all(
+    estimates: Sequence[tuple[NDArray[np.float64], NDArray[np.float64]]],
+) -> Iterator[dict[str, float | None]]:
+    """Each (theta_I, band) as {name: value} in _VALUE_COLUMNS order, NaN as None, in order."""
+    if not estimates:
+        return iter(())
+    theta, band = zip(*estimates, strict=True)
+    vals = _elements_interleaved(np.stack(theta), np.stack(band))
+    nan_rows = np.isnan(vals).any(axis=1).tolist()
+    return (
+        {n: (None if math.isnan(v) else v) for n, v in zip(_VALUE_COLUMNS, row, strict=True)}
+        if has_nan
+        else dict(zip(_VALUE_COLUMNS, row, strict=True))
+        for row, has_nan in zip(vals.tolist(), nan_rows, strict=True)
+    )
 
 
 def _env_doc(env: EnvStiffness) -> dict[str, Any]:
@@ -269,11 +287,6 @@ def _env_doc(env: EnvStiffness) -> dict[str, Any]:
     out["k_env_normal_band_N_per_m"] = env.k_env_normal_band
     safe: dict[str, Any] = json_safe(out)  # rigid: k_env "inf"
     return safe
-
-
-def _named(theta: NDArray[np.float64], band: NDArray[np.float64]) -> dict[str, float | None]:
-    vals = _elements_interleaved(theta, band).tolist()
-    return {n: (None if math.isnan(v) else v) for n, v in zip(_VALUE_COLUMNS, vals, strict=True)}
 
 
 def report_json(
@@ -312,7 +325,7 @@ def report_json(
             "segments": len(segments),
         },
         "time_span_s": [float(result.time_s[0]), float(result.time_s[-1])],
-        "segments": [_segment_doc(s) for s in segments],
+        "segments": _segment_docs(segments),
         "detections": [
             {"t_detected_s": float(td), "t_change_s": float(tc), "k_detected": int(kd), "k_change": int(kc)}
             for td, tc, kd, kc in zip(det.t_detected_s, det.t_change_s, det.k_c, det.kappa, strict=True)
@@ -341,6 +354,13 @@ def report_units() -> dict[str, str | None]:
 def json_safe(obj: Any) -> Any:
     """``obj`` with every non-finite float made valid JSON: inf as the string "inf" (as the
     config takes it back, e.g. Kv = inf), NaN as null."""
+    kind = type(obj)  # the common exact types first, then the general checks below
+    if kind is float:
+        return obj if math.isfinite(obj) else (None if math.isnan(obj) else ("inf" if obj > 0 else "-inf"))
+    if kind is str or kind is int or obj is None:
+        return obj
+    if kind is dict:
+        return {k: json_safe(v) for k, v in obj.items()}
     if isinstance(obj, float) and not math.isfinite(obj):
         return None if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
     if isinstance(obj, dict):
