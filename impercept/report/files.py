@@ -159,13 +159,6 @@ def write_estimates_csv(result: EstimationResult, path: Path) -> None:
 K_NAMES = [n for n in ELEMENT_NAMES if n.startswith("K_")]
 
 
-def _k_fields(theta: NDArray[np.float64] | None, band: NDArray[np.float64] | None) -> list[float]:
-    if theta is None or band is None:
-        return [math.nan] * 18
-    vals: list[float] = _elements_interleaved(theta, band).tolist()
-    return vals[6:24]  # K_xx .. K_zz with bands: after c_x..c_z (3 values and 3 bands)
-
-
 def segment_columns() -> list[str]:
     """segments.csv header: the batch estimate under the bare names, then the on-line ones."""
     cols = ["segment", "t_start_s", "t_end_s", "t_detected_s", "n_samples", "motion", *_value_columns()]
@@ -202,16 +195,20 @@ def _field(v: object) -> str:
 
 def segments_csv(segments: Sequence[Segment]) -> str:
     """One row per segment (columns: ``segment_columns``)."""
+    batch = _value_rows([(s.batch.theta_I, s.batch.band) for s in segments if s.batch is not None])
+    ends = _value_rows([(s.end.theta_I, s.end.band) for s in segments if s.end is not None])
+    bests = _value_rows([(s.best.theta_I, s.best.band) for s in segments if s.best is not None])
+    no_values, no_k = ",".join([""] * 60), ",".join([""] * 18)
     lines = [",".join(segment_columns())]
     for s in segments:
-        row: list[object] = [s.label, s.t_start_s, s.t_end_s, s.t_detected_s, s.n_samples, s.motion]
-        if s.batch is None:
-            row += [math.nan] * 60
-        else:
-            row += _elements_interleaved(s.batch.theta_I, s.batch.band).tolist()
-        for est in (s.end, s.best):
-            row.append(None if est is None else est.t_s)
-            row += _k_fields(None if est is None else est.theta_I, None if est is None else est.band)
+        head = (s.label, s.t_start_s, s.t_end_s, s.t_detected_s, s.n_samples, s.motion)
+        parts = [",".join(map(_field, head))]
+        parts.append(no_values if s.batch is None else _floats_text(next(batch)))
+        for est, rows in ((s.end, ends), (s.best, bests)):
+            parts.append(_field(None if est is None else est.t_s))
+            # K_xx .. K_zz with bands: after c_x..c_z (3 values and 3 bands)
+            parts.append(no_k if est is None else _floats_text(next(rows)[6:24]))
+        row: list[object] = []
         for d in range(3):
             if d < len(s.directions):
                 di = s.directions[d]
@@ -228,8 +225,26 @@ def segments_csv(segments: Sequence[Segment]) -> str:
             row += [None] * 3 if env.normal is None else env.normal.tolist()
             row += [None] * 3 if nd is None else [nd.k_N_per_m, nd.band_N_per_m, nd.label]
             row += [None if nd is None else nd.k_env_N_per_m, env.k_env_normal_band]
-        lines.append(",".join(map(_field, row)))
+        parts.append(",".join(map(_field, row)))
+        lines.append(",".join(parts))
     return "\n".join(lines) + "\n"
+
+
+def _value_rows(
+    estimates: Sequence[tuple[NDArray[np.float64], NDArray[np.float64]]],
+) -> Iterator[list[float]]:
+    """Each (theta_I, band) as its 60 values in _VALUE_COLUMNS order (Python floats), in order."""
+    if not estimates:
+        return iter(())
+    theta, band = zip(*estimates, strict=True)
+    rows: list[list[float]] = _elements_interleaved(np.stack(theta), np.stack(band)).tolist()
+    return iter(rows)
+
+
+def _floats_text(values: list[float]) -> str:
+    """Python floats as _field writes each (repr; NaN as an empty field), comma-separated: the
+    repr of a float holds "nan" only where it is NaN."""
+    return ",".join(map(float.__repr__, values)).replace("nan", "")
 
 
 def _segment_docs(segments: Sequence[Segment]) -> list[dict[str, Any]]:
@@ -238,9 +253,8 @@ def _segment_docs(segments: Sequence[Segment]) -> list[dict[str, Any]]:
     batch = _named_all([(s.batch.theta_I, s.batch.band) for s in segments if s.batch is not None])
     ends = _named_all([(s.end.theta_I, s.end.band) for s in segments if s.end is not None])
     bests = _named_all([(s.best.theta_I, s.best.band) for s in segments if s.best is not None])
-    docs = []
-    for s in segments:
-        docs.append({
+    return [
+        {
             "segment": s.label,
             "t_start_s": s.t_start_s,
             "t_end_s": s.t_end_s,
@@ -252,8 +266,9 @@ def _segment_docs(segments: Sequence[Segment]) -> list[dict[str, Any]]:
             "best": None if s.best is None else {"t_s": s.best.t_s, **next(bests)},
             "directions": [d.as_dict() for d in s.directions],
             "env": None if s.env is None else _env_doc(s.env),
-        })  # fmt: skip
-    return docs
+        }
+        for s in segments
+    ]
 
 
 def _named_all(
@@ -264,7 +279,7 @@ def _named_all(
         return iter(())
     theta, band = zip(*estimates, strict=True)
     vals = _elements_interleaved(np.stack(theta), np.stack(band))
-    nan_rows = np.isnan(vals).any(axis=1).tolist()
+    nan_rows: list[bool] = np.isnan(vals).any(axis=1).astype(bool).tolist()
     return (
         {n: (None if math.isnan(v) else v) for n, v in zip(_VALUE_COLUMNS, row, strict=True)}
         if has_nan
@@ -355,15 +370,11 @@ def json_safe(obj: Any) -> Any:
     """``obj`` with every non-finite float made valid JSON: inf as the string "inf" (as the
     config takes it back, e.g. Kv = inf), NaN as null."""
     kind = type(obj)  # the common exact types first, then the general checks below
-    if kind is float:
-        return obj if math.isfinite(obj) else (None if math.isnan(obj) else ("inf" if obj > 0 else "-inf"))
-    if kind is str or kind is int or obj is None:
+    if (kind is float and math.isfinite(obj)) or kind is str or kind is int or obj is None:
         return obj
-    if kind is dict:
-        return {k: json_safe(v) for k, v in obj.items()}
     if isinstance(obj, float) and not math.isfinite(obj):
         return None if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
-    if isinstance(obj, dict):
+    if kind is dict or isinstance(obj, dict):
         return {k: json_safe(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
         if all(type(v) is float and math.isfinite(v) for v in obj):  # a long list of numbers: as it is
