@@ -159,6 +159,13 @@ def write_estimates_csv(result: EstimationResult, path: Path) -> None:
 K_NAMES = [n for n in ELEMENT_NAMES if n.startswith("K_")]
 
 
+def _k_fields(theta: NDArray[np.float64] | None, band: NDArray[np.float64] | None) -> list[float]:
+    if theta is None or band is None:
+        return [math.nan] * 18
+    vals: list[float] = _elements_interleaved(theta, band).tolist()
+    return vals[6:24]  # K_xx .. K_zz with bands: after c_x..c_z (3 values and 3 bands)
+
+
 def segment_columns() -> list[str]:
     """segments.csv header: the batch estimate under the bare names, then the on-line ones."""
     cols = ["segment", "t_start_s", "t_end_s", "t_detected_s", "n_samples", "motion", *_value_columns()]
@@ -195,20 +202,16 @@ def _field(v: object) -> str:
 
 def segments_csv(segments: Sequence[Segment]) -> str:
     """One row per segment (columns: ``segment_columns``)."""
-    batch = _value_rows([(s.batch.theta_I, s.batch.band) for s in segments if s.batch is not None])
-    ends = _value_rows([(s.end.theta_I, s.end.band) for s in segments if s.end is not None])
-    bests = _value_rows([(s.best.theta_I, s.best.band) for s in segments if s.best is not None])
-    no_values, no_k = ",".join([""] * 60), ",".join([""] * 18)
     lines = [",".join(segment_columns())]
     for s in segments:
-        head = (s.label, s.t_start_s, s.t_end_s, s.t_detected_s, s.n_samples, s.motion)
-        parts = [",".join(map(_field, head))]
-        parts.append(no_values if s.batch is None else _floats_text(next(batch)))
-        for est, rows in ((s.end, ends), (s.best, bests)):
-            parts.append(_field(None if est is None else est.t_s))
-            # K_xx .. K_zz with bands: after c_x..c_z (3 values and 3 bands)
-            parts.append(no_k if est is None else _floats_text(next(rows)[6:24]))
-        row: list[object] = []
+        row: list[object] = [s.label, s.t_start_s, s.t_end_s, s.t_detected_s, s.n_samples, s.motion]
+        if s.batch is None:
+            row += [math.nan] * 60
+        else:
+            row += _elements_interleaved(s.batch.theta_I, s.batch.band).tolist()
+        for est in (s.end, s.best):
+            row.append(None if est is None else est.t_s)
+            row += _k_fields(None if est is None else est.theta_I, None if est is None else est.band)
         for d in range(3):
             if d < len(s.directions):
                 di = s.directions[d]
@@ -225,26 +228,8 @@ def segments_csv(segments: Sequence[Segment]) -> str:
             row += [None] * 3 if env.normal is None else env.normal.tolist()
             row += [None] * 3 if nd is None else [nd.k_N_per_m, nd.band_N_per_m, nd.label]
             row += [None if nd is None else nd.k_env_N_per_m, env.k_env_normal_band]
-        parts.append(",".join(map(_field, row)))
-        lines.append(",".join(parts))
+        lines.append(",".join(map(_field, row)))
     return "\n".join(lines) + "\n"
-
-
-def _value_rows(
-    estimates: Sequence[tuple[NDArray[np.float64], NDArray[np.float64]]],
-) -> Iterator[list[float]]:
-    """Each (theta_I, band) as its 60 values in _VALUE_COLUMNS order (Python floats), in order."""
-    if not estimates:
-        return iter(())
-    theta, band = zip(*estimates, strict=True)
-    rows: list[list[float]] = _elements_interleaved(np.stack(theta), np.stack(band)).tolist()
-    return iter(rows)
-
-
-def _floats_text(values: list[float]) -> str:
-    """Python floats as _field writes each (repr; NaN as an empty field), comma-separated: the
-    repr of a float holds "nan" only where it is NaN."""
-    return ",".join(map(float.__repr__, values)).replace("nan", "")
 
 
 def _segment_docs(segments: Sequence[Segment]) -> list[dict[str, Any]]:
