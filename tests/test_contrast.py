@@ -14,9 +14,11 @@ from impercept.segment.batch import BatchEstimate, batch_estimate
 from impercept.segment.contrast import (
     boundary_contrast,
     boundary_state,
+    determined_directions,
     force_jump,
     force_scale,
     passivity_defect,
+    principal_of,
     stiffness_contrast,
 )
 from impercept.segment.factor import segment_factor
@@ -193,3 +195,72 @@ def test_the_factor_holds_each_segments_mean_force() -> None:
     phi = f[2:] + 2 * f[1:-1] + f[:-2]
     np.testing.assert_allclose(u[0, 10:13] / u[0, 0], phi.mean(axis=0), rtol=1e-10)
     assert n == 498
+
+
+def _with_k(est: BatchEstimate, k: NDArray[np.float64]) -> BatchEstimate:
+    """est with its stiffness rows theta_I[1:4] set so that K = k (3, 3)."""
+    theta = est.theta_I.copy()
+    theta[1:4, :] = k.T
+    return BatchEstimate(theta, est.band, est.s_eff, est.g, est.n_samples)
+
+
+def _rotation(rng: np.random.Generator) -> NDArray[np.float64]:
+    q, r = np.linalg.qr(rng.standard_normal((3, 3)))
+    out: NDArray[np.float64] = q * np.sign(np.diag(r))
+    return out
+
+
+@pytest.mark.parametrize("kv", [700.0, math.inf])
+def test_a_repeated_stiffness_is_judged_along_the_other_sides_directions(kv: float) -> None:
+    # b is a rigid hold, K = 650 I: every direction is a principal one, and eigh's vectors are
+    # any rotation of the identity; a is anisotropic and rotated off the axes
+    rng = np.random.default_rng(5)
+    rot = _rotation(rng)
+    a0, _ = _segment((300.0, 120.0, 40.0), seed=31)
+    b0, _ = _segment((650.0, 650.0, 650.0), seed=32)
+    a = _with_k(a0, rot @ np.diag([300.0, 120.0, 40.0]) @ rot.T)
+    b = _with_k(b0, 650.0 * np.eye(3))
+    rp = RefineParams()
+    pa, (lam_b, _) = principal_of(a), principal_of(b)
+    # the contrast's formula along a's principal directions alone (b's are a's once determined)
+    a_only = _literal_contrast(a, _with_k(b0, 650.0 * np.eye(3)), A, kv, (2.0, 3.0), rp)
+    raw = []
+    for _ in range(6):
+        vb = _rotation(rng)  # another equally valid eigenbasis of b's sym(K)
+        got = stiffness_contrast(a, b, A, kv, 2.0, 3.0, rp=rp, principal=(pa, (lam_b, vb)))
+        assert got == pytest.approx(a_only, rel=1e-12)
+        raw.append(stiffness_contrast(a, b, A, kv, 2.0, 3.0, rp=rp, directions=vb))
+    assert max(raw) - min(raw) > 1e-3 * max(raw)  # along b's arbitrary vectors, it would vary
+    # the same, with the sides swapped
+    got = stiffness_contrast(b, a, A, kv, 3.0, 2.0, rp=rp, principal=((lam_b, _rotation(rng)), pa))
+    assert got == pytest.approx(a_only, rel=1e-12)
+
+
+def test_a_twice_repeated_stiffness_is_made_determined_within_its_plane() -> None:
+    # b: K = diag(200, 200, 500) in a rotated frame: its third direction is determined, the
+    # first two are any pair in their plane; within it they become the directions of a's
+    # extreme stiffness there (the eigenvectors of a's sym(K) restricted to the plane)
+    rng = np.random.default_rng(9)
+    rot = _rotation(rng)
+    a0, _ = _segment((300.0, 120.0, 40.0), seed=33)
+    rot_a = _rotation(rng)
+    a = _with_k(a0, rot_a @ np.diag([300.0, 120.0, 40.0]) @ rot_a.T)
+    b = _with_k(a0, rot @ np.diag([200.0, 200.0, 500.0]) @ rot.T)
+    pa = principal_of(a)
+    lam_b, _ = principal_of(b)
+    plane = rot[:, :2]
+    ka = a.theta_I[1:4, :].T
+    w, e = np.linalg.eigh(plane.T @ (0.5 * (ka + ka.T)) @ plane)
+    for _ in range(4):
+        angle = rng.uniform(0.0, 2.0 * np.pi)
+        c, s = np.cos(angle), np.sin(angle)
+        turn = np.array([[c, -s], [s, c]])
+        vb = np.concatenate((plane @ turn, rot[:, 2:]), axis=1)  # any basis of the plane, then the third
+        (lam_a2, vec_a2), (lam_b2, vec_b2) = determined_directions(a, b, (pa, (lam_b, vb)))
+        assert lam_a2 is pa[0] and vec_a2 is pa[1]  # a's stiffnesses are distinct: unchanged
+        np.testing.assert_array_equal(lam_b2, lam_b)
+        for j in range(2):  # up to sign, the restricted eigenvectors, ascending
+            v = vec_b2[:, j]
+            assert abs(abs(float(v @ (plane @ e[:, j]))) - 1.0) < 1e-12
+            assert float(v @ ka @ v) == pytest.approx(w[j], rel=1e-12)
+        np.testing.assert_array_equal(vec_b2[:, 2], vb[:, 2])

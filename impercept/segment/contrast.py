@@ -44,6 +44,7 @@ __all__ = [
     "Principal",
     "boundary_contrast",
     "boundary_state",
+    "determined_directions",
     "force_jump",
     "force_scale",
     "passivity_defect",
@@ -97,6 +98,53 @@ def principal_of(est: BatchEstimate) -> Principal:
     return lam, vec
 
 
+def _degenerate_runs(lam: NDArray[np.float64], rtol: float) -> list[tuple[int, int]]:
+    """(start, stop) of each run of >= 2 ascending eigenvalues lam (3,) whose neighbours differ
+    by at most rtol x max |lam| (equal up to rounding)."""
+    tol = rtol * float(np.max(np.abs(lam)))
+    runs: list[tuple[int, int]] = []
+    start = 0
+    for j in range(1, lam.shape[0] + 1):
+        if j == lam.shape[0] or not float(lam[j] - lam[j - 1]) <= tol:
+            if j - start >= 2:
+                runs.append((start, j))
+            start = j
+    return runs
+
+
+def _along_other(own: Principal, other_k: NDArray[np.float64], rtol: float) -> Principal:
+    """own (the eigenvalues and vectors of one side's sym(K)) with the vectors of each repeated
+    eigenvalue replaced by the basis of its eigenspace P that diagonalises the other side's
+    sym(K) restricted to P (ascending): the directions in P where the other side's stiffness,
+    and so the difference (constant on P for this side), is extreme. own unchanged (the same
+    arrays) when no eigenvalue repeats."""
+    lam, vec = own
+    runs = _degenerate_runs(lam, rtol)
+    if not runs:
+        return own
+    vec = vec.copy()
+    for start, stop in runs:
+        q = vec[:, start:stop]  # an orthonormal basis of the eigenspace, any rotation of it
+        _, w = np.linalg.eigh(q.T @ other_k @ q)  # the other side's stiffness within it
+        vec[:, start:stop] = q @ w
+    return lam, vec
+
+
+def determined_directions(
+    a: BatchEstimate, b: BatchEstimate, principal: tuple[Principal, Principal], rtol: float = 1e-9
+) -> tuple[Principal, Principal]:
+    """Each side's ``Principal`` with the eigenvectors of a repeated principal stiffness (equal
+    within rtol x the largest, numerical: a rigid hold's sym(K) = Kv I to 1e-13) made
+    determined: any rotation of them is as much a principal direction of that side, so they
+    are rounding noise; along them this side's stiffness is the same, and the other's
+    extremes there are along the eigenvectors of its sym(K) restricted to the eigenspace
+    (``_along_other``). The contrast taken along the result does not depend on the rotation
+    (K = k I against an anisotropic side: the other side's principal directions)."""
+    k_a, k_b = (e.theta_I[1:4, :].T for e in (a, b))
+    pa, pb = principal
+    return _along_other(pa, 0.5 * (k_b + k_b.T), rtol), _along_other(pb, 0.5 * (k_a + k_a.T), rtol)
+
+
 def _principal(est: BatchEstimate) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """K (3, 3) = theta_I[1:4].T, and the eigenvalues (3,) ascending and vectors (3, 3) of sym(K)."""
     lam, vec = principal_of(est)
@@ -134,7 +182,9 @@ def stiffness_contrast(
     stiffness several-fold (a rigid stop is infinitely stiff), while a hand changing its grip,
     or friction changing sign with the stroke, moves K by less than its own spread. Returns
     the max over v of min(|dk| / (se_1 + se_2), relative change of k_env / RELATIVE_CHANGE).
-    ``principal``: each side's ``principal_of`` if already known (the same numbers).
+    ``principal``: each side's ``principal_of`` if already known (the same numbers). The
+    vectors of a repeated principal stiffness are made determined first
+    (``determined_directions``).
     ``directions`` (3, m): judge along these unit vectors instead of the principal directions
     (CONTRAST_ALONG_NORMALS: the two sides' contact normals); the passivity defects stay each
     side's own (along its softest principal direction).
@@ -142,7 +192,8 @@ def stiffness_contrast(
     ka, kb = a.theta_I[1:4, :].T, b.theta_I[1:4, :].T
     if not (np.isfinite(ka).all() and np.isfinite(kb).all()):
         return math.inf
-    (lam_a, vec_a), (lam_b, vec_b) = principal or (principal_of(a), principal_of(b))
+    principal = principal or (principal_of(a), principal_of(b))
+    (lam_a, vec_a), (lam_b, vec_b) = determined_directions(a, b, principal)
     if directions is None:  # (3, 6): a's directions, then b's; softest of each in columns 0 and 3
         vecs, soft, first = np.concatenate((vec_a, vec_b), axis=1), (0, 3), 0
     else:  # the softest of each in columns 0 and 1 (for the defects only), then the given ones

@@ -74,6 +74,7 @@ from impercept.segment.contrast import (
     Principal,
     boundary_contrast,
     boundary_state,
+    determined_directions,
     force_scale,
     principal_of,
     relative_env_change,
@@ -341,7 +342,8 @@ class _Segments:
             if self.along_frame:
                 normals = contact_frame(self.normals(i))
             elif self.stick:
-                vecs = np.concatenate((self.principal(i)[1], self.principal(i + 1)[1]), axis=1)
+                pa, pb = determined_directions(a, b, (self.principal(i), self.principal(i + 1)))
+                vecs = np.concatenate((pa[1], pb[1]), axis=1)
                 normals = slip_directions(self.normals(i), vecs, a, b, prm.A, prm.Kv, rp.DETERMINED * prm.Kv)
             principal = (self.principal(i), self.principal(i + 1))
             contrast = boundary_contrast(a, b, prm.A, prm.Kv, motion, x, self.scale_N, rp, principal, normals)
