@@ -99,20 +99,21 @@ def principal_of(est: BatchEstimate) -> Principal:
 
 
 def _degenerate_runs(lam: NDArray[np.float64], rtol: float) -> list[tuple[int, int]]:
-    """(start, stop) of each run of >= 2 ascending eigenvalues lam (3,) whose neighbours differ
+    """(start, stop) of each run of >= 2 ascending eigenvalues lam (m,) whose neighbours differ
     by at most rtol x max |lam| (equal up to rounding)."""
-    tol = rtol * float(np.max(np.abs(lam)))
+    vals = lam.tolist()  # plain floats: a few comparisons, called on every contrast
+    tol = rtol * max(abs(vals[0]), abs(vals[-1]))  # max |lam| of ascending values
     runs: list[tuple[int, int]] = []
     start = 0
-    for j in range(1, lam.shape[0] + 1):
-        if j == lam.shape[0] or not float(lam[j] - lam[j - 1]) <= tol:
+    for j in range(1, len(vals) + 1):
+        if j == len(vals) or not vals[j] - vals[j - 1] <= tol:
             if j - start >= 2:
                 runs.append((start, j))
             start = j
     return runs
 
 
-def _along_other(own: Principal, other_k: NDArray[np.float64], rtol: float) -> Principal:
+def _along_other(own: Principal, other: BatchEstimate, rtol: float) -> Principal:
     """own (the eigenvalues and vectors of one side's sym(K)) with the vectors of each repeated
     eigenvalue replaced by the basis of its eigenspace P that diagonalises the other side's
     sym(K) restricted to P (ascending): the directions in P where the other side's stiffness,
@@ -122,10 +123,12 @@ def _along_other(own: Principal, other_k: NDArray[np.float64], rtol: float) -> P
     runs = _degenerate_runs(lam, rtol)
     if not runs:
         return own
+    k = other.theta_I[1:4, :].T
+    k_sym = 0.5 * (k + k.T)
     vec = vec.copy()
     for start, stop in runs:
         q = vec[:, start:stop]  # an orthonormal basis of the eigenspace, any rotation of it
-        _, w = np.linalg.eigh(q.T @ other_k @ q)  # the other side's stiffness within it
+        _, w = np.linalg.eigh(q.T @ k_sym @ q)  # the other side's stiffness within it
         vec[:, start:stop] = q @ w
     return lam, vec
 
@@ -140,9 +143,8 @@ def determined_directions(
     extremes there are along the eigenvectors of its sym(K) restricted to the eigenspace
     (``_along_other``). The contrast taken along the result does not depend on the rotation
     (K = k I against an anisotropic side: the other side's principal directions)."""
-    k_a, k_b = (e.theta_I[1:4, :].T for e in (a, b))
     pa, pb = principal
-    return _along_other(pa, 0.5 * (k_b + k_b.T), rtol), _along_other(pb, 0.5 * (k_a + k_a.T), rtol)
+    return _along_other(pa, b, rtol), _along_other(pb, a, rtol)
 
 
 def _principal(est: BatchEstimate) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
