@@ -1,8 +1,9 @@
 """Least squares of whole segments in square-root form (numba), for the offline segmentation.
 
 A segment's data are summarised by the upper-triangular factor U (13, 13) of the rows
-[psi_s[k] | phi[k]] (equal weights, samples with du > 0), built by Givens rotations as the
-on-line kernel does:
+[psi_s[k] | phi[k]] (equal weights, samples with du > 0), built by Householder reflections
+from the samples (``qr_rows``: blocks and partial blocks) and by Givens rotations, as the on-line
+kernel does, from other factors (``merge``, whole blocks of a range):
 
     U^T U = sum_k [psi_s; phi] [psi_s; phi]^T = n [[R_s, Q_s], [Q_s^T, F]]      (15)-(17), w = 1/n
     Theta_s = U_aa^-1 U_ab ,   n S = U_bb^T U_bb  (= n (F - Q_s^T R_s^-1 Q_s), no cancellation)
@@ -29,6 +30,7 @@ __all__ = [
     "logdet_s",
     "merge",
     "placement_costs",
+    "qr_rows",
     "regressor_row",
     "rotate_in",
     "segment_factor",
@@ -123,6 +125,68 @@ def merge(u1: NDArray[np.float64], u2: NDArray[np.float64]) -> NDArray[np.float6
 
 
 @njit(cache=True, nogil=True)
+def _gather_rows(p: NDArray[np.float64], f: NDArray[np.float64], du: NDArray[np.float64],
+                 p0: NDArray[np.float64], k0: int, k1: int, xs: NDArray[np.float64],
+                 m: int) -> int:  # fmt: skip
+    """The rows of samples k0 .. k1-1 (k >= 2, du > 0) into the columns m, m+1, .. of xs (13, cap)
+    (one row per column: each regressor's values contiguous); returns the new column count."""
+    x = np.empty(NA)
+    for k in range(max(k0, 2), k1):
+        if du[k] > 0.0:
+            _row(p, f, p0, k, x)
+            for c in range(NA):
+                xs[c, m] = x[c]
+            m += 1
+    return m
+
+
+@njit(cache=True, nogil=True)
+def _dot4(a: NDArray[np.float64], b: NDArray[np.float64], m: int) -> float:
+    """sum a[:m] b[:m] with four partial sums (a fixed order, so the same on every machine)."""
+    s0 = s1 = s2 = s3 = 0.0
+    q = m - m % 4
+    for r in range(0, q, 4):
+        s0 += a[r] * b[r]
+        s1 += a[r + 1] * b[r + 1]
+        s2 += a[r + 2] * b[r + 2]
+        s3 += a[r + 3] * b[r + 3]
+    for r in range(q, m):
+        s0 += a[r] * b[r]
+    return (s0 + s1) + (s2 + s3)
+
+
+@njit(cache=True, nogil=True)
+def qr_rows(u: NDArray[np.float64], xs: NDArray[np.float64], m: int) -> None:
+    """u <- the upper-triangular factor (diagonal >= 0) of the rows of u and the m rows held in
+    the columns of xs (13, cap), by Householder reflections (xs destroyed): the U^T U of
+    ``rotate_in`` row by row (equal up to rounding), with the reflections' inner loops running
+    along m contiguous values instead of one 13-value row at a time."""
+    for i in range(NA):
+        xi = xs[i]
+        ss = _dot4(xi, xi, m)
+        if ss == 0.0:
+            continue
+        alpha = u[i, i]
+        norm = math.sqrt(alpha * alpha + ss)
+        beta = -norm if alpha >= 0.0 else norm
+        tau = (beta - alpha) / beta
+        inv = 1.0 / (alpha - beta)
+        for r in range(m):  # the reflection's vector [1, xs[i] / (alpha - beta)]
+            xi[r] *= inv
+        for j in range(i + 1, NA):
+            xj = xs[j]
+            dot = tau * (u[i, j] + _dot4(xi, xj, m))
+            u[i, j] -= dot
+            for r in range(m):
+                xj[r] -= dot * xi[r]
+        u[i, i] = beta
+    for i in range(NA):  # the sign of each row is free; rotate_in's diagonal is >= 0
+        if u[i, i] < 0.0:
+            for j in range(i, NA):
+                u[i, j] = -u[i, j]
+
+
+@njit(cache=True, nogil=True)
 def _block_factors(
     p: NDArray[np.float64],
     f: NDArray[np.float64],
@@ -134,8 +198,10 @@ def _block_factors(
     nb = (n + size - 1) // size
     us = np.zeros((nb, NA, NA))
     counts = np.zeros(nb, dtype=np.int64)
+    xs = np.empty((NA, size))
     for j in range(nb):
-        counts[j] = add_rows(us[j], p, f, du, p0, j * size, min((j + 1) * size, n))
+        counts[j] = _gather_rows(p, f, du, p0, j * size, min((j + 1) * size, n), xs, 0)
+        qr_rows(us[j], xs, counts[j])
     return us, counts
 
 
@@ -148,9 +214,14 @@ def _range_factor(us: NDArray[np.float64], counts: NDArray[np.int64], size: int,
         return u, 0
     first = (a + size - 1) // size  # first whole block
     last = b // size  # blocks first .. last-1 are whole
-    if first >= last:
-        return u, add_rows(u, p, f, du, p0, a, b)
-    n = add_rows(u, p, f, du, p0, a, first * size) + add_rows(u, p, f, du, p0, last * size, b)
+    xs = np.empty((NA, 2 * size))
+    if first >= last:  # no whole block: a .. b-1 lies within two blocks
+        n = _gather_rows(p, f, du, p0, a, b, xs, 0)
+        qr_rows(u, xs, n)
+        return u, n
+    n = _gather_rows(p, f, du, p0, a, first * size, xs, 0)
+    n = _gather_rows(p, f, du, p0, last * size, b, xs, n)
+    qr_rows(u, xs, n)
     x = np.empty(NA)
     for j in range(first, last):
         for i in range(NA):
