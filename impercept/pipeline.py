@@ -237,7 +237,7 @@ def analyze_to_folder(
     figure_beside_from: a log of at least this many samples has its figure drawn by a second
     process (report/figure_beside.py) while this one segments and writes the reports; None
     (the default): never, as when several logs are analysed at once (FIGURE_BESIDE_FROM is
-    what ``impercept analyze`` of one log uses)."""
+    what ``impercept analyze`` of one log uses); given, segment_log runs with threads=2 too."""
     with small_pages():
         return _analyze_to_folder(path, outdir, params, config, name=name, figure=figure, mcap=mcap,
                                   parquet=parquet, provenance=provenance, progress=progress,
@@ -292,7 +292,9 @@ def _analyze_to_folder(
                           every=output_every(config), progress=progress, sink=csv_out.put)  # fmt: skip
         if fig_out is not None:
             fig_out.curves(figure_data(result, (), recording.source.name))
-        segments, refinement = segment_log(result)
+        # one log in this process (figure_beside_from given, as batch/run.py does for a lone log):
+        # segment_log may use the second core too; several logs at once: one thread each
+        segments, refinement = segment_log(result, threads=1 if figure_beside_from is None else 2)
         analysis = Analysis(_checked(recording, result, segments), result, segments, refinement)
         if fig_out is not None:
             fig_out.finish(figure_data(result, segments, recording.source.name))

@@ -22,6 +22,10 @@ def test_it_prints_the_segments_of_the_log_and_keeps_the_estimate(tmp_path: Path
     b, _ = segment_log(kept)
     assert [(s.k_start, s.k_end, s.label) for s in a] == [(s.k_start, s.k_end, s.label) for s in b]
     line = main([str(log), "--repeats", "1", "--keep", str(keep)])
-    m = re.fullmatch(r"segment_log ([\d.]+) s cpu \(least of 1\), (\d+) segments, ([\d,]+) samples", line)
+    m = re.fullmatch(
+        r"segment_log ([\d.]+) s cpu, ([\d.]+) s wall \(least of 1, threads=1\), "
+        r"(\d+) segments, ([\d,]+) samples",
+        line,
+    )
     assert m is not None, line
-    assert int(m.group(2)) == len(a) and int(m.group(3).replace(",", "")) == fresh.n_samples
+    assert int(m.group(3)) == len(a) and int(m.group(4).replace(",", "")) == fresh.n_samples

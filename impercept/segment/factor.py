@@ -18,6 +18,7 @@ virtual positions and forces sample by sample, so nothing of size N x 13 is ever
 from __future__ import annotations
 
 import math
+from concurrent.futures import Executor
 
 import numpy as np
 from numba import njit
@@ -187,21 +188,47 @@ def qr_rows(u: NDArray[np.float64], xs: NDArray[np.float64], m: int) -> None:
 
 
 @njit(cache=True, nogil=True)
+def _fill_blocks(
+    p: NDArray[np.float64],
+    f: NDArray[np.float64],
+    du: NDArray[np.float64],
+    p0: NDArray[np.float64],
+    size: int,
+    us: NDArray[np.float64],
+    counts: NDArray[np.int64],
+    j0: int,
+    j1: int,
+) -> None:
+    """Blocks j0 .. j1-1 of ``_block_factors`` into us and counts (each block reads only its own
+    samples, so disjoint ranges may be filled by different threads with the same bits)."""
+    n = p.shape[0]
+    xs = np.empty((NA, size))
+    for j in range(j0, j1):
+        counts[j] = _gather_rows(p, f, du, p0, j * size, min((j + 1) * size, n), xs, 0)
+        qr_rows(us[j], xs, counts[j])
+
+
 def _block_factors(
     p: NDArray[np.float64],
     f: NDArray[np.float64],
     du: NDArray[np.float64],
     p0: NDArray[np.float64],
     size: int,
+    pool: Executor | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The factor and row count of every block of ``size`` samples; with ``pool`` (one worker
+    thread) the second half of the blocks is factored there meanwhile (the same numbers)."""
     n = p.shape[0]
     nb = (n + size - 1) // size
     us = np.zeros((nb, NA, NA))
     counts = np.zeros(nb, dtype=np.int64)
-    xs = np.empty((NA, size))
-    for j in range(nb):
-        counts[j] = _gather_rows(p, f, du, p0, j * size, min((j + 1) * size, n), xs, 0)
-        qr_rows(us[j], xs, counts[j])
+    if pool is None or nb < 2 * RowBlocks.THREAD_BLOCKS:
+        _fill_blocks(p, f, du, p0, size, us, counts, 0, nb)
+        return us, counts
+    half = nb // 2
+    later = pool.submit(_fill_blocks, p, f, du, p0, size, us, counts, half, nb)
+    _fill_blocks(p, f, du, p0, size, us, counts, 0, half)
+    later.result()
     return us, counts
 
 
@@ -234,14 +261,24 @@ def _range_factor(us: NDArray[np.float64], counts: NDArray[np.int64], size: int,
 
 class RowBlocks:
     """Factors of fixed blocks of samples, so that the factor of any range k0 .. k1-1 costs
-    its two partial blocks' rows plus one 13-row merge per whole block (not one per sample)."""
+    its two partial blocks' rows plus one 13-row merge per whole block (not one per sample).
+
+    pool: an executor with one worker thread (segment_log's ``threads=2``), or None. With it,
+    independent compiled work that is large enough (the blocks; the two sides of a placement
+    of at least THREAD_ROWS boundaries) runs half there, half in the caller: every kernel is
+    nogil and each half writes its own outputs, so the numbers do not depend on the threads."""
 
     SIZE = 256
+    THREAD_ROWS = 256
+    """Fewest candidate boundaries for which a placement's two sweeps go to two threads."""
+    THREAD_BLOCKS = 64
+    """Fewest blocks per thread for which the block factors are split."""
 
     def __init__(self, p_m: NDArray[np.float64], f_N: NDArray[np.float64], du: NDArray[np.float64],
-                 p0_m: NDArray[np.float64]) -> None:  # fmt: skip
+                 p0_m: NDArray[np.float64], pool: Executor | None = None) -> None:  # fmt: skip
         self.p, self.f, self.du, self.p0 = p_m, f_N, du, np.ascontiguousarray(p0_m, dtype=np.float64)
-        self.us, self.counts = _block_factors(p_m, f_N, du, self.p0, self.SIZE)
+        self.pool = pool
+        self.us, self.counts = _block_factors(p_m, f_N, du, self.p0, self.SIZE, pool)
 
     def factor(self, k0: int, k1: int) -> tuple[NDArray[np.float64], int]:
         """(U (13, 13), n) of the moving samples k0 .. k1-1, as ``segment_factor``."""
@@ -249,6 +286,28 @@ class RowBlocks:
             self.us, self.counts, self.SIZE, self.p, self.f, self.du, self.p0, int(k0), int(k1)
         )
         return u, int(n)
+
+    def _side(self, u: NDArray[np.float64], n: int, lo: int, m: int, s0_sq: float, right: bool,
+              ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:  # fmt: skip
+        """One side's sweep of ``placement_costs`` (logdet, rows)."""
+        logdet = np.empty(m)
+        rows = np.empty(m, dtype=np.int64)
+        _sweep(u, n, self.p, self.f, self.du, self.p0, lo, m, s0_sq, right, logdet, rows)
+        return logdet, rows
+
+    def placement_costs(self, u_left: NDArray[np.float64], n_left: int, u_right: NDArray[np.float64],
+                        n_right: int, lo: int, hi: int, s0_sq: float) -> NDArray[np.float64]:  # fmt: skip
+        """``placement_costs`` of this log's boundaries lo .. hi (the same numbers); the right
+        side's sweep in the pool's thread when there is one and hi - lo + 1 >= THREAD_ROWS."""
+        m = hi - lo + 1
+        if self.pool is not None and m >= self.THREAD_ROWS:
+            later = self.pool.submit(self._side, u_right, n_right, lo, m, s0_sq, True)
+            left, nl = self._side(u_left, n_left, lo, m, s0_sq, False)
+            right, nr = later.result()
+        else:
+            left, nl = self._side(u_left, n_left, lo, m, s0_sq, False)
+            right, nr = self._side(u_right, n_right, lo, m, s0_sq, True)
+        return _combine(left, nl, right, nr)
 
 
 @njit(cache=True, nogil=True)
@@ -270,6 +329,44 @@ def logdet_s(u: NDArray[np.float64], floor: float) -> float:
 
 
 @njit(cache=True, nogil=True)
+def _sweep(
+    u0: NDArray[np.float64], n0: int, p: NDArray[np.float64], f: NDArray[np.float64],
+    du: NDArray[np.float64], p0: NDArray[np.float64], lo: int, m: int, s0_sq: float, right: bool,
+    logdet: NDArray[np.float64], rows: NDArray[np.int64],
+) -> None:  # fmt: skip
+    """One side of ``placement_costs``: log det(S + S0^2 I) (times n) and the row count n of the
+    side's segment for each boundary lo + j, j = 0 .. m-1, into logdet and rows. Left
+    (right=False): u0 holds the rows before lo, the segment the rows < lo + j; right: u0 the rows
+    from lo + m - 1 on, the segment the rows >= lo + j. u0 is not changed."""
+    u = u0.copy()
+    n = n0
+    x = np.empty(NA)
+    for i in range(m):
+        j = m - 1 - i if right else i
+        if i > 0:
+            k = lo + j if right else lo + j - 1
+            if k >= 2 and du[k] > 0.0:
+                _row(p, f, p0, k, x)
+                rotate_in(u, x)
+                n += 1
+        rows[j] = n
+        logdet[j] = logdet_s(u, n * s0_sq) if n > 0 else 0.0
+
+
+@njit(cache=True, nogil=True)
+def _combine(left: NDArray[np.float64], nl: NDArray[np.int64], right: NDArray[np.float64],
+             nr: NDArray[np.int64]) -> NDArray[np.float64]:  # fmt: skip
+    """n_L (log det - 3 log n_L) + n_R (log det - 3 log n_R) per boundary (0 for an empty side)."""
+    m = left.shape[0]
+    out = np.empty(m)
+    for j in range(m):
+        a = nl[j] * (left[j] - 3.0 * math.log(nl[j])) if nl[j] > 0 else 0.0
+        b = nr[j] * (right[j] - 3.0 * math.log(nr[j])) if nr[j] > 0 else 0.0
+        out[j] = a + b
+    return out
+
+
+@njit(cache=True, nogil=True)
 def placement_costs(
     u_left: NDArray[np.float64], n_left: int, u_right: NDArray[np.float64], n_right: int,
     p: NDArray[np.float64], f: NDArray[np.float64], du: NDArray[np.float64],
@@ -280,38 +377,13 @@ def placement_costs(
     u_left holds the rows before lo, u_right those from hi on. The cost is the Gaussian
     log-likelihood of two models (unknown residual covariance each),
     n_L log det(S_L + S0^2 I) + n_R log det(S_R + S0^2 I), up to a constant. (hi - lo + 1,)
+    The two sides' sweeps are independent (``RowBlocks.placement`` may run them in two threads).
     """
     m = hi - lo + 1
     left = np.empty(m)
     right = np.empty(m)
     nl = np.empty(m, dtype=np.int64)
     nr = np.empty(m, dtype=np.int64)
-    u = u_left.copy()
-    n = n_left
-    x = np.empty(NA)
-    for j in range(m):  # boundary at lo + j: the left segment holds rows < lo + j
-        if j > 0:
-            k = lo + j - 1
-            if k >= 2 and du[k] > 0.0:
-                _row(p, f, p0, k, x)
-                rotate_in(u, x)
-                n += 1
-        nl[j] = n
-        left[j] = logdet_s(u, n * s0_sq) if n > 0 else 0.0
-    u = u_right.copy()
-    n = n_right
-    for j in range(m - 1, -1, -1):  # the right segment holds rows >= lo + j
-        if j < m - 1:
-            k = lo + j
-            if k >= 2 and du[k] > 0.0:
-                _row(p, f, p0, k, x)
-                rotate_in(u, x)
-                n += 1
-        nr[j] = n
-        right[j] = logdet_s(u, n * s0_sq) if n > 0 else 0.0
-    out = np.empty(m)
-    for j in range(m):
-        a = nl[j] * (left[j] - 3.0 * math.log(nl[j])) if nl[j] > 0 else 0.0
-        b = nr[j] * (right[j] - 3.0 * math.log(nr[j])) if nr[j] > 0 else 0.0
-        out[j] = a + b
-    return out
+    _sweep(u_left, n_left, p, f, du, p0, lo, m, s0_sq, False, left, nl)
+    _sweep(u_right, n_right, p, f, du, p0, lo, m, s0_sq, True, right, nr)
+    return _combine(left, nl, right, nr)

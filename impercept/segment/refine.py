@@ -88,7 +88,7 @@ from impercept.segment.evidence import (
     residual_tau,
     stiffness_lr,
 )
-from impercept.segment.factor import RowBlocks, merge, placement_costs
+from impercept.segment.factor import RowBlocks, merge
 from impercept.segment.loose import loose_starts
 from impercept.segment.medians import median
 from impercept.segment.placement import continuous_costs
@@ -448,8 +448,10 @@ def _place(
             continue
         ul, nl = blocks.factor(left_edge, lo)
         ur, nr = blocks.factor(hi, right_edge)
-        costs = continuous_costs if rp.CONTINUOUS_PLACEMENT > 0 else placement_costs
-        cost = costs(ul, nl, ur, nr, result.p_m, result.f_N, result.du, p0, lo, hi, prm.S0**2)
+        if rp.CONTINUOUS_PLACEMENT > 0:
+            cost = continuous_costs(ul, nl, ur, nr, result.p_m, result.f_N, result.du, p0, lo, hi, prm.S0**2)
+        else:  # factor.placement_costs, its two sides in two threads where the blocks have a pool
+            cost = blocks.blocks.placement_costs(ul, nl, ur, nr, lo, hi, prm.S0**2)
         if np.all(np.isfinite(cost)):
             best = int(np.argmin(cost))
             if rp.PLACE_ALPHA > 0 and lo <= b <= hi:
