@@ -1,12 +1,10 @@
-"""segment_log's second thread (segment/factor.py RowBlocks with a pool): the placement costs
+"""segment_log's second thread (segment/factor.py RowBlocks with threads=2): the placement costs
 against a literal least-squares reference, and threads=2 giving the same bits as threads=1,
-whatever order the two threads finish in."""
+run after run (each thread writes its own outputs; nothing is summed across them)."""
 
 from __future__ import annotations
 
 import pickle
-import time
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -62,10 +60,10 @@ def test_placement_costs_are_the_two_models_log_likelihood() -> None:
         a, _ = _residual_logdet(p, f, du, p0, range(left_edge, b), s0_sq)
         c, _ = _residual_logdet(p, f, du, p0, range(b, right_edge), s0_sq)
         assert got[j] == pytest.approx(a + c, rel=1e-9, abs=1e-9 * (abs(a) + abs(c)))
-    # RowBlocks' own (one or two threads) is the same function, bit for bit
-    with ThreadPoolExecutor(1) as pool:
-        threaded = RowBlocks(p, f, du, p0, pool)
-        threaded.THREAD_ROWS = 1
+    # RowBlocks' own (one or two threads) is the same function, bit for bit, every time
+    threaded = RowBlocks(p, f, du, p0, threads=2)
+    threaded.THREAD_ROWS = 1
+    for _ in range(20):
         assert np.array_equal(threaded.placement_costs(ul, nl, ur, nr, lo, hi, s0_sq), got)
     assert np.array_equal(blocks.placement_costs(ul, nl, ur, nr, lo, hi, s0_sq), got)
 
@@ -73,27 +71,13 @@ def test_placement_costs_are_the_two_models_log_likelihood() -> None:
 def test_the_block_factors_in_two_threads_are_the_same_bits() -> None:
     p, f, du, p0 = _data(RowBlocks.SIZE * 2 * RowBlocks.THREAD_BLOCKS + 77, 2)
     one = RowBlocks(p, f, du, p0)
-    with ThreadPoolExecutor(1) as pool:
-        two = RowBlocks(p, f, du, p0, pool)
-        pool.submit(time.sleep, 0.02)  # the worker busy: the caller's half ends first
-        late = RowBlocks(p, f, du, p0, pool)
-    for other in (two, late):
-        assert np.array_equal(other.us, one.us) and np.array_equal(other.counts, one.counts)
     assert one.us.shape[0] == 2 * RowBlocks.THREAD_BLOCKS + 1
+    for _ in range(5):
+        two = RowBlocks(p, f, du, p0, threads=2)
+        assert np.array_equal(two.us, one.us) and np.array_equal(two.counts, one.counts)
 
 
-def _slow_side(blocks: RowBlocks, delay: float) -> None:
-    """The worker's side delayed by ``delay`` s: the threads finish in the other order."""
-    side = blocks._side
-
-    def delayed(*args: object) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-        time.sleep(delay)
-        return side(*args)  # type: ignore[arg-type]
-
-    blocks._side = delayed  # type: ignore[method-assign]
-
-
-def test_segment_log_in_two_threads_is_the_same_whatever_the_order(monkeypatch: pytest.MonkeyPatch) -> None:
+def test_segment_log_in_two_threads_is_the_same(monkeypatch: pytest.MonkeyPatch) -> None:
     sc = list(suite("mousepad-sponge", "small"))[3]
     sim = sc.simulate()
     params, _ = Params().for_period(float(sim.time_s[1] - sim.time_s[0]))
@@ -101,13 +85,5 @@ def test_segment_log_in_two_threads_is_the_same_whatever_the_order(monkeypatch: 
     one = pickle.dumps(segment_log(res, threads=1), protocol=5)
     monkeypatch.setattr(RowBlocks, "THREAD_ROWS", 1)  # every placement in two threads
     monkeypatch.setattr(RowBlocks, "THREAD_BLOCKS", 1)  # and the block factors
-    assert pickle.dumps(segment_log(res, threads=2), protocol=5) == one
-    original = RowBlocks.__init__
-
-    def init(self: RowBlocks, *args: object) -> None:
-        original(self, *args)  # type: ignore[arg-type]
-        if self.pool is not None:
-            _slow_side(self, 1e-4)
-
-    monkeypatch.setattr(RowBlocks, "__init__", init)
-    assert pickle.dumps(segment_log(res, threads=2), protocol=5) == one
+    for _ in range(3):
+        assert pickle.dumps(segment_log(res, threads=2), protocol=5) == one

@@ -1,8 +1,5 @@
 """Segment: cut a log where the constraint changes, and say what it was in each piece."""
 
-import contextlib
-from concurrent.futures import ThreadPoolExecutor
-
 from impercept.estimate.result import EstimationResult
 from impercept.segment.factor import RowBlocks
 from impercept.segment.phase_cuts import phase_cut_boundaries
@@ -34,12 +31,10 @@ def segment_log(
     when several logs are analysed at once, one per core)."""
     if not result.params.refine:
         return segments_from_detections(result), None
-    with contextlib.ExitStack() as stack:
-        pool = stack.enter_context(ThreadPoolExecutor(1, "segment")) if threads > 1 else None
-        blocks = RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0], pool)
-        memo = RangeMemo(result, blocks)  # what the refinement computes, kept for the merge within contacts
-        ref = refine_boundaries(result, blocks=blocks, memo=memo)
-        bounds, t_det = ref.boundaries, ref.t_detected_s
-        if result.params.refinement.PHASE_CUTS:  # no segment straddles a contact's onset or release
-            bounds, t_det = phase_cut_boundaries(result, bounds, t_det, blocks=blocks, memo=memo)
-        return segments_from_boundaries(result, bounds, t_det, blocks=blocks), ref
+    blocks = RowBlocks(result.p_m, result.f_N, result.du, result.p_r_m[0], threads)
+    memo = RangeMemo(result, blocks)  # what the refinement computes, kept for the merge within contacts
+    ref = refine_boundaries(result, blocks=blocks, memo=memo)
+    bounds, t_det = ref.boundaries, ref.t_detected_s
+    if result.params.refinement.PHASE_CUTS:  # no segment straddles a contact's onset or release
+        bounds, t_det = phase_cut_boundaries(result, bounds, t_det, blocks=blocks, memo=memo)
+    return segments_from_boundaries(result, bounds, t_det, blocks=blocks), ref

@@ -18,10 +18,9 @@ virtual positions and forces sample by sample, so nothing of size N x 13 is ever
 from __future__ import annotations
 
 import math
-from concurrent.futures import Executor
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 from numpy.typing import NDArray
 
 __all__ = [
@@ -208,27 +207,44 @@ def _fill_blocks(
         qr_rows(us[j], xs, counts[j])
 
 
+@njit(cache=True, nogil=True, parallel=True)
+def _fill_blocks_two(
+    p: NDArray[np.float64],
+    f: NDArray[np.float64],
+    du: NDArray[np.float64],
+    p0: NDArray[np.float64],
+    size: int,
+    us: NDArray[np.float64],
+    counts: NDArray[np.int64],
+) -> None:
+    """``_fill_blocks`` of all blocks, the two halves in numba's threads (disjoint outputs)."""
+    nb = us.shape[0]
+    half = nb // 2
+    for side in prange(2):
+        if side == 0:
+            _fill_blocks(p, f, du, p0, size, us, counts, 0, half)
+        else:
+            _fill_blocks(p, f, du, p0, size, us, counts, half, nb)
+
+
 def _block_factors(
     p: NDArray[np.float64],
     f: NDArray[np.float64],
     du: NDArray[np.float64],
     p0: NDArray[np.float64],
     size: int,
-    pool: Executor | None = None,
+    threads: int = 1,
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
-    """The factor and row count of every block of ``size`` samples; with ``pool`` (one worker
-    thread) the second half of the blocks is factored there meanwhile (the same numbers)."""
+    """The factor and row count of every block of ``size`` samples; threads=2: the two halves
+    of the blocks in two threads where there are enough of them (the same numbers)."""
     n = p.shape[0]
     nb = (n + size - 1) // size
     us = np.zeros((nb, NA, NA))
     counts = np.zeros(nb, dtype=np.int64)
-    if pool is None or nb < 2 * RowBlocks.THREAD_BLOCKS:
+    if threads > 1 and nb >= 2 * RowBlocks.THREAD_BLOCKS:
+        _fill_blocks_two(p, f, du, p0, size, us, counts)
+    else:
         _fill_blocks(p, f, du, p0, size, us, counts, 0, nb)
-        return us, counts
-    half = nb // 2
-    later = pool.submit(_fill_blocks, p, f, du, p0, size, us, counts, half, nb)
-    _fill_blocks(p, f, du, p0, size, us, counts, 0, half)
-    later.result()
     return us, counts
 
 
@@ -263,10 +279,10 @@ class RowBlocks:
     """Factors of fixed blocks of samples, so that the factor of any range k0 .. k1-1 costs
     its two partial blocks' rows plus one 13-row merge per whole block (not one per sample).
 
-    pool: an executor with one worker thread (segment_log's ``threads=2``), or None. With it,
-    independent compiled work that is large enough (the blocks; the two sides of a placement
-    of at least THREAD_ROWS boundaries) runs half there, half in the caller: every kernel is
-    nogil and each half writes its own outputs, so the numbers do not depend on the threads."""
+    threads: 2 (segment_log's ``threads=2``) runs independent compiled work that is large
+    enough in two of numba's threads (``prange`` over two halves: the blocks; the two sides of a
+    placement of at least THREAD_ROWS boundaries). Each half writes its own outputs and nothing
+    is summed across them, so the numbers are the same as with 1, whatever the threads' order."""
 
     SIZE = 256
     THREAD_ROWS = 256
@@ -275,10 +291,10 @@ class RowBlocks:
     """Fewest blocks per thread for which the block factors are split."""
 
     def __init__(self, p_m: NDArray[np.float64], f_N: NDArray[np.float64], du: NDArray[np.float64],
-                 p0_m: NDArray[np.float64], pool: Executor | None = None) -> None:  # fmt: skip
+                 p0_m: NDArray[np.float64], threads: int = 1) -> None:  # fmt: skip
         self.p, self.f, self.du, self.p0 = p_m, f_N, du, np.ascontiguousarray(p0_m, dtype=np.float64)
-        self.pool = pool
-        self.us, self.counts = _block_factors(p_m, f_N, du, self.p0, self.SIZE, pool)
+        self.threads = threads
+        self.us, self.counts = _block_factors(p_m, f_N, du, self.p0, self.SIZE, threads)
 
     def factor(self, k0: int, k1: int) -> tuple[NDArray[np.float64], int]:
         """(U (13, 13), n) of the moving samples k0 .. k1-1, as ``segment_factor``."""
@@ -287,27 +303,13 @@ class RowBlocks:
         )
         return u, int(n)
 
-    def _side(self, u: NDArray[np.float64], n: int, lo: int, m: int, s0_sq: float, right: bool,
-              ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:  # fmt: skip
-        """One side's sweep of ``placement_costs`` (logdet, rows)."""
-        logdet = np.empty(m)
-        rows = np.empty(m, dtype=np.int64)
-        _sweep(u, n, self.p, self.f, self.du, self.p0, lo, m, s0_sq, right, logdet, rows)
-        return logdet, rows
-
     def placement_costs(self, u_left: NDArray[np.float64], n_left: int, u_right: NDArray[np.float64],
                         n_right: int, lo: int, hi: int, s0_sq: float) -> NDArray[np.float64]:  # fmt: skip
-        """``placement_costs`` of this log's boundaries lo .. hi (the same numbers); the right
-        side's sweep in the pool's thread when there is one and hi - lo + 1 >= THREAD_ROWS."""
-        m = hi - lo + 1
-        if self.pool is not None and m >= self.THREAD_ROWS:
-            later = self.pool.submit(self._side, u_right, n_right, lo, m, s0_sq, True)
-            left, nl = self._side(u_left, n_left, lo, m, s0_sq, False)
-            right, nr = later.result()
-        else:
-            left, nl = self._side(u_left, n_left, lo, m, s0_sq, False)
-            right, nr = self._side(u_right, n_right, lo, m, s0_sq, True)
-        return _combine(left, nl, right, nr)
+        """``placement_costs`` of this log's boundaries lo .. hi (the same numbers); its two
+        sides' sweeps in two threads when threads > 1 and hi - lo + 1 >= THREAD_ROWS."""
+        two = self.threads > 1 and hi - lo + 1 >= self.THREAD_ROWS
+        costs = _placement_costs_two if two else placement_costs
+        return costs(u_left, n_left, u_right, n_right, self.p, self.f, self.du, self.p0, lo, hi, s0_sq)
 
 
 @njit(cache=True, nogil=True)
@@ -386,4 +388,24 @@ def placement_costs(
     nr = np.empty(m, dtype=np.int64)
     _sweep(u_left, n_left, p, f, du, p0, lo, m, s0_sq, False, left, nl)
     _sweep(u_right, n_right, p, f, du, p0, lo, m, s0_sq, True, right, nr)
+    return _combine(left, nl, right, nr)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _placement_costs_two(
+    u_left: NDArray[np.float64], n_left: int, u_right: NDArray[np.float64], n_right: int,
+    p: NDArray[np.float64], f: NDArray[np.float64], du: NDArray[np.float64],
+    p0: NDArray[np.float64], lo: int, hi: int, s0_sq: float,
+) -> NDArray[np.float64]:  # fmt: skip
+    """``placement_costs`` with its two sweeps in numba's threads (disjoint outputs)."""
+    m = hi - lo + 1
+    left = np.empty(m)
+    right = np.empty(m)
+    nl = np.empty(m, dtype=np.int64)
+    nr = np.empty(m, dtype=np.int64)
+    for side in prange(2):
+        if side == 0:
+            _sweep(u_left, n_left, p, f, du, p0, lo, m, s0_sq, False, left, nl)
+        else:
+            _sweep(u_right, n_right, p, f, du, p0, lo, m, s0_sq, True, right, nr)
     return _combine(left, nl, right, nr)

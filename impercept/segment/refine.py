@@ -450,7 +450,7 @@ def _place(
         ur, nr = blocks.factor(hi, right_edge)
         if rp.CONTINUOUS_PLACEMENT > 0:
             cost = continuous_costs(ul, nl, ur, nr, result.p_m, result.f_N, result.du, p0, lo, hi, prm.S0**2)
-        else:  # factor.placement_costs, its two sides in two threads where the blocks have a pool
+        else:  # factor.placement_costs, its two sides in two threads where blocks.threads > 1
             cost = blocks.blocks.placement_costs(ul, nl, ur, nr, lo, hi, prm.S0**2)
         if np.all(np.isfinite(cost)):
             best = int(np.argmin(cost))
