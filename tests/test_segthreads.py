@@ -60,12 +60,15 @@ def test_placement_costs_are_the_two_models_log_likelihood() -> None:
         a, _ = _residual_logdet(p, f, du, p0, range(left_edge, b), s0_sq)
         c, _ = _residual_logdet(p, f, du, p0, range(b, right_edge), s0_sq)
         assert got[j] == pytest.approx(a + c, rel=1e-9, abs=1e-9 * (abs(a) + abs(c)))
-    # RowBlocks' own (one or two threads) is the same function, bit for bit, every time
+    # RowBlocks' own (factors and sweeps, in one or two threads) is the same, bit for bit, every time
+    want = (got, nl, nr)
     threaded = RowBlocks(p, f, du, p0, threads=2)
     threaded.THREAD_ROWS = 1
     for _ in range(20):
-        assert np.array_equal(threaded.placement_costs(ul, nl, ur, nr, lo, hi, s0_sq), got)
-    assert np.array_equal(blocks.placement_costs(ul, nl, ur, nr, lo, hi, s0_sq), got)
+        cost, a, b = threaded.placement(left_edge, lo, hi, right_edge, s0_sq)
+        assert np.array_equal(cost, got) and (a, b) == want[1:]
+    cost, a, b = blocks.placement(left_edge, lo, hi, right_edge, s0_sq)
+    assert np.array_equal(cost, got) and (a, b) == want[1:]
 
 
 def test_the_block_factors_in_two_threads_are_the_same_bits() -> None:

@@ -303,13 +303,18 @@ class RowBlocks:
         )
         return u, int(n)
 
-    def placement_costs(self, u_left: NDArray[np.float64], n_left: int, u_right: NDArray[np.float64],
-                        n_right: int, lo: int, hi: int, s0_sq: float) -> NDArray[np.float64]:  # fmt: skip
-        """``placement_costs`` of this log's boundaries lo .. hi (the same numbers); its two
-        sides' sweeps in two threads when threads > 1 and hi - lo + 1 >= THREAD_ROWS."""
+    def placement(self, left_edge: int, lo: int, hi: int, right_edge: int, s0_sq: float,
+                  ) -> tuple[NDArray[np.float64], int, int]:  # fmt: skip
+        """(cost, n_left, n_right): ``placement_costs`` of the boundaries lo .. hi between a
+        segment from left_edge and one to right_edge - 1, from the factors of left_edge .. lo-1
+        (n_left rows) and hi .. right_edge-1 (n_right rows) (the same numbers); each side's
+        factor and sweep in a thread of its own when threads > 1 and hi - lo + 1 >= THREAD_ROWS."""
         two = self.threads > 1 and hi - lo + 1 >= self.THREAD_ROWS
-        costs = _placement_costs_two if two else placement_costs
-        return costs(u_left, n_left, u_right, n_right, self.p, self.f, self.du, self.p0, lo, hi, s0_sq)
+        cost, n = (_placement_two if two else _placement_one)(
+            self.us, self.counts, self.SIZE, self.p, self.f, self.du, self.p0,
+            int(left_edge), int(lo), int(hi), int(right_edge), s0_sq,
+        )  # fmt: skip
+        return cost, int(n[0]), int(n[1])
 
 
 @njit(cache=True, nogil=True)
@@ -391,21 +396,51 @@ def placement_costs(
     return _combine(left, nl, right, nr)
 
 
-@njit(cache=True, nogil=True, parallel=True)
-def _placement_costs_two(
-    u_left: NDArray[np.float64], n_left: int, u_right: NDArray[np.float64], n_right: int,
-    p: NDArray[np.float64], f: NDArray[np.float64], du: NDArray[np.float64],
-    p0: NDArray[np.float64], lo: int, hi: int, s0_sq: float,
-) -> NDArray[np.float64]:  # fmt: skip
-    """``placement_costs`` with its two sweeps in numba's threads (disjoint outputs)."""
+@njit(cache=True, nogil=True)
+def _placement_side(
+    us: NDArray[np.float64], counts: NDArray[np.int64], size: int, p: NDArray[np.float64],
+    f: NDArray[np.float64], du: NDArray[np.float64], p0: NDArray[np.float64], a: int, b: int,
+    lo: int, m: int, s0_sq: float, right: bool, logdet: NDArray[np.float64], rows: NDArray[np.int64],
+) -> int:  # fmt: skip
+    """One side of ``RowBlocks.placement``: the factor of a .. b-1 (``_range_factor``), then its
+    sweep; returns the factor's row count."""
+    u, n = _range_factor(us, counts, size, p, f, du, p0, a, b)
+    _sweep(u, n, p, f, du, p0, lo, m, s0_sq, right, logdet, rows)
+    return n
+
+
+@njit(cache=True, nogil=True)
+def _placement_one(
+    us: NDArray[np.float64], counts: NDArray[np.int64], size: int, p: NDArray[np.float64],
+    f: NDArray[np.float64], du: NDArray[np.float64], p0: NDArray[np.float64], left_edge: int,
+    lo: int, hi: int, right_edge: int, s0_sq: float,
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:  # fmt: skip
+    """``RowBlocks.placement`` in one thread: (cost, [n_left, n_right])."""
     m = hi - lo + 1
-    left = np.empty(m)
-    right = np.empty(m)
-    nl = np.empty(m, dtype=np.int64)
-    nr = np.empty(m, dtype=np.int64)
+    left, right = np.empty(m), np.empty(m)
+    nl, nr = np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
+    n = np.empty(2, dtype=np.int64)
+    n[0] = _placement_side(us, counts, size, p, f, du, p0, left_edge, lo, lo, m, s0_sq, False, left, nl)
+    n[1] = _placement_side(us, counts, size, p, f, du, p0, hi, right_edge, lo, m, s0_sq, True, right, nr)
+    return _combine(left, nl, right, nr), n
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _placement_two(
+    us: NDArray[np.float64], counts: NDArray[np.int64], size: int, p: NDArray[np.float64],
+    f: NDArray[np.float64], du: NDArray[np.float64], p0: NDArray[np.float64], left_edge: int,
+    lo: int, hi: int, right_edge: int, s0_sq: float,
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:  # fmt: skip
+    """``_placement_one`` with its two sides in numba's threads (each writes its own outputs)."""
+    m = hi - lo + 1
+    left, right = np.empty(m), np.empty(m)
+    nl, nr = np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
+    n = np.empty(2, dtype=np.int64)
     for side in prange(2):
         if side == 0:
-            _sweep(u_left, n_left, p, f, du, p0, lo, m, s0_sq, False, left, nl)
+            n[0] = _placement_side(us, counts, size, p, f, du, p0, left_edge, lo, lo, m, s0_sq, False,
+                                   left, nl)  # fmt: skip
         else:
-            _sweep(u_right, n_right, p, f, du, p0, lo, m, s0_sq, True, right, nr)
-    return _combine(left, nl, right, nr)
+            n[1] = _placement_side(us, counts, size, p, f, du, p0, hi, right_edge, lo, m, s0_sq, True,
+                                   right, nr)  # fmt: skip
+    return _combine(left, nl, right, nr), n

@@ -446,12 +446,12 @@ def _place(
         hi = min(right_edge - 2 * MIN_MOVING, int(np.searchsorted(cu, cu[b] + reach)))
         if hi <= lo:
             continue
-        ul, nl = blocks.factor(left_edge, lo)
-        ur, nr = blocks.factor(hi, right_edge)
         if rp.CONTINUOUS_PLACEMENT > 0:
+            ul, nl = blocks.factor(left_edge, lo)
+            ur, nr = blocks.factor(hi, right_edge)
             cost = continuous_costs(ul, nl, ur, nr, result.p_m, result.f_N, result.du, p0, lo, hi, prm.S0**2)
-        else:  # factor.placement_costs, its two sides in two threads where blocks.threads > 1
-            cost = blocks.blocks.placement_costs(ul, nl, ur, nr, lo, hi, prm.S0**2)
+        else:  # factor.placement_costs of the two sides' factors, in two threads where threads=2
+            cost, nl, nr = blocks.blocks.placement(left_edge, lo, hi, right_edge, prm.S0**2)
         if np.all(np.isfinite(cost)):
             best = int(np.argmin(cost))
             if rp.PLACE_ALPHA > 0 and lo <= b <= hi:
