@@ -63,7 +63,8 @@ def test_placement_costs_are_the_two_models_log_likelihood() -> None:
     # RowBlocks' own (factors and sweeps, in one or two threads) is the same, bit for bit, every time
     want = (got, nl, nr)
     threaded = RowBlocks(p, f, du, p0, threads=2)
-    threaded.THREAD_ROWS = 1
+    assert threaded.threads == 1  # too short a log to take up the second thread
+    threaded.threads, threaded.THREAD_ROWS = 2, 1
     for _ in range(20):
         cost, a, b = threaded.placement(left_edge, lo, hi, right_edge, s0_sq)
         assert np.array_equal(cost, got) and (a, b) == want[1:]
@@ -71,7 +72,8 @@ def test_placement_costs_are_the_two_models_log_likelihood() -> None:
     assert np.array_equal(cost, got) and (a, b) == want[1:]
 
 
-def test_the_block_factors_in_two_threads_are_the_same_bits() -> None:
+def test_the_block_factors_in_two_threads_are_the_same_bits(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(RowBlocks, "THREAD_SAMPLES", 1)
     p, f, du, p0 = _data(RowBlocks.SIZE * 2 * RowBlocks.THREAD_BLOCKS + 77, 2)
     one = RowBlocks(p, f, du, p0)
     assert one.us.shape[0] == 2 * RowBlocks.THREAD_BLOCKS + 1
@@ -88,5 +90,6 @@ def test_segment_log_in_two_threads_is_the_same(monkeypatch: pytest.MonkeyPatch)
     one = pickle.dumps(segment_log(res, threads=1), protocol=5)
     monkeypatch.setattr(RowBlocks, "THREAD_ROWS", 1)  # every placement in two threads
     monkeypatch.setattr(RowBlocks, "THREAD_BLOCKS", 1)  # and the block factors
+    monkeypatch.setattr(RowBlocks, "THREAD_SAMPLES", 1)  # on this short log
     for _ in range(3):
         assert pickle.dumps(segment_log(res, threads=2), protocol=5) == one

@@ -279,22 +279,26 @@ class RowBlocks:
     """Factors of fixed blocks of samples, so that the factor of any range k0 .. k1-1 costs
     its two partial blocks' rows plus one 13-row merge per whole block (not one per sample).
 
-    threads: 2 (segment_log's ``threads=2``) runs independent compiled work that is large
-    enough in two of numba's threads (``prange`` over two halves: the blocks; the two sides of a
-    placement of at least THREAD_ROWS boundaries). Each half writes its own outputs and nothing
-    is summed across them, so the numbers are the same as with 1, whatever the threads' order."""
+    threads: 2 (segment_log's ``threads=2``), on a log of at least THREAD_SAMPLES samples, runs
+    independent compiled work that is large enough in two of numba's threads (``prange`` over
+    two halves: the blocks; the two sides of a placement of at least THREAD_ROWS boundaries).
+    Each half writes its own outputs and nothing is summed across them, so the numbers are the
+    same as with 1, whatever the threads' order."""
 
     SIZE = 256
     THREAD_ROWS = 256
     """Fewest candidate boundaries for which a placement's two sweeps go to two threads."""
     THREAD_BLOCKS = 64
     """Fewest blocks per thread for which the block factors are split."""
+    THREAD_SAMPLES = 100_000
+    """Fewest samples for which threads=2 is taken up: on the bench's 4,000-sample logs the
+    second thread saved 3 % of segment_log's wall time for 20-45 % more CPU (its wait)."""
 
     def __init__(self, p_m: NDArray[np.float64], f_N: NDArray[np.float64], du: NDArray[np.float64],
                  p0_m: NDArray[np.float64], threads: int = 1) -> None:  # fmt: skip
         self.p, self.f, self.du, self.p0 = p_m, f_N, du, np.ascontiguousarray(p0_m, dtype=np.float64)
-        self.threads = threads
-        self.us, self.counts = _block_factors(p_m, f_N, du, self.p0, self.SIZE, threads)
+        self.threads = threads if p_m.shape[0] >= self.THREAD_SAMPLES else 1
+        self.us, self.counts = _block_factors(p_m, f_N, du, self.p0, self.SIZE, self.threads)
 
     def factor(self, k0: int, k1: int) -> tuple[NDArray[np.float64], int]:
         """(U (13, 13), n) of the moving samples k0 .. k1-1, as ``segment_factor``."""
