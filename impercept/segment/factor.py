@@ -419,14 +419,13 @@ def _placement_one(
     f: NDArray[np.float64], du: NDArray[np.float64], p0: NDArray[np.float64], left_edge: int,
     lo: int, hi: int, right_edge: int, s0_sq: float,
 ) -> tuple[NDArray[np.float64], NDArray[np.int64]]:  # fmt: skip
-    """``RowBlocks.placement`` in one thread: (cost, [n_left, n_right])."""
-    m = hi - lo + 1
-    left, right = np.empty(m), np.empty(m)
-    nl, nr = np.empty(m, dtype=np.int64), np.empty(m, dtype=np.int64)
+    """``RowBlocks.placement`` in one thread: (cost, [n_left, n_right]), ``placement_costs`` of
+    the factors of left_edge .. lo-1 and hi .. right_edge-1."""
+    u_left, n_left = _range_factor(us, counts, size, p, f, du, p0, left_edge, lo)
+    u_right, n_right = _range_factor(us, counts, size, p, f, du, p0, hi, right_edge)
     n = np.empty(2, dtype=np.int64)
-    n[0] = _placement_side(us, counts, size, p, f, du, p0, left_edge, lo, lo, m, s0_sq, False, left, nl)
-    n[1] = _placement_side(us, counts, size, p, f, du, p0, hi, right_edge, lo, m, s0_sq, True, right, nr)
-    return _combine(left, nl, right, nr), n
+    n[0], n[1] = n_left, n_right
+    return placement_costs(u_left, n_left, u_right, n_right, p, f, du, p0, lo, hi, s0_sq), n
 
 
 @njit(cache=True, nogil=True, parallel=True)
