@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from impercept.report.files import json_safe
+from impercept.segment.forcenorms import deviation_norms
 from impercept.segment.phases import Phase
 
 __all__ = [
@@ -81,15 +82,10 @@ def phases_csv(phases: Sequence[Phase]) -> str:
 
 
 def force_magnitude(f_N: NDArray[np.float64]) -> NDArray[np.float64]:
-    """|f| of each (N, 3) row, bit for bit as ``np.linalg.norm(f_N, axis=1)`` gives it (the
-    squares added in the order x, y, z, then the square root), column by column into one
-    buffer: about 4x less time than norm's (N, 3) temporaries on an hour-long log."""
-    sq = np.multiply(f_N[:, 0], f_N[:, 0])
-    tmp = np.multiply(f_N[:, 1], f_N[:, 1])
-    sq += tmp
-    np.multiply(f_N[:, 2], f_N[:, 2], out=tmp)
-    sq += tmp
-    return np.sqrt(sq, out=sq)
+    """|f| of each (N, 3) row, bit for bit as ``np.linalg.norm(f_N, axis=1)`` gives it: the
+    segmentation's compiled ``deviation_norms`` about 0, one pass without norm's (N, 3)
+    temporaries (about 4x less time on an hour-long log)."""
+    return deviation_norms(f_N, np.zeros(f_N.shape[1]))
 
 
 def force_strip(
