@@ -125,6 +125,18 @@ class RefineParams:
         mousepad-sponge 0.946 / 0.939 against 0.946 / 0.920; the real demonstrations' table is
         unchanged. A rigid wall met sideways while pushing on a surface is merged too unless its
         force turns the contact normal; 0: not.
+    FENCED_PLACEMENT: 1 (the default): after a merge, each side's model of a boundary's placement
+        is fitted only up to the nearest boundary the refinement had before that merge lying
+        beyond PLACE_WINDOW_U of it (segment/refine.fit_edges), not over the whole merged
+        segment: a merge judges two stretches one constraint by their stiffness contrast, not one
+        linear model (a tip sticks and slides in one contact, a hysteretic sponge pushes and
+        releases), and a model averaged over such regimes fits the rows next to the boundary
+        worse than the other side's (mousepad-sponge B seed 7102: the sponge met at 2.49 s was
+        moved to 2.64 s, the window's edge, by a right-hand model over 2.49-4.01 s whose stick
+        episodes start at 2.82 s). No new constant: the fences and reach are the refinement's
+        own. On A's tuning split and simulator B, 1 gives the weighing machine F1 1.000 / 0.970
+        (unchanged) and the mousepad-sponge 0.957 / 0.959 against 0.946 / 0.939; 0: the merged
+        segments.
     """
 
     LOOSE_E: float = 0.5
@@ -151,6 +163,7 @@ class RefineParams:
     CONTRAST_ALONG_NORMALS: float = 0.0
     CONTINUOUS_PLACEMENT: float = 0.0
     STICK_MERGE: float = 1.0
+    FENCED_PLACEMENT: float = 1.0
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

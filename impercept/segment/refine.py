@@ -429,9 +429,12 @@ def _place(
     window_u: float = 0.0,
     which: set[int] | None = None,
     tau: float | None = None,
+    fences: NDArray[np.int64] | None = None,
 ) -> list[int]:
     """Move each boundary (each of ``which`` if given) to the best two-model split near it,
-    between its neighbours (one pass, in order)."""
+    between its neighbours (one pass, in order); with ``fences`` (the boundaries before a merge,
+    sorted) each side's model is fitted only up to the nearest fence beyond PLACE_WINDOW_U of
+    the boundary (``fit_edges``)."""
     prm = result.params
     n = result.n_samples
     p0 = result.p_r_m[0]
@@ -446,6 +449,8 @@ def _place(
         hi = min(right_edge - 2 * MIN_MOVING, int(np.searchsorted(cu, cu[b] + reach)))
         if hi <= lo:
             continue
+        if fences is not None:
+            left_edge, right_edge = fit_edges(cu, fences, left_edge, b, right_edge, rp.PLACE_WINDOW_U * prm.U)
         if rp.CONTINUOUS_PLACEMENT > 0:
             ul, nl = blocks.factor(left_edge, lo)
             ur, nr = blocks.factor(hi, right_edge)
@@ -466,6 +471,26 @@ def _place(
             if extra is not None and rp.SECOND_MINIMUM > 0:
                 extra.extend(lo + j for j in _second_minima(cost, best, 2 * MIN_MOVING, rp.SECOND_MINIMUM))
     return out
+
+
+def fit_edges(
+    cu: NDArray[np.float64], fences: NDArray[np.int64], left_edge: int, b: int, right_edge: int, reach: float,
+) -> tuple[int, int]:
+    """The rows each side's model of the placement of boundary b is fitted to: from the nearest
+    fence more than ``reach`` of forgetting distance before b (not before the left neighbour
+    ``left_edge``), and up to the nearest fence more than ``reach`` after b (not after
+    ``right_edge``). A merge judges two stretches one constraint by their stiffness contrast, not
+    one linear model: within one contact a tip sticks and slides, a hysteretic sponge pushes and
+    releases. A boundary is placed by the models of the rows next to it, so each side's model
+    ends where the refinement last saw another change (the fences: the boundaries before the
+    merge); one within a candidate's placement reach (PLACE_WINDOW_U) of b may have stood for
+    b's own change, so it is no fence."""
+    at = cu[np.minimum(fences, cu.shape[0] - 1)]
+    before = fences[at < cu[b] - reach]
+    after = fences[at > cu[b] + reach]
+    left = max(left_edge, int(before.max())) if before.size else left_edge
+    right = min(right_edge, int(after.min())) if after.size else right_edge
+    return left, right
 
 
 def _next_to_removed(before: list[int], after: list[int]) -> set[int]:
@@ -680,7 +705,9 @@ def refine_boundaries(
         _merge_weak(segs)
         # after the first round only the neighbours of a merge have anything new to be placed by
         which = None if round_ == 0 else _next_to_removed(before, segs.bounds)
-        placed = _place(result, memo, segs.bounds, cu, window_u=rp.FINAL_WINDOW_U, which=which, tau=tau)
+        fences = np.asarray(before, dtype=np.int64) if rp.FENCED_PLACEMENT > 0 else None
+        placed = _place(result, memo, segs.bounds, cu, window_u=rp.FINAL_WINDOW_U, which=which, tau=tau,
+                        fences=fences)  # fmt: skip
         final = _thin(np.asarray(placed, dtype=np.int64), cu, rp.MIN_SEGMENT_U * prm.U, n)
         if which is not None and len(final) == len(segs.bounds):
             for i in which:
