@@ -176,11 +176,18 @@ def k_env_band(k: float, band: float, kv: float) -> float:
 
 
 def contact_normal(
-    theta_I: NDArray[np.float64], mean_force_N: NDArray[np.float64]
+    theta_I: NDArray[np.float64], mean_force_N: NDArray[np.float64], *, stiffest: bool = False
 ) -> NDArray[np.float64] | None:
     """The contact normal n (3,): the left eigenvector of K (n^T K = k_n n^T) nearest the
     direction of the mean force, within MAX_FRICTION_ANGLE_DEG of it, signed like it; None if K
     is not finite, there is no force, or no real left eigenvector lies that close.
+    ``stiffest``: of the real left eigenvectors within that angle, the one with the largest
+    eigenvalue k_n instead of the nearest (the contact frame of refine.merge_within): a fit over
+    a short stretch where the push grows along one stroke direction (friction mu k t n^T
+    determined along that t alone) can have a tangential left eigenvector, of a smaller
+    eigenvalue, as near the mean force as n, while the normal carries the push (k_n, the
+    contact's own stiffness) and friction's eigenvalues are at most the tangent's stick, which
+    lies outside the angle (the tangent is more than 45 degrees off a force tilted by mu < 1).
 
     Why a left eigenvector (docs/k-env-normal.md): the normal force of a contact depends only on
     the indentation along its normal, f_n = k x_n, whatever friction does across it: sticking
@@ -195,12 +202,16 @@ def contact_normal(
         return None
     f = mean_force_N / norm
     vals, vecs = np.linalg.eig(k.T)  # columns u with K^T u = lambda u, i.e. u^T K = lambda u^T
-    best, best_cos = None, math.cos(math.radians(MAX_FRICTION_ANGLE_DEG))
+    cone = math.cos(math.radians(MAX_FRICTION_ANGLE_DEG))
+    best, best_cos, best_k = None, cone, -math.inf
     for j in range(3):
         if vals[j].imag != 0.0 or np.any(vecs[:, j].imag != 0.0):
             continue  # a complex pair: no real direction
         u = vecs[:, j].real / np.linalg.norm(vecs[:, j].real)
         c = float(u @ f)
-        if abs(c) >= best_cos:
+        if stiffest:
+            if abs(c) >= cone and float(vals[j].real) > best_k:
+                best, best_k = (u if c > 0 else -u), float(vals[j].real)
+        elif abs(c) >= best_cos:
             best, best_cos = (u if c > 0 else -u), abs(c)
     return best

@@ -79,6 +79,7 @@ from impercept.segment.contrast import (
     principal_of,
     relative_env_change,
 )
+from impercept.segment.directions import contact_normal
 from impercept.segment.evidence import (
     changed_direction,
     determined,
@@ -316,6 +317,23 @@ class _Segments:
             out[:, j] = mean / norm if norm > 0 else (0.0, 0.0, 1.0)
         return out
 
+    def frame_normals(self, i: int) -> NDArray[np.float64]:
+        """(3, 2): the normals of the contact frame across boundary i (merge_within's
+        ``along_frame``): each side's left eigenvector of K with the largest eigenvalue within
+        MAX_FRICTION_ANGLE_DEG of its mean force (directions.contact_normal, ``stiffest``), its
+        mean force's direction (``normals``) where there is none. Along the mean force, which
+        friction and the force sensor's offset tilt off the normal, v^T K v takes the coupling
+        friction makes between the push and the stroke's tangent (K_tn), which differs from one
+        stretch of a stroke to the next; the left eigenvector does not (n^T K = k_n n^T whatever
+        friction does)."""
+        out = self.normals(i)
+        for j in range(2):
+            est = self.estimate(i + j)
+            n = None if est is None else contact_normal(est.theta_I, out[:, j], stiffest=True)
+            if n is not None:
+                out[:, j] = n
+        return out
+
     def _key(self, i: int) -> tuple[int, int, int] | None:
         """(left edge, boundary, right edge) of boundary i when both its pieces are the memo's."""
         if not (self.ranged[i] and self.ranged[i + 1]):
@@ -340,7 +358,7 @@ class _Segments:
             motion = (self.motion[i], self.motion[i + 1])
             normals = self.normals(i) if rp.CONTRAST_ALONG_NORMALS > 0 else None
             if self.along_frame:
-                normals = contact_frame(self.normals(i))
+                normals = contact_frame(self.frame_normals(i))
             elif self.stick:
                 pa, pb = determined_directions(a, b, (self.principal(i), self.principal(i + 1)))
                 vecs = np.concatenate((pa[1], pb[1]), axis=1)
