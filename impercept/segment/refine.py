@@ -492,7 +492,7 @@ def _place(
 
 
 def fit_edges(
-    cu: NDArray[np.float64], fences: NDArray[np.int64], left_edge: int, b: int, right_edge: int, reach: float,
+    cu: NDArray[np.float64], fences: NDArray[np.int64], left_edge: int, b: int, right_edge: int, reach: float
 ) -> tuple[int, int]:
     """The rows each side's model of the placement of boundary b is fitted to: from the nearest
     fence more than ``reach`` of forgetting distance before b (not before the left neighbour
