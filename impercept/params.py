@@ -134,7 +134,11 @@ class RefineParams:
         worse than the other side's (mousepad-sponge B seed 7102: the sponge met at 2.49 s was
         moved to 2.64 s, the window's edge, by a right-hand model over 2.49-4.01 s whose stick
         episodes start at 2.82 s). No new constant: the fences and reach are the refinement's
-        own. On A's tuning split and simulator B, 1 gives the weighing machine F1 1.000 / 0.970
+        own. Inside one contact it places a boundary where the local models differ most (a
+        wiping push's ramp ends), which the merge within contacts judges along each side's
+        stiffest left eigenvector of K in the friction cone (refine._Segments.frame_normals), not
+        along the mean force, where friction's coupling of the push to the stroke's tangent
+        shows. On A's tuning split and simulator B, 1 gives the weighing machine F1 1.000 / 0.970
         (unchanged) and the mousepad-sponge 0.957 / 0.959 against 0.946 / 0.939; 0: the merged
         segments.
     """

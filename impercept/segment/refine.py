@@ -31,7 +31,10 @@ offers more, so the final segments are built in three steps, each linear in the 
    ``RELATIVE_CHANGE``; or the two models disagree about the force at the boundary by more
    than ``FORCE_JUMP`` of the log's force scale. A change of the offset c alone (friction
    changing sign with the stroke, a preload), of B or of M does not keep a boundary. Then the
-   boundaries left are placed once more, and merged and placed again (``ROUNDS``).
+   boundaries left are placed once more, and merged and placed again (``ROUNDS``); after a
+   merge each side's model is fitted only up to the nearest boundary of before it lying beyond
+   PLACE_WINDOW_U (``FENCED_PLACEMENT``, ``fit_edges``: a merge judges two stretches one
+   constraint, not one linear model).
 4. **Stick and slip** (``STICK_MERGE``): last, the boundaries are judged once more without the
    directions along which the stiffer side is rigid and determined (``slip_directions``: the
    tip sticking holds it there as a rigid constraint would), the contact normals always kept,
@@ -598,11 +601,13 @@ def _weak_in_order(segs: _Segments, only: frozenset[int] | None) -> list[int]:
 
 
 def contact_frame(normals: NDArray[np.float64]) -> NDArray[np.float64]:
-    """(3, 4): the two sides' contact normals (3, 2) and two unit tangents orthogonal to their
-    mean. Along these, v^T K v sees a stiffness gained or lost along the normal or in the
-    tangent plane (a sponge met sideways), but not the coupling friction makes between the
-    normal push and a tangent (K_tn: the friction force grows with the push along the
-    stroke's direction, t^T K t and n^T K n unchanged as the stroke turns)."""
+    """(3, 4): the two sides' contact normals (3, 2; merge_within's are
+    ``_Segments.frame_normals``) and two unit tangents orthogonal to their mean. Along these,
+    v^T K v sees a stiffness gained or lost along the normal or in the tangent plane (a sponge
+    met sideways), but not the coupling friction makes between the normal push and a tangent
+    (K_tn: the friction force grows with the push along the stroke's direction, t^T K t and
+    n^T K n unchanged as the stroke turns) as long as n is the normal: along a direction
+    tilted off it by e, v^T K v takes about e K_tn."""
     mean = normals[:, 0] + normals[:, 1]
     norm = float(np.linalg.norm(mean))
     n = mean / norm if norm > 0 else normals[:, 0]
