@@ -31,7 +31,10 @@ offers more, so the final segments are built in three steps, each linear in the 
    ``RELATIVE_CHANGE``; or the two models disagree about the force at the boundary by more
    than ``FORCE_JUMP`` of the log's force scale. A change of the offset c alone (friction
    changing sign with the stroke, a preload), of B or of M does not keep a boundary. Then the
-   boundaries left are placed once more, and merged and placed again (``ROUNDS``).
+   boundaries left are placed once more, and merged and placed again (``ROUNDS``); after a
+   merge each side's model is fitted only up to the nearest boundary of before it lying beyond
+   PLACE_WINDOW_U (``FENCED_PLACEMENT``, ``fit_edges``: a merge judges two stretches one
+   constraint, not one linear model).
 4. **Stick and slip** (``STICK_MERGE``): last, the boundaries are judged once more without the
    directions along which the stiffer side is rigid and determined (``slip_directions``: the
    tip sticking holds it there as a rigid constraint would), the contact normals always kept,
@@ -79,6 +82,7 @@ from impercept.segment.contrast import (
     principal_of,
     relative_env_change,
 )
+from impercept.segment.directions import contact_normal
 from impercept.segment.evidence import (
     changed_direction,
     determined,
@@ -316,6 +320,23 @@ class _Segments:
             out[:, j] = mean / norm if norm > 0 else (0.0, 0.0, 1.0)
         return out
 
+    def frame_normals(self, i: int) -> NDArray[np.float64]:
+        """(3, 2): the normals of the contact frame across boundary i (merge_within's
+        ``along_frame``): each side's left eigenvector of K with the largest eigenvalue within
+        MAX_FRICTION_ANGLE_DEG of its mean force (directions.contact_normal, ``stiffest``), its
+        mean force's direction (``normals``) where there is none. Along the mean force, which
+        friction and the force sensor's offset tilt off the normal, v^T K v takes the coupling
+        friction makes between the push and the stroke's tangent (K_tn), which differs from one
+        stretch of a stroke to the next; the left eigenvector does not (n^T K = k_n n^T whatever
+        friction does)."""
+        out = self.normals(i)
+        for j in range(2):
+            est = self.estimate(i + j)
+            n = None if est is None else contact_normal(est.theta_I, out[:, j], stiffest=True)
+            if n is not None:
+                out[:, j] = n
+        return out
+
     def _key(self, i: int) -> tuple[int, int, int] | None:
         """(left edge, boundary, right edge) of boundary i when both its pieces are the memo's."""
         if not (self.ranged[i] and self.ranged[i + 1]):
@@ -340,7 +361,7 @@ class _Segments:
             motion = (self.motion[i], self.motion[i + 1])
             normals = self.normals(i) if rp.CONTRAST_ALONG_NORMALS > 0 else None
             if self.along_frame:
-                normals = contact_frame(self.normals(i))
+                normals = contact_frame(self.frame_normals(i))
             elif self.stick:
                 pa, pb = determined_directions(a, b, (self.principal(i), self.principal(i + 1)))
                 vecs = np.concatenate((pa[1], pb[1]), axis=1)
@@ -429,9 +450,12 @@ def _place(
     window_u: float = 0.0,
     which: set[int] | None = None,
     tau: float | None = None,
+    fences: NDArray[np.int64] | None = None,
 ) -> list[int]:
     """Move each boundary (each of ``which`` if given) to the best two-model split near it,
-    between its neighbours (one pass, in order)."""
+    between its neighbours (one pass, in order); with ``fences`` (the boundaries before a merge,
+    sorted) each side's model is fitted only up to the nearest fence beyond PLACE_WINDOW_U of
+    the boundary (``fit_edges``)."""
     prm = result.params
     n = result.n_samples
     p0 = result.p_r_m[0]
@@ -446,6 +470,8 @@ def _place(
         hi = min(right_edge - 2 * MIN_MOVING, int(np.searchsorted(cu, cu[b] + reach)))
         if hi <= lo:
             continue
+        if fences is not None:
+            left_edge, right_edge = fit_edges(cu, fences, left_edge, b, right_edge, rp.PLACE_WINDOW_U * prm.U)
         if rp.CONTINUOUS_PLACEMENT > 0:
             ul, nl = blocks.factor(left_edge, lo)
             ur, nr = blocks.factor(hi, right_edge)
@@ -466,6 +492,26 @@ def _place(
             if extra is not None and rp.SECOND_MINIMUM > 0:
                 extra.extend(lo + j for j in _second_minima(cost, best, 2 * MIN_MOVING, rp.SECOND_MINIMUM))
     return out
+
+
+def fit_edges(
+    cu: NDArray[np.float64], fences: NDArray[np.int64], left_edge: int, b: int, right_edge: int, reach: float
+) -> tuple[int, int]:
+    """The rows each side's model of the placement of boundary b is fitted to: from the nearest
+    fence more than ``reach`` of forgetting distance before b (not before the left neighbour
+    ``left_edge``), and up to the nearest fence more than ``reach`` after b (not after
+    ``right_edge``). A merge judges two stretches one constraint by their stiffness contrast, not
+    one linear model: within one contact a tip sticks and slides, a hysteretic sponge pushes and
+    releases. A boundary is placed by the models of the rows next to it, so each side's model
+    ends where the refinement last saw another change (the fences: the boundaries before the
+    merge); one within a candidate's placement reach (PLACE_WINDOW_U) of b may have stood for
+    b's own change, so it is no fence."""
+    at = cu[np.minimum(fences, cu.shape[0] - 1)]
+    before = fences[at < cu[b] - reach]
+    after = fences[at > cu[b] + reach]
+    left = max(left_edge, int(before.max())) if before.size else left_edge
+    right = min(right_edge, int(after.min())) if after.size else right_edge
+    return left, right
 
 
 def _next_to_removed(before: list[int], after: list[int]) -> set[int]:
@@ -555,11 +601,13 @@ def _weak_in_order(segs: _Segments, only: frozenset[int] | None) -> list[int]:
 
 
 def contact_frame(normals: NDArray[np.float64]) -> NDArray[np.float64]:
-    """(3, 4): the two sides' contact normals (3, 2) and two unit tangents orthogonal to their
-    mean. Along these, v^T K v sees a stiffness gained or lost along the normal or in the
-    tangent plane (a sponge met sideways), but not the coupling friction makes between the
-    normal push and a tangent (K_tn: the friction force grows with the push along the
-    stroke's direction, t^T K t and n^T K n unchanged as the stroke turns)."""
+    """(3, 4): the two sides' contact normals (3, 2; merge_within's are
+    ``_Segments.frame_normals``) and two unit tangents orthogonal to their mean. Along these,
+    v^T K v sees a stiffness gained or lost along the normal or in the tangent plane (a sponge
+    met sideways), but not the coupling friction makes between the normal push and a tangent
+    (K_tn: the friction force grows with the push along the stroke's direction, t^T K t and
+    n^T K n unchanged as the stroke turns) as long as n is the normal: along a direction
+    tilted off it by e, v^T K v takes about e K_tn."""
     mean = normals[:, 0] + normals[:, 1]
     norm = float(np.linalg.norm(mean))
     n = mean / norm if norm > 0 else normals[:, 0]
@@ -680,7 +728,9 @@ def refine_boundaries(
         _merge_weak(segs)
         # after the first round only the neighbours of a merge have anything new to be placed by
         which = None if round_ == 0 else _next_to_removed(before, segs.bounds)
-        placed = _place(result, memo, segs.bounds, cu, window_u=rp.FINAL_WINDOW_U, which=which, tau=tau)
+        fences = np.asarray(before, dtype=np.int64) if rp.FENCED_PLACEMENT > 0 else None
+        placed = _place(result, memo, segs.bounds, cu, window_u=rp.FINAL_WINDOW_U, which=which, tau=tau,
+                        fences=fences)  # fmt: skip
         final = _thin(np.asarray(placed, dtype=np.int64), cu, rp.MIN_SEGMENT_U * prm.U, n)
         if which is not None and len(final) == len(segs.bounds):
             for i in which:
