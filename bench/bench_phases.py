@@ -198,8 +198,9 @@ were chosen on the first set only."""
 
 def score_hand(seed: int, prm: PhaseParams) -> np.ndarray:
     """(edges found by phases, edges, found by segment boundaries, boundaries around contacts,
-    contacts, 1 if one phase per contact) of one simulated hand-guided demonstration, against
-    the project's ruler on its noiseless force, within REAL_TOL_S."""
+    contacts, 1 if one phase per contact, the most boundaries around one contact) of one
+    simulated hand-guided demonstration, against the project's ruler on its noiseless force,
+    within REAL_TOL_S."""
     strokes, duration = random_strokes(seed)
     sim = hand_wiping(strokes, duration_s=duration, seed=seed)
     truth = contacts_of(sim.time_s, sim.f_clean_N[:, 2], float(sim.time_s[1] - sim.time_s[0]))
@@ -220,8 +221,8 @@ def score_hand(seed: int, prm: PhaseParams) -> np.ndarray:
     per_contact = [sum(_overlaps(a, b, p.t_start_s, p.t_end_s) for p in contact) for a, b in truth]
     per_phase = [sum(_overlaps(a, b, p.t_start_s, p.t_end_s) for a, b in truth) for p in contact]
     one = all(c == 1 for c in per_contact) and all(c <= 1 for c in per_phase)
-    return np.array([found, len(on) + len(off), seg_found, sum(int(np.count_nonzero(m)) for m in near),
-                     len(truth), int(one)])  # fmt: skip
+    around = [int(np.count_nonzero(m)) for m in near]
+    return np.array([found, len(on) + len(off), seg_found, sum(around), len(truth), int(one), max(around, default=0)])
 
 
 def hand_lines(prm: PhaseParams) -> list[str]:
@@ -231,14 +232,16 @@ def hand_lines(prm: PhaseParams) -> list[str]:
         f"by the project's ruler on the noiseless force, within {REAL_TOL_S} s:",
         "",
         "| seeds | demonstrations | edges | found by phases | found by segment boundaries "
-        "| boundaries per contact | one phase per contact |",
+        "| boundaries per contact (at most) | one phase per contact |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for name, seeds in HAND_SEEDS.items():
-        m = sum((score_hand(seed, prm) for seed in seeds), np.zeros(6, dtype=int))
+        each = np.array([score_hand(seed, prm) for seed in seeds])
+        m = each[:, :6].sum(axis=0)
         lines.append(
             f"| {name} ({seeds.start}-{seeds.stop - 1}) | {len(seeds)} | {m[1]} | {m[0]} ({m[0] / m[1]:.0%}) "
-            f"| {m[2]} ({m[2] / m[1]:.0%}) | {m[3] / max(m[4], 1):.1f} | {m[5]} of {len(seeds)} |"
+            f"| {m[2]} ({m[2] / m[1]:.0%}) | {m[3] / max(m[4], 1):.1f} ({each[:, 6].max()}) "
+            f"| {m[5]} of {len(seeds)} |"
         )
     return lines
 

@@ -151,6 +151,9 @@ class RefineParams:
     CONTRAST_ALONG_NORMALS: float = 0.0
     CONTINUOUS_PLACEMENT: float = 0.0
     STICK_MERGE: float = 1.0
+    SLIDE_MERGE: float = 1.0
+    SLIDE_SHARE: float = 0.9
+    SLIDE_SPEED: float = 0.005
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

@@ -92,6 +92,7 @@ from impercept.segment.factor import RowBlocks, merge
 from impercept.segment.loose import loose_starts
 from impercept.segment.medians import median
 from impercept.segment.placement import continuous_costs
+from impercept.segment.sliding import friction_share, normals_determined, sliding_evidence
 
 __all__ = [
     "RangeMemo",
@@ -261,6 +262,9 @@ class _Segments:
         """Whether the contrast is judged along the contact frame (``contact_frame``) instead."""
         self.stick = False
         """Whether the contrast leaves out the directions the tip sticks along (``slip_directions``)."""
+        self.slide = False
+        """Whether a boundary inside one sliding contact is judged along its normals alone
+        (segment/sliding.py; merge_within with SLIDE_MERGE)."""
 
     def set_guard(self, on: bool) -> None:
         if on != self.guard:
@@ -376,6 +380,10 @@ class _Segments:
         cached = self._distances[i]
         if cached is not None:
             return cached
+        slid = self._sliding(i) if self.slide else None
+        if slid is not None:
+            self._distances[i] = slid
+            return slid
         online = self.guard and self._online(i)
         contrast, lr, why = self._evidence(i)
         if self.estimate(i) is None or self.estimate(i + 1) is None:
@@ -387,6 +395,40 @@ class _Segments:
             out = (contrast, lr, why)
         self._distances[i] = out
         return out
+
+    def _sliding(self, i: int) -> tuple[float, float, str] | None:
+        """``judge`` across boundary i inside one sliding contact (segment/sliding.py): None
+        unless one Coulomb law explains at least SLIDE_SHARE of the tangential force on each
+        side and on both together; then the contrast and force jump along the contact normals,
+        and an on-line boundary kept where a fit is not determined along them."""
+        a, b = self.estimate(i), self.estimate(i + 1)
+        if a is None or b is None:
+            return None
+        res, rp, prm = self.res, self.rp, self.res.params
+        normals = self.normals(i)
+        mean = normals[:, 0] + normals[:, 1]
+        norm = float(np.linalg.norm(mean))
+        if not norm > 0:
+            return None
+        left, right = self._range(i)
+        k = self.bounds[i]
+        for k0, k1 in ((left, k), (k, right), (left, right)):
+            share = friction_share(res.p_r_m, res.f_N, res.period_s, k0, k1, mean / norm, rp.SLIDE_SPEED)
+            if not share >= rp.SLIDE_SHARE:
+                return None
+        x = boundary_state(res.p_m, res.period_s, k)
+        motion = (self.motion[i], self.motion[i + 1])
+        contrast, why = sliding_evidence((a, b), normals, x, motion, self.scale_N, prm.A, prm.Kv, rp)
+        if not why and self.guard and self._online(i):
+            if not normals_determined((self.merged(i), a, b), normals, prm.A, prm.Kv, rp):
+                why = "undetermined"
+        return contrast, math.nan, why
+
+    def _range(self, i: int) -> tuple[int, int]:
+        """(first sample of segment i, end of segment i+1): the two sides of boundary i."""
+        left = self.bounds[i - 1] if i > 0 else 0
+        right = self.bounds[i + 1] if i + 1 < len(self.bounds) else self.res.n_samples
+        return left, right
 
     def distance(self, i: int) -> float:
         """``boundary_contrast`` across boundary i (between segments i and i+1)."""
@@ -639,6 +681,7 @@ def merge_within(
     cu0 = memo.cu0
     segs = _Segments(result, memo, [int(b) for b in bounds], cu0, memo.scale_N, memo.tau)
     segs.along_frame = along_frame
+    segs.slide = result.params.refinement.SLIDE_MERGE > 0  # one sliding contact: its normals judge
     segs.set_guard(True)
     _merge_weak(segs, only)
     return np.asarray(segs.bounds, dtype=np.int64)

@@ -1,0 +1,141 @@
+"""Sliding friction inside one contact: when the tangential force is one Coulomb law, only the
+contact's normal can tell two pieces of it apart.
+
+A tool wiping a surface (circles, a raster's strokes and reversals) is one constraint, the
+surface, while its tangential force is friction's: f_t = mu f_n u opposite the sliding
+direction u, a force that turns with the stroke and flips sign at each reversal. The linear
+impedance model reads such a force as a tangential stiffness, damping and offset that change
+from stroke to stroke (a skew K on a circle, c changing sign on a raster), so the contrast along
+the tangents, the force jump at a reversal and the tangential bands all keep boundaries that are
+no change of constraint.
+
+The evidence that the two sides of a boundary are one sliding contact is positive, from the data
+(``friction_share``): on each side and on both together, one Coulomb law with one coefficient
+
+    f_t(k) = c_t + (mu f_n(k) + d) u(k),   u = v_t / sqrt(|v_t|^2 + v_s^2)
+
+(c_t the sensor's tangential offset, d = -mu f_n0 its free level of the normal force; f_n = n^T f,
+f_t = (I - n n^T) f, v_t the tip's tangential velocity, n the two sides' mean contact normal,
+v_s = ``SLIDE_SPEED``: below it the tip is not sliding and u fades to 0) explains at least
+``SLIDE_SHARE`` of the tangential force's variance about its mean. A contact met sideways (a
+sponge beside the pad) adds an elastic tangential force no friction law explains across both
+sides; a stuck or still tip has no sliding direction. Then the boundary is judged along the two
+sides' contact normals alone (``sliding_evidence``): the stiffness contrast along them
+(contrast.stiffness_contrast), the force jump at the boundary along the mean normal (a friction
+reversal jumps tangentially), and for an on-line boundary, whether the merged fit and both sides
+are determined along them (evidence.determined's bands): a surface turning soft, a contact lost
+or a second surface pushed on still change the stiffness or the force along a normal.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from impercept.params import RefineParams
+from impercept.segment.batch import BatchEstimate
+from impercept.segment.contrast import stiffness_contrast
+
+__all__ = ["friction_share", "normal_jump", "normals_determined", "sliding_evidence"]
+
+
+def friction_share(
+    p_r_m: NDArray[np.float64],
+    f_N: NDArray[np.float64],
+    period_s: float,
+    k0: int,
+    k1: int,
+    normal: NDArray[np.float64],
+    slide_speed: float,
+) -> float:
+    """The share of the tangential force's variance (about its mean) over samples k0 .. k1-1
+    that one Coulomb law explains (module doc): 1 - RSS / TSS of the least-squares fit of the
+    2 (k1 - k0) tangential force components on [c_t (2), mu f_n u, d u]; 0 where there are fewer
+    than 5 samples or no tangential force variance. p_r_m, f_N (N, 3): the tip's positions [m]
+    and forces [N]; normal (3,) unit; slide_speed [m/s]."""
+    n_all = p_r_m.shape[0]
+    lo, hi = max(k0, 1), min(k1, n_all - 1)  # central differences need a sample either side
+    m = hi - lo
+    if m < 5:
+        return 0.0
+    v = (p_r_m[lo + 1 : hi + 1] - p_r_m[lo - 1 : hi - 1]) / (2.0 * period_s)  # v(k), central
+    f = f_N[lo:hi]
+    t1, t2 = _tangents(normal)
+    tang = np.column_stack((t1, t2))  # (3, 2)
+    ft = f @ tang  # f_t in the tangent basis (m, 2)
+    fn = f @ normal  # f_n = n^T f
+    vt = v @ tang
+    u = vt / np.sqrt(np.sum(vt * vt, axis=1) + slide_speed**2)[:, None]  # u = v_t / sqrt(|v_t|^2 + v_s^2)
+    x = np.zeros((2 * m, 4))
+    x[0::2, 0] = 1.0  # c_t along t1
+    x[1::2, 1] = 1.0  # c_t along t2
+    x[:, 2] = (fn[:, None] * u).ravel()  # mu f_n u
+    x[:, 3] = u.ravel()  # d u
+    y = ft.ravel()
+    tss = float(np.sum((ft - ft.mean(axis=0)) ** 2))
+    if not tss > 0:
+        return 0.0
+    coef, *_ = np.linalg.lstsq(x, y, rcond=None)
+    r = y - x @ coef
+    return 1.0 - float(r @ r) / tss
+
+
+def _tangents(n: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Two unit vectors orthogonal to the unit n (3,) and to each other."""
+    seed = np.eye(3)[int(np.argmin(np.abs(n)))]  # the axis least along n
+    t1 = np.cross(n, seed)
+    t1 /= np.linalg.norm(t1)
+    return t1, np.cross(n, t1)
+
+
+def normal_jump(a: BatchEstimate, b: BatchEstimate, x: NDArray[np.float64], n: NDArray[np.float64]) -> float:
+    """|n^T (Theta_a^T x - Theta_b^T x)|: how much two models disagree about the force along the
+    unit n (3,) in state x (10,) [N] (contrast.force_jump's difference, along n)."""
+    return abs(float(n @ (a.theta_I.T @ x - b.theta_I.T @ x)))
+
+
+def normals_determined(
+    fits: tuple[BatchEstimate | None, ...], normals: NDArray[np.float64], a_param: float, kv: float, rp: RefineParams
+) -> bool:
+    """Whether every fit pins the stiffness down along each column of normals (3, m): the band
+    sqrt(A (v^T S v)(v^T G_KK v)) at most DETERMINED x Kv (x the largest |k| there when Kv is
+    inf), as evidence.determined asks along the direction that changed."""
+    if any(e is None for e in fits):
+        return False
+    for est in fits:
+        assert est is not None
+        k = est.theta_I[1:4, :].T
+        if not np.all(np.isfinite(k)):
+            return False
+        for j in range(normals.shape[1]):
+            v = normals[:, j]
+            scale = kv if math.isfinite(kv) else max(1.0, abs(float(v @ k @ v)))
+            s, g = float(v @ est.s_eff @ v), float(v @ est.g[1:4, 1:4] @ v)
+            if not math.sqrt(max(0.0, a_param * s * g)) <= rp.DETERMINED * scale:
+                return False
+    return True
+
+
+def sliding_evidence(
+    sides: tuple[BatchEstimate, BatchEstimate],
+    normals: NDArray[np.float64],
+    x: NDArray[np.float64],
+    motion: tuple[float, float],
+    scale_N: float,
+    a_param: float,
+    kv: float,
+    rp: RefineParams,
+) -> tuple[float, str]:
+    """(contrast, "contrast" or "") across a boundary inside one sliding contact (module doc):
+    the larger of the stiffness contrast along the two sides' contact normals (3, 2) and the
+    force jump at state x along their mean normal over FORCE_JUMP x the log's force scale; > 1
+    (MERGE_FACTOR): a different constraint."""
+    a, b = sides
+    out = stiffness_contrast(a, b, a_param, kv, *motion, rp=rp, directions=normals)
+    mean = normals[:, 0] + normals[:, 1]
+    norm = float(np.linalg.norm(mean))
+    if scale_N > 0 and rp.FORCE_JUMP > 0 and norm > 0:
+        out = max(out, normal_jump(a, b, x, mean / norm) / (rp.FORCE_JUMP * scale_N))
+    return out, ("contrast" if out > rp.MERGE_FACTOR else "")
