@@ -222,7 +222,8 @@ def score_hand(seed: int, prm: PhaseParams) -> np.ndarray:
     per_phase = [sum(_overlaps(a, b, p.t_start_s, p.t_end_s) for a, b in truth) for p in contact]
     one = all(c == 1 for c in per_contact) and all(c <= 1 for c in per_phase)
     around = [int(np.count_nonzero(m)) for m in near]
-    return np.array([found, len(on) + len(off), seg_found, sum(around), len(truth), int(one), max(around, default=0)])
+    return np.array([found, len(on) + len(off), seg_found, sum(around), len(truth), int(one),
+                     max(around, default=0)])  # fmt: skip
 
 
 def hand_lines(prm: PhaseParams) -> list[str]:

@@ -419,9 +419,9 @@ class _Segments:
         x = boundary_state(res.p_m, res.period_s, k)
         motion = (self.motion[i], self.motion[i + 1])
         contrast, why = sliding_evidence((a, b), normals, x, motion, self.scale_N, prm.A, prm.Kv, rp)
-        if not why and self.guard and self._online(i):
-            if not normals_determined((self.merged(i), a, b), normals, prm.A, prm.Kv, rp):
-                why = "undetermined"
+        online = self.guard and self._online(i)
+        if not why and online and not normals_determined((self.merged(i), a, b), normals, prm.A, prm.Kv, rp):
+            why = "undetermined"
         return contrast, math.nan, why
 
     def _range(self, i: int) -> tuple[int, int]:

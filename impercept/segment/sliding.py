@@ -97,7 +97,11 @@ def normal_jump(a: BatchEstimate, b: BatchEstimate, x: NDArray[np.float64], n: N
 
 
 def normals_determined(
-    fits: tuple[BatchEstimate | None, ...], normals: NDArray[np.float64], a_param: float, kv: float, rp: RefineParams
+    fits: tuple[BatchEstimate | None, ...],
+    normals: NDArray[np.float64],
+    a_param: float,
+    kv: float,
+    rp: RefineParams,
 ) -> bool:
     """Whether every fit pins the stiffness down along each column of normals (3, m): the band
     sqrt(A (v^T S v)(v^T G_KK v)) at most DETERMINED x Kv (x the largest |k| there when Kv is
