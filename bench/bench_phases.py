@@ -44,7 +44,7 @@ from impercept.segment.phases import Phase, PhaseParams, find_phases
 from impercept.segment.score import match_boundaries
 from impercept.simulate.family_b.experiments import B_FAMILIES, suite_b
 from impercept.simulate.family_c.experiments import C_FAMILIES, suite_c
-from impercept.simulate.hand_wiping import hand_wiping, random_strokes
+from impercept.simulate.hand_wiping import hand_wiping, random_strokes, raster_wiping
 from impercept.simulate.log import SimulatedLog
 from impercept.simulate.scenarios import FAMILIES, suite
 
@@ -194,15 +194,20 @@ def _overlaps(a0: float, a1: float, b0: float, b1: float) -> bool:
 HAND_SEEDS = {"developed on": range(0, 24), "held out": range(100, 124)}
 """Seeds of the simulated hand-guided demonstrations (simulate/hand_wiping.py): the constants
 were chosen on the first set only."""
+RASTER_SEEDS = {"developed on": range(0, 12), "held out": range(100, 112)}
+"""Seeds of the simulated rastering demonstrations (hand_wiping.raster_wiping), split as HAND_SEEDS."""
 
 
-def score_hand(seed: int, prm: PhaseParams) -> np.ndarray:
+def score_hand(seed: int, prm: PhaseParams, raster: bool = False) -> np.ndarray:
     """(edges found by phases, edges, found by segment boundaries, boundaries around contacts,
     contacts, 1 if one phase per contact, the most boundaries around one contact) of one
     simulated hand-guided demonstration, against the project's ruler on its noiseless force,
     within REAL_TOL_S."""
-    strokes, duration = random_strokes(seed)
-    sim = hand_wiping(strokes, duration_s=duration, seed=seed)
+    if raster:
+        sim = raster_wiping(seed)
+    else:
+        strokes, duration = random_strokes(seed)
+        sim = hand_wiping(strokes, duration_s=duration, seed=seed)
     truth = contacts_of(sim.time_s, sim.f_clean_N[:, 2], float(sim.time_s[1] - sim.time_s[0]))
     used, _ = Params().for_period(float(sim.time_s[1] - sim.time_s[0]))
     res = estimate(sim.time_s, sim.p_r_m, sim.f_N, used)
@@ -229,18 +234,22 @@ def score_hand(seed: int, prm: PhaseParams) -> np.ndarray:
 def hand_lines(prm: PhaseParams) -> list[str]:
     lines = [
         "",
-        "Simulated hand-guided wiping demonstrations (impercept/simulate/hand_wiping.py), contact edges",
-        f"by the project's ruler on the noiseless force, within {REAL_TOL_S} s:",
+        "Simulated hand-guided wiping demonstrations (impercept/simulate/hand_wiping.py; rastering: one",
+        "long contact, hand_wiping.raster_wiping), contact edges by the project's ruler on the noiseless",
+        f"force, within {REAL_TOL_S} s; boundaries within {REAL_TOL_S} s of a contact, per contact (the most "
+        "around one):",
         "",
         "| seeds | demonstrations | edges | found by phases | found by segment boundaries "
         "| boundaries per contact (at most) | one phase per contact |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for name, seeds in HAND_SEEDS.items():
-        each = np.array([score_hand(seed, prm) for seed in seeds])
+    rows = [("", False, name, seeds) for name, seeds in HAND_SEEDS.items()]
+    rows += [("rastering, ", True, name, seeds) for name, seeds in RASTER_SEEDS.items()]
+    for kind, raster, name, seeds in rows:
+        each = np.array([score_hand(seed, prm, raster) for seed in seeds])
         m = each[:, :6].sum(axis=0)
         lines.append(
-            f"| {name} ({seeds.start}-{seeds.stop - 1}) | {len(seeds)} | {m[1]} | {m[0]} ({m[0] / m[1]:.0%}) "
+            f"| {kind}{name} ({seeds.start}-{seeds.stop - 1}) | {len(seeds)} | {m[1]} | {m[0]} ({m[0] / m[1]:.0%}) "
             f"| {m[2]} ({m[2] / m[1]:.0%}) | {m[3] / max(m[4], 1):.1f} ({each[:, 6].max()}) "
             f"| {m[5]} of {len(seeds)} |"
         )

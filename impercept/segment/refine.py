@@ -92,7 +92,7 @@ from impercept.segment.factor import RowBlocks, merge
 from impercept.segment.loose import loose_starts
 from impercept.segment.medians import median
 from impercept.segment.placement import continuous_costs
-from impercept.segment.sliding import friction_share, normals_determined, sliding_evidence
+from impercept.segment.sliding import normals_determined, sliding_evidence, sliding_normals
 
 __all__ = [
     "RangeMemo",
@@ -398,29 +398,29 @@ class _Segments:
 
     def _sliding(self, i: int) -> tuple[float, float, str] | None:
         """``judge`` across boundary i inside one sliding contact (segment/sliding.py): None
-        unless one Coulomb law explains at least SLIDE_SHARE of the tangential force on each
-        side and on both together; then the contrast and force jump along the contact normals,
-        and an on-line boundary kept where a fit is not determined along them."""
+        unless one Coulomb law fitted over both sides explains the tangential force on each
+        (``sliding.sliding_normals``); then the contrast and force jump along the contact normals
+        with friction taken out, and an on-line boundary kept where a fit is not determined along
+        them."""
         a, b = self.estimate(i), self.estimate(i + 1)
         if a is None or b is None:
             return None
         res, rp, prm = self.res, self.rp, self.res.params
-        normals = self.normals(i)
-        mean = normals[:, 0] + normals[:, 1]
+        seen = self.normals(i)  # the mean forces' directions, friction in them
+        mean = seen[:, 0] + seen[:, 1]
         norm = float(np.linalg.norm(mean))
         if not norm > 0:
             return None
         left, right = self._range(i)
         k = self.bounds[i]
-        for k0, k1 in ((left, k), (k, right), (left, right)):
-            share = friction_share(res.p_r_m, res.f_N, res.period_s, k0, k1, mean / norm, rp.SLIDE_SPEED)
-            if not share >= rp.SLIDE_SHARE:
-                return None
+        normals = sliding_normals(res.p_r_m, res.f_N, res.period_s, left, k, right, mean / norm, rp)
+        if normals is None:
+            return None
         x = boundary_state(res.p_m, res.period_s, k)
         motion = (self.motion[i], self.motion[i + 1])
         contrast, why = sliding_evidence((a, b), normals, x, motion, self.scale_N, prm.A, prm.Kv, rp)
         online = self.guard and self._online(i)
-        if not why and online and not normals_determined((self.merged(i), a, b), normals, prm.A, prm.Kv, rp):
+        if not why and online and not normals_determined((a, b), normals, prm.A, prm.Kv, rp):
             why = "undetermined"
         return contrast, math.nan, why
 

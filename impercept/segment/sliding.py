@@ -10,17 +10,20 @@ the tangents, the force jump at a reversal and the tangential bands all keep bou
 no change of constraint.
 
 The evidence that the two sides of a boundary are one sliding contact is positive, from the data
-(``friction_share``): on each side and on both together, one Coulomb law with one coefficient
+(``sliding_normals``): one Coulomb law with one coefficient, fitted over both sides,
 
     f_t(k) = c_t + (mu f_n(k) + d) u(k),   u = v_t / sqrt(|v_t|^2 + v_s^2)
 
 (c_t the sensor's tangential offset, d = -mu f_n0 its free level of the normal force; f_n = n^T f,
 f_t = (I - n n^T) f, v_t the tip's tangential velocity, n the two sides' mean contact normal,
-v_s = ``SLIDE_SPEED``: below it the tip is not sliding and u fades to 0) explains at least
-``SLIDE_SHARE`` of the tangential force's variance about its mean. A contact met sideways (a
+v_s = ``SLIDE_SPEED``: below it the tip is not sliding and u fades to 0) explains the
+tangential force on each side: its mean squared residual there is at most 1 - ``SLIDE_SHARE``
+of the tangential force's variance over both (one stroke between two reversals has little
+tangential variance of its own; the reversal between two strokes has much). A contact met sideways (a
 sponge beside the pad) adds an elastic tangential force no friction law explains across both
 sides; a stuck or still tip has no sliding direction. Then the boundary is judged along the two
-sides' contact normals alone (``sliding_evidence``): the stiffness contrast along them
+sides' contact normals alone, each the direction of its mean force less the fitted friction (a
+stroke's friction, one way all along it, tilts the mean force by up to atan(mu)) (``sliding_evidence``): the stiffness contrast along them
 (contrast.stiffness_contrast), the force jump at the boundary along the mean normal (a friction
 reversal jumps tangentially), and for an on-line boundary, whether the merged fit and both sides
 are determined along them (evidence.determined's bands): a surface turning soft, a contact lost
@@ -38,10 +41,17 @@ from impercept.params import RefineParams
 from impercept.segment.batch import BatchEstimate
 from impercept.segment.contrast import stiffness_contrast
 
-__all__ = ["friction_share", "normal_jump", "normals_determined", "sliding_evidence"]
+__all__ = [
+    "friction_residuals",
+    "friction_share",
+    "normal_jump",
+    "normals_determined",
+    "sliding_evidence",
+    "sliding_normals",
+]
 
 
-def friction_share(
+def friction_residuals(
     p_r_m: NDArray[np.float64],
     f_N: NDArray[np.float64],
     period_s: float,
@@ -49,17 +59,19 @@ def friction_share(
     k1: int,
     normal: NDArray[np.float64],
     slide_speed: float,
-) -> float:
-    """The share of the tangential force's variance (about its mean) over samples k0 .. k1-1
-    that one Coulomb law explains (module doc): 1 - RSS / TSS of the least-squares fit of the
-    2 (k1 - k0) tangential force components on [c_t (2), mu f_n u, d u]; 0 where there are fewer
-    than 5 samples or no tangential force variance. p_r_m, f_N (N, 3): the tip's positions [m]
-    and forces [N]; normal (3,) unit; slide_speed [m/s]."""
+) -> tuple[NDArray[np.float64], float, int, NDArray[np.float64]]:
+    """(squared residual |f_t - fit|^2 of each sample, the tangential force's variance |f_t -
+    mean f_t|^2 per sample, the first sample's index, the fitted friction (mu f_n + d) u of each
+    sample (m, 3)) of the least-squares fit of one Coulomb
+    law (module doc) over samples k0 .. k1-1 (those with a sample either side: central
+    differences): the 2 m tangential force components on [c_t (2), mu f_n u, d u]. Empty where
+    fewer than 5 samples. p_r_m, f_N (N, 3): the tip's positions [m] and forces [N]; normal (3,)
+    unit; slide_speed [m/s]."""
     n_all = p_r_m.shape[0]
-    lo, hi = max(k0, 1), min(k1, n_all - 1)  # central differences need a sample either side
+    lo, hi = max(k0, 1), min(k1, n_all - 1)
     m = hi - lo
     if m < 5:
-        return 0.0
+        return np.zeros(0), 0.0, lo, np.zeros((0, 3))
     v = (p_r_m[lo + 1 : hi + 1] - p_r_m[lo - 1 : hi - 1]) / (2.0 * period_s)  # v(k), central
     f = f_N[lo:hi]
     t1, t2 = _tangents(normal)
@@ -74,12 +86,69 @@ def friction_share(
     x[:, 2] = (fn[:, None] * u).ravel()  # mu f_n u
     x[:, 3] = u.ravel()  # d u
     y = ft.ravel()
-    tss = float(np.sum((ft - ft.mean(axis=0)) ** 2))
-    if not tss > 0:
-        return 0.0
     coef, *_ = np.linalg.lstsq(x, y, rcond=None)
-    r = y - x @ coef
-    return 1.0 - float(r @ r) / tss
+    r = (y - x @ coef).reshape(m, 2)
+    variance = float(np.sum((ft - ft.mean(axis=0)) ** 2)) / m
+    friction = ((coef[2] * fn + coef[3])[:, None] * u) @ tang.T  # (mu f_n + d) u, back in 3-D
+    return np.sum(r * r, axis=1), variance, lo, friction
+
+
+def friction_share(
+    p_r_m: NDArray[np.float64],
+    f_N: NDArray[np.float64],
+    period_s: float,
+    k0: int,
+    k1: int,
+    normal: NDArray[np.float64],
+    slide_speed: float,
+) -> float:
+    """The share of the tangential force's variance over samples k0 .. k1-1 that one Coulomb
+    law explains (``friction_residuals``): 1 - RSS / TSS; 0 where there are fewer than 5 samples
+    or no tangential force variance."""
+    r2, variance, _, _ = friction_residuals(p_r_m, f_N, period_s, k0, k1, normal, slide_speed)
+    if r2.size == 0 or not variance > 0:
+        return 0.0
+    return 1.0 - float(np.mean(r2)) / variance
+
+
+def sliding_normals(
+    p_r_m: NDArray[np.float64],
+    f_N: NDArray[np.float64],
+    period_s: float,
+    k0: int,
+    k: int,
+    k1: int,
+    normal: NDArray[np.float64],
+    rp: RefineParams,
+) -> NDArray[np.float64] | None:
+    """The two sides' contact normals (3, 2) with friction taken out (each the unit direction of
+    its mean force less the fitted friction: a stroke's friction, one way all along it, tilts the
+    mean force by up to atan(mu)) where one Coulomb law fitted over both sides k0 .. k-1 and
+    k .. k1-1 of a boundary, in the tangent plane of ``normal`` (``friction_residuals``), leaves
+    on each side a mean squared residual of at most 1 - SLIDE_SHARE of the tangential force's
+    variance over both: the same friction explains each side's tangential force (a side with
+    little tangential force of its own, one stroke between reversals, is judged by how well the
+    law fits it, not by its own small variance). None where it does not."""
+    r2, variance, lo, friction = friction_residuals(p_r_m, f_N, period_s, k0, k1, normal, rp.SLIDE_SPEED)
+    cut = k - lo
+    if r2.size == 0 or not variance > 0 or not 0 < cut < r2.size:
+        return None
+    limit = (1.0 - rp.SLIDE_SHARE) * variance
+    if not (float(np.mean(r2[:cut])) <= limit and float(np.mean(r2[cut:])) <= limit):
+        return None
+    pushed = f_N[lo : lo + r2.size] - friction  # the force less its friction
+    out = np.column_stack([_push_direction(side) for side in (pushed[:cut], pushed[cut:])])
+    return out
+
+
+def _push_direction(f: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The unit direction (3,) along which forces f (m, 3) vary most (the principal axis of
+    their covariance: a rigid surface's reaction without friction lies along its normal however
+    hard it is pushed, while the sensor's offsets, constant, do not vary), signed as their mean."""
+    centred = f - f.mean(axis=0)
+    _, vec = np.linalg.eigh(centred.T @ centred)
+    axis: NDArray[np.float64] = vec[:, 2]
+    return axis if float(axis @ f.mean(axis=0)) >= 0 else -axis
 
 
 def _tangents(n: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

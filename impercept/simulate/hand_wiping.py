@@ -12,7 +12,9 @@ from any one of them:
 - friction pushes back along the wiping motion (``mu``).
 
 The surface is a stiff spring (``k_surface``): in contact the tip's height is the surface's
-minus push / k. No truth is defined here: a test applies the project's force ruler to the
+minus push / k. ``raster_wiping`` is a second kind: one long contact over which the tool
+rasters a patch (strokes back and forth, the tip stopping at each reversal, friction turning
+with it) while the push oscillates faster (1-3 Hz), as a palpation or a polishing pass would. No truth is defined here: a test applies the project's force ruler to the
 noiseless force (``f_clean_N``).
 """
 
@@ -23,7 +25,7 @@ import dataclasses
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["HandWiping", "Stroke", "hand_wiping", "random_strokes"]
+__all__ = ["HandWiping", "Stroke", "hand_wiping", "random_strokes", "raster_path", "raster_wiping"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -89,8 +91,13 @@ def hand_wiping(
     surface_z_m: float = 0.35,
     noise_N: float = 0.02,
     seed: int = 0,
+    path_m: NDArray[np.float64] | None = None,
+    slip_speed_mps: float = 0.002,
 ) -> HandWiping:
-    """The demonstration (module doc); time 0 .. duration_s at period_s."""
+    """The demonstration (module doc); time 0 .. duration_s at period_s. ``path_m`` (N, 2): the
+    tip's path in the surface's plane instead of the circles (``raster_path``), with friction
+    against its velocity, mu push v / sqrt(|v|^2 + slip_speed_mps^2) (Coulomb's sign made
+    continuous through a reversal)."""
     rng = np.random.default_rng(seed)
     t: NDArray[np.float64] = np.arange(round(duration_s / period_s), dtype=np.float64) * period_s
     push = np.zeros_like(t)
@@ -104,12 +111,17 @@ def hand_wiping(
         height = np.minimum(height, 0.3 * (1.0 - near))
     z = surface_z_m + height - push / k_surface
     w = 2 * np.pi * 0.8
-    x = 0.03 * np.cos(w * t) - 0.42
-    y = 0.03 * np.sin(w * t) + 0.02
+    if path_m is None:
+        x = 0.03 * np.cos(w * t) - 0.42
+        y = 0.03 * np.sin(w * t) + 0.02
+        # friction against the wiping velocity, mu * push
+        v = np.column_stack([-0.03 * w * np.sin(w * t), 0.03 * w * np.cos(w * t)])
+        v_unit = v / np.linalg.norm(v, axis=1, keepdims=True)
+    else:
+        x, y = path_m[:, 0] - 0.42, path_m[:, 1] + 0.02
+        v = np.gradient(path_m, period_s, axis=0)
+        v_unit = v / np.sqrt(np.sum(v * v, axis=1, keepdims=True) + slip_speed_mps**2)
     p = np.column_stack([x, y, z])
-    # friction against the wiping velocity, mu * push
-    v = np.column_stack([-0.03 * w * np.sin(w * t), 0.03 * w * np.cos(w * t)])
-    v_unit = v / np.linalg.norm(v, axis=1, keepdims=True)
     fric = -mu * push[:, None] * v_unit
     # the tool's weight in a sensor frame that tilts: the person holds the tool in one pose
     # while free and another while wiping (the pose changes as the tool comes down and goes
@@ -149,3 +161,39 @@ def random_strokes(seed: int, n_strokes: int | None = None) -> tuple[tuple[Strok
                           float(rng.uniform(0.5, 1.0)), eases))  # fmt: skip
         t += length + float(rng.uniform(2.0, 4.0))
     return tuple(out), t - 2.0 + float(rng.uniform(2.0, 3.0))
+
+
+def raster_path(
+    t: NDArray[np.float64], half_length_m: float, stroke_s: float, spacing_m: float, width_m: float, angle: float
+) -> NDArray[np.float64]:
+    """(N, 2): a raster over a patch of the surface: strokes back and forth of +- half_length_m
+    (one there and back every stroke_s, a smoothstep between reversals, so the tip stops at each),
+    the lines advancing sideways by spacing_m per stroke and turning back at +- width_m / 2 (a
+    triangle wave), the whole turned by ``angle`` in the plane."""
+    phase = (t / stroke_s) % 1.0  # 0 .. 1: there (0 .. 0.5), back (0.5 .. 1)
+    tri = np.where(phase < 0.5, 2.0 * phase, 2.0 - 2.0 * phase)  # 0 -> 1 -> 0
+    along = half_length_m * (2.0 * _smoothstep(tri) - 1.0)
+    period = 2.0 * width_m / spacing_m * stroke_s  # across and back at spacing_m per stroke
+    side = (t / period) % 1.0
+    across = width_m * (np.where(side < 0.5, 2.0 * side, 2.0 - 2.0 * side) - 0.5)
+    c, s = np.cos(angle), np.sin(angle)
+    return np.column_stack([c * along - s * across, s * along + c * across])
+
+
+def raster_wiping(seed: int) -> HandWiping:
+    """A rastering demonstration drawn from ``seed``: a 2-3 s approach, one contact of 30-60 s
+    pushed at 10-30 N oscillating at 1-3 Hz by 15-40 % of its level, strokes of +- 2-5 cm every
+    1.5-4 s, lines 0.5-1.5 cm apart over a 4-10 cm patch (``raster_path``), friction mu 0.2-0.5,
+    a 2-3 s retreat; at 100 Hz."""
+    rng = np.random.default_rng(seed)
+    t_on = float(rng.uniform(2.0, 3.0))
+    length = float(rng.uniform(30.0, 60.0))
+    up, down = float(rng.uniform(0.3, 1.5)), float(rng.uniform(0.3, 1.5))
+    stroke = Stroke(t_on, t_on + length, float(rng.uniform(10.0, 30.0)), up, down, float(rng.uniform(1.0, 3.0)))
+    duration = t_on + length + float(rng.uniform(2.0, 3.0))
+    t = np.arange(round(duration / 0.01), dtype=np.float64) * 0.01
+    path = raster_path(t, float(rng.uniform(0.02, 0.05)), float(rng.uniform(1.5, 4.0)),
+                       float(rng.uniform(0.005, 0.015)), float(rng.uniform(0.04, 0.10)),
+                       float(rng.uniform(0.0, np.pi)))  # fmt: skip
+    wobble, mu = float(rng.uniform(0.15, 0.4)), float(rng.uniform(0.2, 0.5))
+    return hand_wiping((stroke,), duration_s=duration, wobble=wobble, mu=mu, seed=seed, path_m=path)

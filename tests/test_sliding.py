@@ -1,0 +1,81 @@
+"""One sliding contact judged along its normals (RefineParams.SLIDE_MERGE, segment/sliding.py).
+
+Analytic cases: a tip circling on a surface with Coulomb friction f_t = -mu f_n v/|v| has a
+tangential force that one friction law explains exactly (share 1), while an elastic tangential
+spring f_t = -k (p - centre) on the same circle is radial, orthogonal to the sliding direction
+(share 0), and a tip at rest has no sliding direction. On a simulated wiping log the boundaries
+inside the one surface's contact merge with the rule and stay without it; a surface turning
+soft under the same wiping keeps its boundary."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from numpy.typing import NDArray
+
+from impercept import Params, estimate
+from impercept.estimate.result import EstimationResult
+from impercept.segment.factor import RowBlocks
+from impercept.segment.refine import merge_within
+from impercept.segment.sliding import friction_share
+
+T = 0.01
+W = 2 * np.pi * 0.8  # circles of 3 cm at 0.8 Hz
+Z = np.array([0.0, 0.0, 1.0])
+
+
+def _circle(n: int) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """(t, positions (n, 3), unit velocity (n, 2)) of a tip circling in the x-y plane."""
+    t = np.arange(n) * T
+    p = np.column_stack([0.03 * np.cos(W * t), 0.03 * np.sin(W * t), np.zeros(n)])
+    v = np.column_stack([-np.sin(W * t), np.cos(W * t)])
+    return t, p, v
+
+
+def test_coulomb_friction_on_a_circle_is_explained_and_a_tangential_spring_is_not() -> None:
+    t, p, v = _circle(600)
+    push = 20.0 * (1.0 + 0.25 * np.sin(2 * np.pi * 0.6 * t))  # a hand's varying push
+    offset = np.array([0.4, -0.7, 0.9])
+    friction = np.column_stack([-0.3 * push[:, None] * v, push]) + offset
+    assert friction_share(p, friction, T, 0, 600, Z, 0.005) == pytest.approx(1.0, abs=1e-4)
+    spring = np.column_stack([-500.0 * p[:, :2], push]) + offset  # radial: orthogonal to v
+    assert friction_share(p, spring, T, 0, 600, Z, 0.005) == pytest.approx(0.0, abs=1e-2)
+    still = np.zeros_like(p)  # no sliding: u fades to 0, nothing explained
+    rng = np.random.default_rng(0)
+    noisy = np.column_stack([rng.normal(0, 1.0, (600, 2)), push])
+    assert friction_share(still, noisy, T, 0, 600, Z, 0.005) < 0.05
+    assert friction_share(p, friction, T, 0, 3, Z, 0.005) == 0.0  # too few samples
+
+
+def _wiping(k_after: float, slide: float, seed: int = 0) -> EstimationResult:
+    """12 s of wiping circles on a surface of stiffness 20 kN/m (k_after from 6 s on), pushed
+    at 20 N +- 25 % with an ease-off to 1 N around 6 s, Coulomb friction mu = 0.3, estimated
+    with SLIDE_MERGE = slide."""
+    n = 1200
+    t, p, v = _circle(n)
+    ease = 1.0 - 0.95 * np.exp(-0.5 * ((t - 6.0) / 0.15) ** 2)
+    push = 20.0 * (1.0 + 0.25 * np.sin(2 * np.pi * 0.6 * t)) * ease
+    k = np.where(t < 6.0, 20_000.0, k_after)
+    p = p + np.column_stack([np.zeros((n, 2)), 0.35 - push / k])  # the tip sits push / k deep
+    rng = np.random.default_rng(seed)
+    f = np.column_stack([-0.3 * push[:, None] * v, -push]) + np.array([0.4, -0.7, 0.9])
+    f = f + rng.normal(0.0, 0.02, f.shape)
+    used, _ = Params().for_period(T)
+    used = dataclasses.replace(used, refinement=dataclasses.replace(used.refinement, SLIDE_MERGE=slide))
+    return estimate(t, p, f, used)
+
+
+def _merged(res: EstimationResult, bounds: list[int]) -> list[int]:
+    blocks = RowBlocks(res.p_m, res.f_N, res.du, res.p_r_m[0])
+    b = np.asarray(bounds, dtype=np.int64)
+    out: list[int] = merge_within(res, b, frozenset(bounds), blocks=blocks, along_frame=True).tolist()
+    return out
+
+
+def test_one_sliding_surface_merges_and_a_surface_turning_soft_stays() -> None:
+    bounds = [250, 430, 600, 780, 950]  # inside one contact, none a change
+    assert len(_merged(_wiping(20_000.0, 0.0), bounds)) >= 2  # without the rule the tangents keep some
+    assert _merged(_wiping(20_000.0, 1.0), bounds) == []
+    assert _merged(_wiping(2_000.0, 1.0), bounds) == [600]  # the stiffness along the normal changes there
