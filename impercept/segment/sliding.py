@@ -130,6 +130,12 @@ def sliding_normals(
     little tangential force of its own, one stroke between reversals, is judged by how well the
     law fits it, not by its own small variance). None where it does not."""
     r2, variance, lo, friction = friction_residuals(p_r_m, f_N, period_s, k0, k1, normal, rp.SLIDE_SPEED)
+    if r2.size == 0:
+        return None
+    # the mean force leans with the sensor's offsets and the friction left in it: fit again in
+    # the tangent plane of the friction-free force's own axis
+    normal = _push_direction(f_N[lo : lo + r2.size] - friction)
+    r2, variance, lo, friction = friction_residuals(p_r_m, f_N, period_s, k0, k1, normal, rp.SLIDE_SPEED)
     cut = k - lo
     if r2.size == 0 or not variance > 0 or not 0 < cut < r2.size:
         return None
