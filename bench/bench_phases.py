@@ -249,7 +249,8 @@ def hand_lines(prm: PhaseParams) -> list[str]:
         each = np.array([score_hand(seed, prm, raster) for seed in seeds])
         m = each[:, :6].sum(axis=0)
         lines.append(
-            f"| {kind}{name} ({seeds.start}-{seeds.stop - 1}) | {len(seeds)} | {m[1]} | {m[0]} ({m[0] / m[1]:.0%}) "
+            f"| {kind}{name} ({seeds.start}-{seeds.stop - 1}) | {len(seeds)} | {m[1]} "
+            f"| {m[0]} ({m[0] / m[1]:.0%}) "
             f"| {m[2]} ({m[2] / m[1]:.0%}) | {m[3] / max(m[4], 1):.1f} ({each[:, 6].max()}) "
             f"| {m[5]} of {len(seeds)} |"
         )

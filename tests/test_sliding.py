@@ -19,7 +19,9 @@ from impercept import Params, estimate
 from impercept.estimate.result import EstimationResult
 from impercept.segment.factor import RowBlocks
 from impercept.segment.refine import merge_within
-from impercept.segment.sliding import friction_share
+from impercept.params import RefineParams
+from impercept.segment.sliding import friction_share, sliding_normals
+from impercept.simulate.hand_wiping import raster_path
 
 T = 0.01
 W = 2 * np.pi * 0.8  # circles of 3 cm at 0.8 Hz
@@ -79,3 +81,33 @@ def test_one_sliding_surface_merges_and_a_surface_turning_soft_stays() -> None:
     assert len(_merged(_wiping(20_000.0, 0.0), bounds)) >= 2  # without the rule the tangents keep some
     assert _merged(_wiping(20_000.0, 1.0), bounds) == []
     assert _merged(_wiping(2_000.0, 1.0), bounds) == [600]  # the stiffness along the normal changes there
+
+
+def test_the_normal_is_the_friction_free_axis_and_a_sponge_met_sideways_is_no_sliding() -> None:
+    # a raster (strokes back and forth, the tip stopping at each reversal) on a surface tilted
+    # 20 degrees about y, pushed at 15 N +- 30 %, friction mu = 0.4, a sensor offset of 3 N
+    # across the surface: the mean force leans by atan(3 / 15) and more, the axis does not
+    n = 1500
+    t = np.arange(n) * T
+    path = raster_path(t, 0.03, 2.0, 0.01, 0.06, 0.3)
+    tilt = np.deg2rad(20.0)
+    normal = np.array([np.sin(tilt), 0.0, np.cos(tilt)])
+    t1 = np.array([np.cos(tilt), 0.0, -np.sin(tilt)])
+    t2 = np.array([0.0, 1.0, 0.0])
+    p = path[:, :1] * t1 + path[:, 1:] * t2
+    v = np.gradient(path, T, axis=0)
+    u = v / np.sqrt(np.sum(v * v, axis=1, keepdims=True) + 0.002**2)
+    push = 15.0 * (1.0 + 0.3 * np.sin(2 * np.pi * 1.7 * t))
+    friction = -0.4 * push[:, None] * (u[:, :1] * t1 + u[:, 1:] * t2)
+    f = push[:, None] * normal + friction + 3.0 * t2
+    rp = RefineParams()
+    mean = f.mean(axis=0) / np.linalg.norm(f.mean(axis=0))
+    assert np.degrees(np.arccos(mean @ normal)) > 5.0  # what the mean force says
+    got = sliding_normals(p, f, T, 0, 700, n, mean, rp)
+    assert got is not None
+    assert np.degrees(np.arccos(np.clip(got.T @ normal, -1, 1))).max() < 0.5
+    # from sample 700 on a sponge beside the pad pushes back along t1 as the tip goes into it
+    sponge = f.copy()
+    into = np.maximum(path[700:, 0] - 0.0, 0.0)
+    sponge[700:] -= 300.0 * into[:, None] * t1
+    assert sliding_normals(p, sponge, T, 0, 700, n, mean, rp) is None

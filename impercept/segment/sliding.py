@@ -2,32 +2,39 @@
 contact's normal can tell two pieces of it apart.
 
 A tool wiping a surface (circles, a raster's strokes and reversals) is one constraint, the
-surface, while its tangential force is friction's: f_t = mu f_n u opposite the sliding
-direction u, a force that turns with the stroke and flips sign at each reversal. The linear
-impedance model reads such a force as a tangential stiffness, damping and offset that change
-from stroke to stroke (a skew K on a circle, c changing sign on a raster), so the contrast along
-the tangents, the force jump at a reversal and the tangential bands all keep boundaries that are
-no change of constraint.
+surface, while its tangential force is friction's: f_t = mu f_n u along the sliding direction u
+(its sign the sensor's convention), a force that turns with the stroke and flips at each
+reversal. The linear impedance model reads it as a tangential stiffness, damping and offset that
+change from stroke to stroke (a skew K on a circle, c changing sign on a raster), so the contrast
+along the tangents, the force jump at a reversal and the bands (the fits' residuals hold the
+friction they cannot follow) keep boundaries that are no change of constraint.
 
-The evidence that the two sides of a boundary are one sliding contact is positive, from the data
-(``sliding_normals``): one Coulomb law with one coefficient, fitted over both sides,
+The evidence that the two sides of a boundary are one sliding contact is positive, from the
+data (``sliding_normals``): one Coulomb law with one coefficient, fitted over both sides,
 
     f_t(k) = c_t + (mu f_n(k) + d) u(k),   u = v_t / sqrt(|v_t|^2 + v_s^2)
 
-(c_t the sensor's tangential offset, d = -mu f_n0 its free level of the normal force; f_n = n^T f,
-f_t = (I - n n^T) f, v_t the tip's tangential velocity, n the two sides' mean contact normal,
-v_s = ``SLIDE_SPEED``: below it the tip is not sliding and u fades to 0) explains the
-tangential force on each side: its mean squared residual there is at most 1 - ``SLIDE_SHARE``
-of the tangential force's variance over both (one stroke between two reversals has little
-tangential variance of its own; the reversal between two strokes has much). A contact met sideways (a
-sponge beside the pad) adds an elastic tangential force no friction law explains across both
-sides; a stuck or still tip has no sliding direction. Then the boundary is judged along the two
-sides' contact normals alone, each the direction of its mean force less the fitted friction (a
-stroke's friction, one way all along it, tilts the mean force by up to atan(mu)) (``sliding_evidence``): the stiffness contrast along them
-(contrast.stiffness_contrast), the force jump at the boundary along the mean normal (a friction
-reversal jumps tangentially), and for an on-line boundary, whether the merged fit and both sides
-are determined along them (evidence.determined's bands): a surface turning soft, a contact lost
-or a second surface pushed on still change the stiffness or the force along a normal.
+(c_t the sensor's tangential offset, d = -mu f_n0 with f_n0 its free level of the normal force;
+f_n = n^T f, f_t = (I - n n^T) f, v_t the tip's tangential velocity; v_s = ``SLIDE_SPEED``:
+below it the tip is not sliding and u fades to 0), explains the tangential force on each side:
+the mean squared residual there is at most 1 - ``SLIDE_SHARE`` of the tangential force's
+variance over both sides (one stroke between two reversals has little tangential variance of its
+own, the reversal between two strokes much). The normal n is the axis along which the
+friction-free force f - (mu f_n + d) u varies most (a rigid surface's reaction lies along its
+normal however hard it is pushed; the sensor's offsets, constant, and a stroke's friction, one
+way all along it, tilt the mean force instead): the law is fitted in the tangent plane of the
+mean force's direction, then again in that of the friction-free force's axis. A contact met
+sideways (a sponge beside the pad) adds an elastic tangential force no friction law explains
+across both sides; a stuck or still tip has no sliding direction.
+
+Then the boundary is judged along the two sides' normals alone, each side's friction-free axis
+(``sliding_evidence``): the stiffness contrast along them (contrast.stiffness_contrast, bands and
+passivity as every contrast), the force jump at the boundary along their mean (a friction
+reversal jumps tangentially), and for an on-line boundary whether both sides are determined
+along them (``normals_determined``, evidence.determined's bands; the merged fit's residual holds
+the friction reversal one linear model cannot follow, so it is not asked): a surface turning
+soft, a contact lost or a second surface pushed on still change the stiffness or the force
+along a normal.
 """
 
 from __future__ import annotations
@@ -143,8 +150,7 @@ def sliding_normals(
     if not (float(np.mean(r2[:cut])) <= limit and float(np.mean(r2[cut:])) <= limit):
         return None
     pushed = f_N[lo : lo + r2.size] - friction  # the force less its friction
-    out = np.column_stack([_push_direction(side) for side in (pushed[:cut], pushed[cut:])])
-    return out
+    return np.column_stack([_push_direction(side) for side in (pushed[:cut], pushed[cut:])])
 
 
 def _push_direction(f: NDArray[np.float64]) -> NDArray[np.float64]:

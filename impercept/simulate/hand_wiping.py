@@ -14,8 +14,9 @@ from any one of them:
 The surface is a stiff spring (``k_surface``): in contact the tip's height is the surface's
 minus push / k. ``raster_wiping`` is a second kind: one long contact over which the tool
 rasters a patch (strokes back and forth, the tip stopping at each reversal, friction turning
-with it) while the push oscillates faster (1-3 Hz), as a palpation or a polishing pass would. No truth is defined here: a test applies the project's force ruler to the
-noiseless force (``f_clean_N``).
+with it) while the push oscillates faster (1-3 Hz), as a palpation or a polishing pass would.
+No truth is defined here: a test applies the project's force ruler to the noiseless force
+(``f_clean_N``).
 """
 
 from __future__ import annotations
@@ -164,7 +165,12 @@ def random_strokes(seed: int, n_strokes: int | None = None) -> tuple[tuple[Strok
 
 
 def raster_path(
-    t: NDArray[np.float64], half_length_m: float, stroke_s: float, spacing_m: float, width_m: float, angle: float
+    t: NDArray[np.float64],
+    half_length_m: float,
+    stroke_s: float,
+    spacing_m: float,
+    width_m: float,
+    angle: float,
 ) -> NDArray[np.float64]:
     """(N, 2): a raster over a patch of the surface: strokes back and forth of +- half_length_m
     (one there and back every stroke_s, a smoothstep between reversals, so the tip stops at each),
@@ -189,7 +195,8 @@ def raster_wiping(seed: int) -> HandWiping:
     t_on = float(rng.uniform(2.0, 3.0))
     length = float(rng.uniform(30.0, 60.0))
     up, down = float(rng.uniform(0.3, 1.5)), float(rng.uniform(0.3, 1.5))
-    stroke = Stroke(t_on, t_on + length, float(rng.uniform(10.0, 30.0)), up, down, float(rng.uniform(1.0, 3.0)))
+    level, hz = float(rng.uniform(10.0, 30.0)), float(rng.uniform(1.0, 3.0))
+    stroke = Stroke(t_on, t_on + length, level, up, down, hz)
     duration = t_on + length + float(rng.uniform(2.0, 3.0))
     t = np.arange(round(duration / 0.01), dtype=np.float64) * 0.01
     path = raster_path(t, float(rng.uniform(0.02, 0.05)), float(rng.uniform(1.5, 4.0)),
