@@ -125,6 +125,23 @@ class RefineParams:
         mousepad-sponge 0.946 / 0.939 against 0.946 / 0.920; the real demonstrations' table is
         unchanged. A rigid wall met sideways while pushing on a surface is merged too unless its
         force turns the contact normal; 0: not.
+    SLIDE_MERGE: 1 (the default): inside a contact (PHASE_MERGE's boundaries), a boundary whose
+        two sides are one sliding contact is judged along their normals alone (segment/sliding.py):
+        where one Coulomb law f_t = c_t + (mu f_n + d) u, fitted over both sides, explains each
+        side's tangential force (wiping circles, a raster's strokes and reversals), the stiffness
+        contrast is taken along each side's friction-free force axis, the force jump along their
+        mean, and an on-line boundary is kept where a side is not determined along them; 0: not.
+        On the simulated hand-guided wiping seeds 0-23 it gives 2.5 boundaries per contact (at
+        most 6 around one) against 4.3 (9), edges 114 of 116 either way; on the rastering seeds
+        0-11 7.3 (51, a contact the phases split) against 40.5 (69). Every bench_segmentation F1
+        is unchanged.
+    SLIDE_SHARE: one Coulomb law explains a sliding contact's tangential force when its mean
+        squared residual on each side is at most 1 - SLIDE_SHARE of the tangential force's
+        variance over both sides (chosen on the simulated hand-guided seeds, where wiping's
+        boundaries explain 0.9-1; on the development sets, A's tuning split and B, no boundary
+        reaches 0.9: at most 0.67, mousepad-sponge A tuned-on, whose segments stay bit for bit).
+    SLIDE_SPEED: below this tangential speed the tip is not sliding: the sliding direction u =
+        v_t / sqrt(|v_t|^2 + SLIDE_SPEED^2) fades to 0 [m/s].
     """
 
     LOOSE_E: float = 0.5

@@ -5,7 +5,9 @@ tangential force that one friction law explains exactly (share 1), while an elas
 spring f_t = -k (p - centre) on the same circle is radial, orthogonal to the sliding direction
 (share 0), and a tip at rest has no sliding direction. On a simulated wiping log the boundaries
 inside the one surface's contact merge with the rule and stay without it; a surface turning
-soft under the same wiping keeps its boundary."""
+soft under the same wiping keeps its boundary. On a tilted raster with a sensor offset the
+friction-free force's axis is the surface normal, which the mean force is not, and a sponge met
+sideways is no sliding contact."""
 
 from __future__ import annotations
 
@@ -17,9 +19,9 @@ from numpy.typing import NDArray
 
 from impercept import Params, estimate
 from impercept.estimate.result import EstimationResult
+from impercept.params import RefineParams
 from impercept.segment.factor import RowBlocks
 from impercept.segment.refine import merge_within
-from impercept.params import RefineParams
 from impercept.segment.sliding import friction_share, sliding_normals
 from impercept.simulate.hand_wiping import raster_path
 

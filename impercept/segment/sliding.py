@@ -28,13 +28,14 @@ sideways (a sponge beside the pad) adds an elastic tangential force no friction 
 across both sides; a stuck or still tip has no sliding direction.
 
 Then the boundary is judged along the two sides' normals alone, each side's friction-free axis
-(``sliding_evidence``): the stiffness contrast along them (contrast.stiffness_contrast, bands and
-passivity as every contrast), the force jump at the boundary along their mean (a friction
-reversal jumps tangentially), and for an on-line boundary whether both sides are determined
-along them (``normals_determined``, evidence.determined's bands; the merged fit's residual holds
-the friction reversal one linear model cannot follow, so it is not asked): a surface turning
-soft, a contact lost or a second surface pushed on still change the stiffness or the force
-along a normal.
+(``sliding_evidence``): the stiffness contrast along them (``normal_contrast``: as
+contrast.stiffness_contrast's, with each side's passivity defect taken along the normals too,
+since friction's skew or indefinite tangential K is what makes a sliding fit non-passive), the
+force jump at the boundary along their mean (a friction reversal jumps tangentially), and for
+an on-line boundary whether both sides are determined along them (``normals_determined``,
+evidence.determined's bands; the merged fit's residual holds the friction reversal one linear
+model cannot follow, so it is not asked): a surface turning soft, a contact lost or a second
+surface pushed on still change the stiffness or the force along a normal.
 """
 
 from __future__ import annotations
@@ -46,11 +47,11 @@ from numpy.typing import NDArray
 
 from impercept.params import RefineParams
 from impercept.segment.batch import BatchEstimate
-from impercept.segment.contrast import stiffness_contrast
 
 __all__ = [
     "friction_residuals",
     "friction_share",
+    "normal_contrast",
     "normal_jump",
     "normals_determined",
     "sliding_evidence",
@@ -197,10 +198,73 @@ def normals_determined(
         for j in range(normals.shape[1]):
             v = normals[:, j]
             scale = kv if math.isfinite(kv) else max(1.0, abs(float(v @ k @ v)))
-            s, g = float(v @ est.s_eff @ v), float(v @ est.g[1:4, 1:4] @ v)
-            if not math.sqrt(max(0.0, a_param * s * g)) <= rp.DETERMINED * scale:
+            if not _band(est, v, a_param) <= rp.DETERMINED * scale:
                 return False
     return True
+
+
+def normal_contrast(
+    a: BatchEstimate,
+    b: BatchEstimate,
+    normals: NDArray[np.float64],
+    a_param: float,
+    kv: float,
+    motion: tuple[float, float],
+    rp: RefineParams,
+) -> float:
+    """contrast.stiffness_contrast along the columns v of normals (3, m) with each side's
+    passivity defect taken along them too: max over v of min(|k_a - k_b| / (se_a + se_b),
+    relative change of k_env / RELATIVE_CHANGE), k = v^T K v, band b = sqrt(A (v^T S v)(v^T G_KK v)),
+    se = max(b / max(motion, 1)^(MOTION_POWER / 2), PASSIVITY x defect), defect = max over v of
+    max(0, -k - b), k_env = k Kv / (Kv - k) (inf from Kv on; a value within its band of Kv is
+    rigid). The principal defect stiffness_contrast takes is, on a sliding contact, friction's
+    negative tangential stiffness (a skew or indefinite K in the tangent plane), not a sign that
+    the fit is not the environment's along the normal."""
+    ka, kb = a.theta_I[1:4, :].T, b.theta_I[1:4, :].T
+    if not (np.isfinite(ka).all() and np.isfinite(kb).all()):
+        return math.inf
+    sides = []
+    for k, est, mot in ((ka, a, motion[0]), (kb, b, motion[1])):
+        vals = [float(v @ k @ v) for v in normals.T]
+        bands = [_band(est, v, a_param) for v in normals.T]
+        defect = max(max(0.0, -kv_ - bd) for kv_, bd in zip(vals, bands, strict=True))
+        root = max(mot, 1.0) ** (rp.MOTION_POWER / 2)
+        sides.append((vals, bands, [max(bd / root, rp.PASSIVITY * defect) for bd in bands]))
+    (k1, b1, se1), (k2, b2, se2) = sides
+    out = 0.0
+    for j in range(normals.shape[1]):
+        significance = abs(k1[j] - k2[j]) / max(se1[j] + se2[j], 1e-300)
+        e1 = _k_env(k1[j] + b1[j] if k1[j] >= kv - b1[j] else k1[j], kv)
+        e2 = _k_env(k2[j] + b2[j] if k2[j] >= kv - b2[j] else k2[j], kv)
+        change = _relative(e1, e2) / rp.RELATIVE_CHANGE
+        out = max(out, min(change, significance))
+    return out
+
+
+def _band(est: BatchEstimate, v: NDArray[np.float64], a_param: float) -> float:
+    """The band of v^T K v along the unit v (3,): sqrt(A (v^T S v)(v^T G_KK v)) (contrast.py's)."""
+    s, g = float(v @ est.s_eff @ v), float(v @ est.g[1:4, 1:4] @ v)
+    return math.sqrt(max(0.0, a_param * s * g))
+
+
+def _k_env(k: float, kv: float) -> float:
+    """The environment's stiffness behind an apparent one k seen through Kv (inf: rigid), as
+    contrast.py's: k Kv / (Kv - k) for 0 < k < Kv."""
+    if not math.isfinite(kv):
+        return k
+    if k >= kv:
+        return math.inf
+    return k * kv / (kv - k) if k > 0 else k
+
+
+def _relative(k1: float, k2: float) -> float:
+    """|k1 - k2| / max(|k1|, |k2|) of two environment stiffnesses (inf: rigid), as contrast.py's."""
+    if math.isinf(k1) and math.isinf(k2):
+        return 0.0
+    if math.isinf(k1) or math.isinf(k2):
+        return 1.0
+    top = max(abs(k1), abs(k2))
+    return abs(k1 - k2) / top if top > 0 else 0.0
 
 
 def sliding_evidence(
@@ -218,7 +282,7 @@ def sliding_evidence(
     force jump at state x along their mean normal over FORCE_JUMP x the log's force scale; > 1
     (MERGE_FACTOR): a different constraint."""
     a, b = sides
-    out = stiffness_contrast(a, b, a_param, kv, *motion, rp=rp, directions=normals)
+    out = normal_contrast(a, b, normals, a_param, kv, motion, rp)
     mean = normals[:, 0] + normals[:, 1]
     norm = float(np.linalg.norm(mean))
     if scale_N > 0 and rp.FORCE_JUMP > 0 and norm > 0:
