@@ -95,6 +95,7 @@ def _merged_judging_every_boundary(
     scale = force_scale(res.f_N, res.params.refinement.FORCE_SCALE_PERCENTILE)
     segs = _Segments(res, RangeMemo(res, blocks), list(bounds), cu0, scale, None)
     segs.along_frame = True
+    segs.slide = res.params.refinement.SLIDE_MERGE > 0  # as merge_within
     segs.set_guard(True)
     while segs.bounds:
         judged = [segs.judge(i) for i in range(len(segs.bounds))]

@@ -21,8 +21,10 @@ stroke turning changes how friction couples the push to a tangent (K_tn), which 
 principal directions but leaves n^T K n and t^T K t alone, while a surface turning soft or a
 sponge met sideways changes one of them. A boundary the refinement placed a few tenths of a
 second from an edge, on the contact's side, leaves a sliver between it and the edge; the sliver
-is merged with the contact's next segment when the test cannot tell them apart. The merged
-segments are cut again (their phases' edges may move).
+is merged with the contact's next segment when the test cannot tell them apart. Where one
+Coulomb law explains both sides' tangential force (``RefineParams.SLIDE_MERGE``, segment/sliding.py:
+wiping strokes, a raster's reversals) the boundary is judged along the contact's normals alone.
+The merged segments are cut again (their phases' edges may move).
 
 The phases read nothing of a segment but its sample range, so the rounds work on boundaries
 alone (``phase_cut_boundaries``) and the segment table is estimated once, from the last ones;

@@ -676,7 +676,9 @@ def merge_within(
     boundaries the data cannot judge kept) across the boundaries in ``only`` alone, the rest
     kept whatever their evidence; ``along_frame``: the stiffness contrast judged along the two
     sides' contact frame (``contact_frame``) instead of the principal directions; ``memo``: the
-    refinement's RangeMemo of this log, if kept."""
+    refinement's RangeMemo of this log, if kept. With SLIDE_MERGE, a boundary between two sides
+    of one sliding contact (one Coulomb law explains the tangential force of each) is judged
+    along their normals alone (``_Segments._sliding``, segment/sliding.py)."""
     memo = RangeMemo.of(result, blocks, memo)
     cu0 = memo.cu0
     segs = _Segments(result, memo, [int(b) for b in bounds], cu0, memo.scale_N, memo.tau)
