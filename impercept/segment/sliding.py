@@ -80,25 +80,32 @@ def friction_residuals(
     m = hi - lo
     if m < 5:
         return np.zeros(0), 0.0, lo, np.zeros((0, 3))
-    v = (p_r_m[lo + 1 : hi + 1] - p_r_m[lo - 1 : hi - 1]) / (2.0 * period_s)  # v(k), central
-    f = f_N[lo:hi]
     t1, t2 = _tangents(normal)
-    tang = np.column_stack((t1, t2))  # (3, 2)
-    ft = f @ tang  # f_t in the tangent basis (m, 2)
-    fn = f @ normal  # f_n = n^T f
-    vt = v @ tang
-    u = vt / np.sqrt(np.sum(vt * vt, axis=1) + slide_speed**2)[:, None]  # u = v_t / sqrt(|v_t|^2 + v_s^2)
-    x = np.zeros((2 * m, 4))
-    x[0::2, 0] = 1.0  # c_t along t1
-    x[1::2, 1] = 1.0  # c_t along t2
-    x[:, 2] = (fn[:, None] * u).ravel()  # mu f_n u
-    x[:, 3] = u.ravel()  # d u
-    y = ft.ravel()
-    coef, *_ = np.linalg.lstsq(x, y, rcond=None)
-    r = (y - x @ coef).reshape(m, 2)
-    variance = float(np.sum((ft - ft.mean(axis=0)) ** 2)) / m
-    friction = ((coef[2] * fn + coef[3])[:, None] * u) @ tang.T  # (mu f_n + d) u, back in 3-D
-    return np.sum(r * r, axis=1), variance, lo, friction
+    f = f_N[lo:hi]
+    ft1, ft2, fn = f @ t1, f @ t2, f @ normal  # f_t in the tangent basis, f_n = n^T f
+    q1, q2 = p_r_m[lo - 1 : hi + 1] @ t1, p_r_m[lo - 1 : hi + 1] @ t2
+    vt1, vt2 = (q1[2:] - q1[:-2]) / (2.0 * period_s), (q2[2:] - q2[:-2]) / (2.0 * period_s)  # v_t(k), central
+    scale = 1.0 / np.sqrt(vt1 * vt1 + vt2 * vt2 + slide_speed**2)
+    u1, u2 = vt1 * scale, vt2 * scale  # u = v_t / sqrt(|v_t|^2 + v_s^2)
+    # the normal equations of the 2 m rows [e_j (c_t), f_n u_j (mu), u_j (d)] -> f_t,j, j = 1, 2
+    uu = u1 * u1 + u2 * u2
+    su1, su2, sfu1, sfu2 = float(u1.sum()), float(u2.sum()), float(fn @ u1), float(fn @ u2)
+    s_fuu, s_uu = float(fn @ uu), float(uu.sum())
+    gram = np.array([
+        [m, 0.0, sfu1, su1],
+        [0.0, m, sfu2, su2],
+        [sfu1, sfu2, float((fn * fn) @ uu), s_fuu],
+        [su1, su2, s_fuu, s_uu],
+    ])  # fmt: skip
+    ftu = ft1 * u1 + ft2 * u2  # u . f_t
+    rhs = np.array([float(ft1.sum()), float(ft2.sum()), float(fn @ ftu), float(ftu.sum())])
+    coef, *_ = np.linalg.lstsq(gram, rhs, rcond=None)  # least squares; min-norm where u vanishes
+    w = coef[2] * fn + coef[3]  # mu f_n + d
+    r1, r2 = ft1 - coef[0] - w * u1, ft2 - coef[1] - w * u2
+    d1, d2 = ft1 - ft1.mean(), ft2 - ft2.mean()
+    variance = float(d1 @ d1 + d2 @ d2) / m
+    friction = np.outer(w * u1, t1) + np.outer(w * u2, t2)  # (mu f_n + d) u, back in 3-D
+    return r1 * r1 + r2 * r2, variance, lo, friction
 
 
 def friction_share(
@@ -166,10 +173,13 @@ def _push_direction(f: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def _tangents(n: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Two unit vectors orthogonal to the unit n (3,) and to each other."""
-    seed = np.eye(3)[int(np.argmin(np.abs(n)))]  # the axis least along n
-    t1 = np.cross(n, seed)
-    t1 /= np.linalg.norm(t1)
-    return t1, np.cross(n, t1)
+    n0, n1, n2 = (float(c) for c in n)
+    j = int(np.argmin(np.abs(n)))  # the axis least along n: t1 = n x e_j / |n x e_j|
+    t = (0.0, n2, -n1) if j == 0 else (-n2, 0.0, n0) if j == 1 else (n1, -n0, 0.0)
+    norm = math.sqrt(t[0] ** 2 + t[1] ** 2 + t[2] ** 2)
+    a0, a1, a2 = t[0] / norm, t[1] / norm, t[2] / norm
+    t1 = np.array((a0, a1, a2))
+    return t1, np.array((n1 * a2 - n2 * a1, n2 * a0 - n0 * a2, n0 * a1 - n1 * a0))  # n x t1
 
 
 def normal_jump(a: BatchEstimate, b: BatchEstimate, x: NDArray[np.float64], n: NDArray[np.float64]) -> float:
