@@ -1,0 +1,300 @@
+"""Sliding friction inside one contact: when the tangential force is one Coulomb law, only the
+contact's normal can tell two pieces of it apart.
+
+A tool wiping a surface (circles, a raster's strokes and reversals) is one constraint, the
+surface, while its tangential force is friction's: f_t = mu f_n u along the sliding direction u
+(its sign the sensor's convention), a force that turns with the stroke and flips at each
+reversal. The linear impedance model reads it as a tangential stiffness, damping and offset that
+change from stroke to stroke (a skew K on a circle, c changing sign on a raster), so the contrast
+along the tangents, the force jump at a reversal and the bands (the fits' residuals hold the
+friction they cannot follow) keep boundaries that are no change of constraint.
+
+The evidence that the two sides of a boundary are one sliding contact is positive, from the
+data (``sliding_normals``): one Coulomb law with one coefficient, fitted over both sides,
+
+    f_t(k) = c_t + (mu f_n(k) + d) u(k),   u = v_t / sqrt(|v_t|^2 + v_s^2)
+
+(c_t the sensor's tangential offset, d = -mu f_n0 with f_n0 its free level of the normal force;
+f_n = n^T f, f_t = (I - n n^T) f, v_t the tip's tangential velocity; v_s = ``SLIDE_SPEED``:
+below it the tip is not sliding and u fades to 0), explains the tangential force on each side:
+the mean squared residual there is at most 1 - ``SLIDE_SHARE`` of the tangential force's
+variance over both sides (one stroke between two reversals has little tangential variance of its
+own, the reversal between two strokes much). The normal n is the axis along which the
+friction-free force f - (mu f_n + d) u varies most (a rigid surface's reaction lies along its
+normal however hard it is pushed; the sensor's offsets, constant, and a stroke's friction, one
+way all along it, tilt the mean force instead): the law is fitted in the tangent plane of the
+mean force's direction, then again in that of the friction-free force's axis. A contact met
+sideways (a sponge beside the pad) adds an elastic tangential force no friction law explains
+across both sides; a stuck or still tip has no sliding direction.
+
+Then the boundary is judged along the two sides' normals alone, each side's friction-free axis
+(``sliding_evidence``): the stiffness contrast along them (``normal_contrast``: as
+contrast.stiffness_contrast's, with each side's passivity defect taken along the normals too,
+since friction's skew or indefinite tangential K is what makes a sliding fit non-passive), the
+force jump at the boundary along their mean (a friction reversal jumps tangentially), and for
+an on-line boundary whether both sides are determined along them (``normals_determined``,
+evidence.determined's bands; the merged fit's residual holds the friction reversal one linear
+model cannot follow, so it is not asked): a surface turning soft, a contact lost or a second
+surface pushed on still change the stiffness or the force along a normal.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from impercept.params import RefineParams
+from impercept.segment.batch import BatchEstimate
+
+__all__ = [
+    "friction_residuals",
+    "friction_share",
+    "normal_contrast",
+    "normal_jump",
+    "normals_determined",
+    "sliding_evidence",
+    "sliding_normals",
+]
+
+
+def friction_residuals(
+    p_r_m: NDArray[np.float64],
+    f_N: NDArray[np.float64],
+    period_s: float,
+    k0: int,
+    k1: int,
+    normal: NDArray[np.float64],
+    slide_speed: float,
+) -> tuple[NDArray[np.float64], float, int, NDArray[np.float64]]:
+    """(squared residual |f_t - fit|^2 of each sample, the tangential force's variance |f_t -
+    mean f_t|^2 per sample, the first sample's index, the fitted friction (mu f_n + d) u of each
+    sample (m, 3)) of the least-squares fit of one Coulomb
+    law (module doc) over samples k0 .. k1-1 (those with a sample either side: central
+    differences): the 2 m tangential force components on [c_t (2), mu f_n u, d u]. Empty where
+    fewer than 5 samples. p_r_m, f_N (N, 3): the tip's positions [m] and forces [N]; normal (3,)
+    unit; slide_speed [m/s]."""
+    n_all = p_r_m.shape[0]
+    lo, hi = max(k0, 1), min(k1, n_all - 1)
+    m = hi - lo
+    if m < 5:
+        return np.zeros(0), 0.0, lo, np.zeros((0, 3))
+    t1, t2 = _tangents(normal)
+    f = f_N[lo:hi]
+    ft1, ft2, fn = f @ t1, f @ t2, f @ normal  # f_t in the tangent basis, f_n = n^T f
+    q1, q2 = p_r_m[lo - 1 : hi + 1] @ t1, p_r_m[lo - 1 : hi + 1] @ t2
+    vt1, vt2 = (q1[2:] - q1[:-2]) / (2.0 * period_s), (q2[2:] - q2[:-2]) / (2.0 * period_s)  # v_t(k), central
+    scale = 1.0 / np.sqrt(vt1 * vt1 + vt2 * vt2 + slide_speed**2)
+    u1, u2 = vt1 * scale, vt2 * scale  # u = v_t / sqrt(|v_t|^2 + v_s^2)
+    # the normal equations of the 2 m rows [e_j (c_t), f_n u_j (mu), u_j (d)] -> f_t,j, j = 1, 2
+    uu = u1 * u1 + u2 * u2
+    su1, su2, sfu1, sfu2 = float(u1.sum()), float(u2.sum()), float(fn @ u1), float(fn @ u2)
+    s_fuu, s_uu = float(fn @ uu), float(uu.sum())
+    gram = np.array([
+        [m, 0.0, sfu1, su1],
+        [0.0, m, sfu2, su2],
+        [sfu1, sfu2, float((fn * fn) @ uu), s_fuu],
+        [su1, su2, s_fuu, s_uu],
+    ])  # fmt: skip
+    ftu = ft1 * u1 + ft2 * u2  # u . f_t
+    rhs = np.array([float(ft1.sum()), float(ft2.sum()), float(fn @ ftu), float(ftu.sum())])
+    coef, *_ = np.linalg.lstsq(gram, rhs, rcond=None)  # least squares; min-norm where u vanishes
+    w = coef[2] * fn + coef[3]  # mu f_n + d
+    r1, r2 = ft1 - coef[0] - w * u1, ft2 - coef[1] - w * u2
+    d1, d2 = ft1 - ft1.mean(), ft2 - ft2.mean()
+    variance = float(d1 @ d1 + d2 @ d2) / m
+    friction = np.outer(w * u1, t1) + np.outer(w * u2, t2)  # (mu f_n + d) u, back in 3-D
+    return r1 * r1 + r2 * r2, variance, lo, friction
+
+
+def friction_share(
+    p_r_m: NDArray[np.float64],
+    f_N: NDArray[np.float64],
+    period_s: float,
+    k0: int,
+    k1: int,
+    normal: NDArray[np.float64],
+    slide_speed: float,
+) -> float:
+    """The share of the tangential force's variance over samples k0 .. k1-1 that one Coulomb
+    law explains (``friction_residuals``): 1 - RSS / TSS; 0 where there are fewer than 5 samples
+    or no tangential force variance."""
+    r2, variance, _, _ = friction_residuals(p_r_m, f_N, period_s, k0, k1, normal, slide_speed)
+    if r2.size == 0 or not variance > 0:
+        return 0.0
+    return 1.0 - float(np.mean(r2)) / variance
+
+
+def sliding_normals(
+    p_r_m: NDArray[np.float64],
+    f_N: NDArray[np.float64],
+    period_s: float,
+    k0: int,
+    k: int,
+    k1: int,
+    normal: NDArray[np.float64],
+    rp: RefineParams,
+) -> NDArray[np.float64] | None:
+    """The two sides' contact normals (3, 2) with friction taken out (each the unit direction of
+    its mean force less the fitted friction: a stroke's friction, one way all along it, tilts the
+    mean force by up to atan(mu)) where one Coulomb law fitted over both sides k0 .. k-1 and
+    k .. k1-1 of a boundary, in the tangent plane of ``normal`` (``friction_residuals``), leaves
+    on each side a mean squared residual of at most 1 - SLIDE_SHARE of the tangential force's
+    variance over both: the same friction explains each side's tangential force (a side with
+    little tangential force of its own, one stroke between reversals, is judged by how well the
+    law fits it, not by its own small variance). None where it does not."""
+    r2, variance, lo, friction = friction_residuals(p_r_m, f_N, period_s, k0, k1, normal, rp.SLIDE_SPEED)
+    if r2.size == 0:
+        return None
+    # the mean force leans with the sensor's offsets and the friction left in it: fit again in
+    # the tangent plane of the friction-free force's own axis
+    normal = _push_direction(f_N[lo : lo + r2.size] - friction)
+    r2, variance, lo, friction = friction_residuals(p_r_m, f_N, period_s, k0, k1, normal, rp.SLIDE_SPEED)
+    cut = k - lo
+    if r2.size == 0 or not variance > 0 or not 0 < cut < r2.size:
+        return None
+    limit = (1.0 - rp.SLIDE_SHARE) * variance
+    if not (float(np.mean(r2[:cut])) <= limit and float(np.mean(r2[cut:])) <= limit):
+        return None
+    pushed = f_N[lo : lo + r2.size] - friction  # the force less its friction
+    return np.column_stack([_push_direction(side) for side in (pushed[:cut], pushed[cut:])])
+
+
+def _push_direction(f: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The unit direction (3,) along which forces f (m, 3) vary most (the principal axis of
+    their covariance: a rigid surface's reaction without friction lies along its normal however
+    hard it is pushed, while the sensor's offsets, constant, do not vary), signed as their mean."""
+    centred = f - f.mean(axis=0)
+    _, vec = np.linalg.eigh(centred.T @ centred)
+    axis: NDArray[np.float64] = vec[:, 2]
+    return axis if float(axis @ f.mean(axis=0)) >= 0 else -axis
+
+
+def _tangents(n: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Two unit vectors orthogonal to the unit n (3,) and to each other."""
+    n0, n1, n2 = (float(c) for c in n)
+    j = int(np.argmin(np.abs(n)))  # the axis least along n: t1 = n x e_j / |n x e_j|
+    t = (0.0, n2, -n1) if j == 0 else (-n2, 0.0, n0) if j == 1 else (n1, -n0, 0.0)
+    norm = math.sqrt(t[0] ** 2 + t[1] ** 2 + t[2] ** 2)
+    a0, a1, a2 = t[0] / norm, t[1] / norm, t[2] / norm
+    t1 = np.array((a0, a1, a2))
+    return t1, np.array((n1 * a2 - n2 * a1, n2 * a0 - n0 * a2, n0 * a1 - n1 * a0))  # n x t1
+
+
+def normal_jump(a: BatchEstimate, b: BatchEstimate, x: NDArray[np.float64], n: NDArray[np.float64]) -> float:
+    """|n^T (Theta_a^T x - Theta_b^T x)|: how much two models disagree about the force along the
+    unit n (3,) in state x (10,) [N] (contrast.force_jump's difference, along n)."""
+    return abs(float(n @ (a.theta_I.T @ x - b.theta_I.T @ x)))
+
+
+def normals_determined(
+    fits: tuple[BatchEstimate | None, ...],
+    normals: NDArray[np.float64],
+    a_param: float,
+    kv: float,
+    rp: RefineParams,
+) -> bool:
+    """Whether every fit pins the stiffness down along each column of normals (3, m): the band
+    sqrt(A (v^T S v)(v^T G_KK v)) at most DETERMINED x Kv (x the largest |k| there when Kv is
+    inf), as evidence.determined asks along the direction that changed."""
+    if any(e is None for e in fits):
+        return False
+    for est in fits:
+        assert est is not None
+        k = est.theta_I[1:4, :].T
+        if not np.all(np.isfinite(k)):
+            return False
+        for j in range(normals.shape[1]):
+            v = normals[:, j]
+            scale = kv if math.isfinite(kv) else max(1.0, abs(float(v @ k @ v)))
+            if not _band(est, v, a_param) <= rp.DETERMINED * scale:
+                return False
+    return True
+
+
+def normal_contrast(
+    a: BatchEstimate,
+    b: BatchEstimate,
+    normals: NDArray[np.float64],
+    a_param: float,
+    kv: float,
+    motion: tuple[float, float],
+    rp: RefineParams,
+) -> float:
+    """contrast.stiffness_contrast along the columns v of normals (3, m) with each side's
+    passivity defect taken along them too: max over v of min(|k_a - k_b| / (se_a + se_b),
+    relative change of k_env / RELATIVE_CHANGE), k = v^T K v, band b = sqrt(A (v^T S v)(v^T G_KK v)),
+    se = max(b / max(motion, 1)^(MOTION_POWER / 2), PASSIVITY x defect), defect = max over v of
+    max(0, -k - b), k_env = k Kv / (Kv - k) (inf from Kv on; a value within its band of Kv is
+    rigid). The principal defect stiffness_contrast takes is, on a sliding contact, friction's
+    negative tangential stiffness (a skew or indefinite K in the tangent plane), not a sign that
+    the fit is not the environment's along the normal."""
+    ka, kb = a.theta_I[1:4, :].T, b.theta_I[1:4, :].T
+    if not (np.isfinite(ka).all() and np.isfinite(kb).all()):
+        return math.inf
+    sides = []
+    for k, est, mot in ((ka, a, motion[0]), (kb, b, motion[1])):
+        vals = [float(v @ k @ v) for v in normals.T]
+        bands = [_band(est, v, a_param) for v in normals.T]
+        defect = max(max(0.0, -kv_ - bd) for kv_, bd in zip(vals, bands, strict=True))
+        root = max(mot, 1.0) ** (rp.MOTION_POWER / 2)
+        sides.append((vals, bands, [max(bd / root, rp.PASSIVITY * defect) for bd in bands]))
+    (k1, b1, se1), (k2, b2, se2) = sides
+    out = 0.0
+    for j in range(normals.shape[1]):
+        significance = abs(k1[j] - k2[j]) / max(se1[j] + se2[j], 1e-300)
+        e1 = _k_env(k1[j] + b1[j] if k1[j] >= kv - b1[j] else k1[j], kv)
+        e2 = _k_env(k2[j] + b2[j] if k2[j] >= kv - b2[j] else k2[j], kv)
+        change = _relative(e1, e2) / rp.RELATIVE_CHANGE
+        out = max(out, min(change, significance))
+    return out
+
+
+def _band(est: BatchEstimate, v: NDArray[np.float64], a_param: float) -> float:
+    """The band of v^T K v along the unit v (3,): sqrt(A (v^T S v)(v^T G_KK v)) (contrast.py's)."""
+    s, g = float(v @ est.s_eff @ v), float(v @ est.g[1:4, 1:4] @ v)
+    return math.sqrt(max(0.0, a_param * s * g))
+
+
+def _k_env(k: float, kv: float) -> float:
+    """The environment's stiffness behind an apparent one k seen through Kv (inf: rigid), as
+    contrast.py's: k Kv / (Kv - k) for 0 < k < Kv."""
+    if not math.isfinite(kv):
+        return k
+    if k >= kv:
+        return math.inf
+    return k * kv / (kv - k) if k > 0 else k
+
+
+def _relative(k1: float, k2: float) -> float:
+    """|k1 - k2| / max(|k1|, |k2|) of two environment stiffnesses (inf: rigid), as contrast.py's."""
+    if math.isinf(k1) and math.isinf(k2):
+        return 0.0
+    if math.isinf(k1) or math.isinf(k2):
+        return 1.0
+    top = max(abs(k1), abs(k2))
+    return abs(k1 - k2) / top if top > 0 else 0.0
+
+
+def sliding_evidence(
+    sides: tuple[BatchEstimate, BatchEstimate],
+    normals: NDArray[np.float64],
+    x: NDArray[np.float64],
+    motion: tuple[float, float],
+    scale_N: float,
+    a_param: float,
+    kv: float,
+    rp: RefineParams,
+) -> tuple[float, str]:
+    """(contrast, "contrast" or "") across a boundary inside one sliding contact (module doc):
+    the larger of the stiffness contrast along the two sides' contact normals (3, 2) and the
+    force jump at state x along their mean normal over FORCE_JUMP x the log's force scale; > 1
+    (MERGE_FACTOR): a different constraint."""
+    a, b = sides
+    out = normal_contrast(a, b, normals, a_param, kv, motion, rp)
+    mean = normals[:, 0] + normals[:, 1]
+    norm = float(np.linalg.norm(mean))
+    if scale_N > 0 and rp.FORCE_JUMP > 0 and norm > 0:
+        out = max(out, normal_jump(a, b, x, mean / norm) / (rp.FORCE_JUMP * scale_N))
+    return out, ("contrast" if out > rp.MERGE_FACTOR else "")
