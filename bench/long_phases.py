@@ -95,9 +95,9 @@ def instrument(times: PhaseTimes) -> None:
     for name, label in PHASES:
         setattr(pipeline, name, times.timed(label, getattr(pipeline, name)))
     # the writer thread's work, chunk by chunk (not its waits for the next chunk)
-    pipeline.chunk_columns = times.timed(CSV_THREAD, pipeline.chunk_columns)
+    pipeline.chunk_rows = times.timed(CSV_THREAD, pipeline.chunk_rows)
     writer = pipeline.EstimatesCsvWriter
-    writer.write = times.timed(CSV_THREAD, writer.write)  # type: ignore[method-assign]
+    writer.write_rows = times.timed(CSV_THREAD, writer.write_rows)  # type: ignore[method-assign]
     for cls, method, label in WAITS:
         setattr(cls, method, times.timed(label, getattr(cls, method)))
     wait = FigureBeside.wait

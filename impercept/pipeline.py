@@ -35,7 +35,7 @@ from impercept.report.figure import MAX_POINTS, FigureData, draw_figure, save_fi
 from impercept.report.figure_beside import FigureBeside
 from impercept.report.files import (
     EstimatesCsvWriter,
-    chunk_columns,
+    chunk_rows,
     report_json,
     segments_csv,
     write_estimates_csv,
@@ -308,7 +308,8 @@ def _analyze_to_folder(
 
 class _CsvInBackground:
     """estimates.csv written by a thread from the kept rows the estimation hands over (``put``);
-    Arrow's writer runs without the GIL, so it overlaps the estimation and the refinement.
+    the writer holds the GIL only while orjson formats a batch (~3 ms), so it overlaps the
+    estimation and the refinement.
     ``finish`` waits for it and raises its error if it had one; leaving the block without
     ``finish`` (an error elsewhere) stops the thread."""
 
@@ -333,8 +334,8 @@ class _CsvInBackground:
             try:
                 while (kept := self._queue.get()) is not None:
                     r = kept.rows
-                    out.write(chunk_columns(rec.time_s[r], rec.p_r_m[r], kept.p_m, rec.f_N[r], kept.e,
-                                            kept.theta_I, kept.band))  # fmt: skip
+                    out.write_rows(chunk_rows(rec.time_s[r], rec.p_r_m[r], kept.p_m, rec.f_N[r], kept.e,
+                                              kept.theta_I, kept.band))  # fmt: skip
             finally:
                 out.close()
         except BaseException as exc:  # handed to the main thread by finish()
@@ -357,9 +358,9 @@ class _CsvInBackground:
 def _write_folder(
     final: Path, result: EstimationResult, analysis_of: Callable[[], Analysis], **options: Any
 ) -> Analysis:
-    """Write the folder whole: estimates.csv in the background (Arrow's CSV writer runs without
-    the GIL) while ``analysis_of()`` (segmenting, when called from analyze_to_folder) and then
-    every other file run in this thread. Returns the analysis."""
+    """Write the folder whole: estimates.csv in the background (its writer holds the GIL only
+    while orjson formats a batch) while ``analysis_of()`` (segmenting, when called from
+    analyze_to_folder) and then every other file run in this thread. Returns the analysis."""
     with atomic_directory(final) as tmp, ThreadPoolExecutor(max_workers=1) as background:
         csv_done = background.submit(write_estimates_csv, result, tmp / "estimates.csv")
         analysis = analysis_of()

@@ -15,6 +15,7 @@ from impercept.estimate.model import ELEMENT_NAMES, element_index
 from impercept.estimate.result import EstimationResult
 from impercept.notes import WARNINGS_KEY, warnings_of
 from impercept.read.levels import data_levels
+from impercept.report.csv_text import rows_text, text_capacity
 from impercept.report.units import PARAMETER_UNITS, SUMMARY_LEAD
 from impercept.report.units import report_units as _units_of
 from impercept.segment.refine import Refinement
@@ -25,7 +26,9 @@ __all__ = [
     "ESTIMATE_COLUMNS",
     "EstimatesCsvWriter",
     "chunk_columns",
+    "chunk_rows",
     "estimate_columns",
+    "estimate_rows",
     "json_safe",
     "report_json",
     "report_units",
@@ -114,34 +117,61 @@ def chunk_columns(
     return cols
 
 
-CSV_BATCH_ROWS = 1 << 16
+def estimate_rows(result: EstimationResult) -> NDArray[np.float64]:
+    """estimates.csv's rows (R, len(ESTIMATE_COLUMNS)) at the result's kept rows."""
+    rows = result.sample_rows
+    return chunk_rows(
+        result.time_s[rows], result.p_r_m[rows], result.p_m[rows], result.f_N[rows], result.e[rows],
+        result.theta_I, result.band,
+    )  # fmt: skip
+
+
+def chunk_rows(
+    time_s: NDArray[np.float64],
+    p_r_m: NDArray[np.float64],
+    p_m: NDArray[np.float64],
+    f_N: NDArray[np.float64],
+    e: NDArray[np.float64],
+    theta_I: NDArray[np.float64],
+    band: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """estimates.csv's rows (R, len(ESTIMATE_COLUMNS)), in its column order, from per-row arrays
+    as chunk_columns takes them."""
+    out = np.empty((time_s.shape[0], len(ESTIMATE_COLUMNS)))
+    out[:, 0] = time_s
+    out[:, 1:4] = p_r_m
+    out[:, 4:7] = p_m
+    out[:, 7:10] = f_N
+    out[:, 10] = e
+    out[:, 11::2] = theta_I[:, _ROWS, _COLS]  # each element of ELEMENT_NAMES, then its band
+    out[:, 12::2] = band[:, _ROWS, _COLS]
+    return out
+
+
+CSV_BATCH_ROWS = 2048
+"""Rows formatted at once by EstimatesCsvWriter (orjson holds the GIL for ~3 ms per batch)."""
 COMPACT_JSON_SEGMENTS = 500
 """report.json is indented unless it lists more segments than this."""
 
 
 class EstimatesCsvWriter:
     """estimates.csv written as its rows arrive: the shortest text that reads back as the same
-    double, NaN as an empty field, by Arrow's C++ CSV writer (several times faster than Python's
-    repr, and it runs without the GIL). ``write`` columns as chunk_columns gives them, in row
-    order, then ``close``; the text does not depend on how the rows were cut into chunks."""
+    double, NaN as an empty field, inf as inf (report/csv_text.py: orjson and a compiled pass,
+    about a third of the CPU time of Arrow's C++ CSV writer). ``write`` columns as
+    chunk_columns gives them or ``write_rows`` rows as chunk_rows gives them, in row order,
+    then ``close``; the text does not depend on how the rows were cut into chunks."""
 
     def __init__(self, path: Path) -> None:
-        import pyarrow as pa  # noqa: PLC0415 - heavy; only when writing
-        import pyarrow.csv as pacsv  # noqa: PLC0415
-
-        self._pa, self._pacsv = pa, pacsv
-        self._opts = pacsv.WriteOptions(include_header=False, batch_size=8192)
         self._fh = path.open("wb")
         self._fh.write((",".join(ESTIMATE_COLUMNS) + "\n").encode())
+        self._buffer = np.empty(text_capacity(CSV_BATCH_ROWS, len(ESTIMATE_COLUMNS)), dtype=np.uint8)
 
     def write(self, cols: Mapping[str, NDArray[np.float64]]) -> None:
-        n = cols["time_s"].shape[0]
-        for lo in range(0, n, CSV_BATCH_ROWS):
-            part = {
-                k: self._pa.array(cols[k][lo : lo + CSV_BATCH_ROWS], from_pandas=True)
-                for k in ESTIMATE_COLUMNS
-            }
-            self._pacsv.write_csv(self._pa.table(part), self._fh, self._opts)
+        self.write_rows(np.column_stack([cols[k] for k in ESTIMATE_COLUMNS]))
+
+    def write_rows(self, rows: NDArray[np.float64]) -> None:
+        for lo in range(0, rows.shape[0], CSV_BATCH_ROWS):
+            self._fh.write(rows_text(rows[lo : lo + CSV_BATCH_ROWS], self._buffer))
 
     def close(self) -> None:
         self._fh.close()
@@ -151,7 +181,7 @@ def write_estimates_csv(result: EstimationResult, path: Path) -> None:
     """estimates.csv of a whole result (EstimatesCsvWriter)."""
     out = EstimatesCsvWriter(path)
     try:
-        out.write(estimate_columns(result))
+        out.write_rows(estimate_rows(result))
     finally:
         out.close()
 
