@@ -46,7 +46,8 @@ def _parse(text: bytes, cols: int) -> np.ndarray:
 
 def _same(got: np.ndarray, want: np.ndarray) -> bool:
     nan = np.isnan(want)
-    return bool((np.isnan(got) == nan).all() and (got[~nan].view(np.int64) == want[~nan].view(np.int64)).all())
+    same_bits = got[~nan].view(np.int64) == want[~nan].view(np.int64)
+    return bool((np.isnan(got) == nan).all() and same_bits.all())
 
 
 @pytest.mark.parametrize(("rows", "cols"), [(400, 71), (1, 1), (30, 1), (1, 24), (7, 3)])

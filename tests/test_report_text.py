@@ -15,7 +15,14 @@ from conftest import ROOT
 
 from impercept.estimate.model import ELEMENT_NAMES, element_index
 from impercept.pipeline import Analysis, analyze_log
-from impercept.report.files import json_safe, report_json, segment_columns, segments_csv
+from impercept.report.files import (
+    json_safe,
+    json_text,
+    report_doc,
+    report_json,
+    segment_columns,
+    segments_csv,
+)
 from impercept.report.phases_out import force_magnitude
 from impercept.segment import Segment
 from impercept.segment.table import EnvStiffness
@@ -146,6 +153,44 @@ def test_report_json_segments_are_the_documented_text(analysis: Analysis) -> Non
                       refinement=analysis.refinement)  # fmt: skip
     got = json.dumps(json.loads(doc)["segments"])
     assert got == json.dumps([_reference_doc(s) for s in segments], allow_nan=False)
+
+
+def _same_values(got: Any, want: Any, where: str = "") -> None:
+    """The same JSON values: types, keys in order, each float's bits (-0.0 is not 0.0)."""
+    assert type(got) is type(want), where
+    if isinstance(want, dict):
+        assert list(got) == list(want), where
+        for k in want:
+            _same_values(got[k], want[k], f"{where}.{k}")
+    elif isinstance(want, list):
+        assert len(got) == len(want), where
+        for i, (g, w) in enumerate(zip(got, want, strict=True)):
+            _same_values(g, w, f"{where}[{i}]")
+    elif isinstance(want, float):
+        assert math.copysign(1.0, got) == math.copysign(1.0, want) and got == want, (where, got, want)
+    else:
+        assert got == want, where
+
+
+def test_report_json_reads_back_as_the_standard_encoders_text(analysis: Analysis) -> None:
+    """report.json (orjson's text) reads back to the very values the standard library's encoder
+    writes of the same document, compact or indented; floats at the extremes too."""
+    rec = analysis.recording
+    doc = report_doc(analysis.result, _with_gaps(analysis.segments), source=rec.source,
+                     details=rec.details, refinement=analysis.refinement)  # fmt: skip
+    doc["extremes"] = [5e-324, -0.0, 1e-7, 1e16, 1.7976931348623157e308, 0.1, 1 / 3, 2**63, -(2**62), True]
+    for indent in (True, False):
+        text = json_text(doc, indent=indent)
+        assert text.endswith("}\n") and (text.count("\n") > 1) == indent
+        _same_values(json.loads(text), json.loads(json.dumps(doc, allow_nan=False)))
+    rec_doc = report_doc(analysis.result, analysis.segments, source=rec.source, details=rec.details,
+                         refinement=analysis.refinement)  # fmt: skip
+    full = report_json(analysis.result, analysis.segments, source=rec.source, details=rec.details,
+                       refinement=analysis.refinement)  # fmt: skip
+    _same_values(json.loads(full), json.loads(json.dumps(rec_doc, allow_nan=False)))
+    assert json_text({"x": np.float64(0.25)}, indent=False) == '{"x":0.25}\n'  # a float subclass
+    with pytest.raises(TypeError, match="ndarray"):
+        json_text({"x": np.zeros(2)}, indent=False)
 
 
 def test_force_magnitude_is_norms_bits() -> None:

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import orjson
 from numpy.typing import NDArray
 
 from impercept.estimate.model import ELEMENT_NAMES, element_index
@@ -30,6 +30,8 @@ __all__ = [
     "estimate_columns",
     "estimate_rows",
     "json_safe",
+    "json_text",
+    "report_doc",
     "report_json",
     "report_units",
     "segments_csv",
@@ -329,8 +331,42 @@ def report_json(
     refinement: Refinement | None = None,
     extra: Mapping[str, Any] | None = None,
 ) -> str:
-    """Parameters as given (``parameters``) and what was derived from the log apart
-    (``derived``, e.g. TH raised for a slow sample rate, with the reason), the units of every
+    """report.json's text (report_doc): indented for reading, a long log's thousands of
+    segments compactly; numbers in their shortest round-trip text (orjson, ~10x the standard
+    library's encoder on an hour-long log's 15 MB)."""
+    doc = report_doc(result, segments, source=source, details=details, provenance=provenance,
+                     refinement=refinement, extra=extra)  # fmt: skip
+    return json_text(doc, indent=len(segments) <= COMPACT_JSON_SEGMENTS)
+
+
+def json_text(doc: Any, *, indent: bool) -> str:
+    """JSON text of ``doc`` (JSON types and tuples; every float finite, as json_safe makes
+    them) ending in a newline, indented by 2 if ``indent``; the same values as the standard
+    library's ``json.dumps(doc, allow_nan=False)`` (tests/test_report_text.py)."""
+    option = orjson.OPT_NON_STR_KEYS | orjson.OPT_APPEND_NEWLINE | (orjson.OPT_INDENT_2 if indent else 0)
+    return orjson.dumps(doc, default=_plain, option=option).decode()
+
+
+def _plain(obj: Any) -> Any:
+    """What orjson does not take itself, as the standard library's encoder writes it: a
+    float subclass as its float; anything else is an error, as there."""
+    if isinstance(obj, float):
+        return float(obj)
+    raise TypeError(f"Object of type {type(obj).__name__} is not JSON serializable")
+
+
+def report_doc(
+    result: EstimationResult,
+    segments: Sequence[Segment],
+    *,
+    source: Path,
+    details: dict[str, Any],
+    provenance: Mapping[str, Any] | None = None,
+    refinement: Refinement | None = None,
+    extra: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """report.json's content: parameters as given (``parameters``) and what was derived from
+    the log apart (``derived``, e.g. TH raised for a slow sample rate, with the reason), the units of every
     column written (``units``) and of the parameters, sample period, counts and the paper's
     on-line detections; ``warnings`` (the reading's notes, impercept.notes: code, message,
     where); ``provenance`` (what produced the folder, for up-to-date checks) is kept as given
@@ -368,11 +404,8 @@ def report_json(
     if provenance is not None:
         doc["provenance"] = dict(provenance)
     doc.update(extra or {})
-    # indented for reading; a long log's thousands of segments compactly (the C encoder: 10x faster)
-    indent = 2 if len(segments) <= COMPACT_JSON_SEGMENTS else None
     # segments and detections hold finite numbers or None already: only the rest is walked
-    safe = {k: (v if k in {"segments", "detections"} else json_safe(v)) for k, v in doc.items()}
-    return json.dumps(safe, indent=indent, allow_nan=False) + "\n"
+    return {k: (v if k in {"segments", "detections"} else json_safe(v)) for k, v in doc.items()}
 
 
 def report_units() -> dict[str, str | None]:
