@@ -1,6 +1,7 @@
 """segments.csv, report.json's "segments" and the force strip's |f| against literal references
 built here from the documented layout (INTERFACE.md: one column per name, NaN/None as an empty
-field or null, floats as Python's repr), on two sample logs and on segments with missing parts."""
+field or null, floats reading back to the same bits), on two sample logs and on segments with
+missing parts."""
 
 from __future__ import annotations
 
@@ -44,12 +45,6 @@ def _with_gaps(segments: tuple[Segment, ...]) -> list[Segment]:
     if s.end is not None:
         extra.append(dataclasses.replace(s, label="X3", end=dataclasses.replace(s.end, theta_I=theta)))
     return [*segments, *extra]
-
-
-def _text(v: object) -> str:
-    if v is None or (isinstance(v, float) and math.isnan(v)):
-        return ""
-    return repr(v) if isinstance(v, float) else str(v)
 
 
 def _reference_row(s: Segment) -> list[object]:
@@ -107,10 +102,37 @@ def _env_value(s: Segment, col: str) -> object:
     return by_name[col]
 
 
+def _with_infinities(segments: tuple[Segment, ...]) -> list[Segment]:
+    """_with_gaps's, plus a copy whose batch holds inf and -inf (and 1e300, -0.0, 5e-324)."""
+    s = next(s for s in segments if s.batch is not None)
+    assert s.batch is not None
+    theta = s.batch.theta_I.copy()
+    theta[1, 0], theta[2, 1], theta[3, 2], theta[4, 0], theta[5, 1] = math.inf, -math.inf, 1e300, -0.0, 5e-324
+    extra = dataclasses.replace(s, label="X4", batch=dataclasses.replace(s.batch, theta_I=theta))
+    return [*_with_gaps(segments), extra]
+
+
+def _reads_back(field: str, want: object) -> bool:
+    """A field of segments.csv against its reference value: empty for None and NaN, text and
+    ints as written by str(), floats read back by float() to the same bits."""
+    if want is None or (isinstance(want, float) and math.isnan(want)):
+        return field == ""
+    if isinstance(want, float):
+        return field != "" and np.float64(float(field)).view(np.int64) == np.float64(want).view(np.int64)
+    return field == str(want)
+
+
 def test_segments_csv_is_the_documented_text(analysis: Analysis) -> None:
-    segments = _with_gaps(analysis.segments)
-    expected = [",".join(segment_columns())] + [",".join(map(_text, _reference_row(s))) for s in segments]
-    assert segments_csv(segments) == "\n".join(expected) + "\n"
+    segments = _with_infinities(analysis.segments)
+    lines = segments_csv(segments).split("\n")
+    assert lines[0] == ",".join(segment_columns()) and lines[-1] == "" and len(lines) == len(segments) + 2
+    for line, s in zip(lines[1:-1], segments, strict=True):
+        fields, want = line.split(","), _reference_row(s)
+        assert len(fields) == len(want)
+        named = zip(segment_columns(), fields, want, strict=True)
+        bad = [(c, f, w) for c, f, w in named if not _reads_back(f, w)]
+        assert not bad, (s.label, bad[:3])
+    assert ",inf," in lines[-2] and ",-inf," in lines[-2]
 
 
 def _reference_doc(s: Segment) -> dict[str, Any]:
@@ -201,3 +223,14 @@ def test_force_magnitude_is_norms_bits() -> None:
         want = np.linalg.norm(f, axis=1)
         got = force_magnitude(f)
     assert np.array_equal(got.view(np.int64), want.view(np.int64))
+
+
+def test_segments_csv_takes_odd_fields_as_the_plain_writer(analysis: Analysis) -> None:
+    """A bool or text where a number stands (none is written today) is written by str(), the
+    table then by the plain per-field writer (repr): the same values as the fast path."""
+    s = analysis.segments[0]
+    odd = [dataclasses.replace(s, motion=True), dataclasses.replace(s, label="Y", n_samples="many")]  # type: ignore[arg-type]
+    lines = segments_csv([*odd, s]).splitlines()
+    assert lines[1].split(",")[5] == "True" and lines[2].split(",")[4] == "many"
+    assert all(map(_reads_back, lines[3].split(","), _reference_row(s)))
+    assert lines[3] != segments_csv([s]).splitlines()[1]  # the other writer's text: 1e-05, not 0.00001

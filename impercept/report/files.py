@@ -222,6 +222,10 @@ def segment_columns() -> list[str]:
     return cols
 
 
+_TEXT_AT = tuple(i for i, c in enumerate(segment_columns()) if c == "segment" or c.endswith("_label"))
+"""segments.csv's text columns: the segment's and the directions' labels."""
+
+
 def _field(v: object) -> str:
     if type(v) is float:  # most fields: checked first
         return "" if math.isnan(v) else repr(v)
@@ -233,35 +237,67 @@ def _field(v: object) -> str:
 
 
 def segments_csv(segments: Sequence[Segment]) -> str:
-    """One row per segment (columns: ``segment_columns``)."""
-    lines = [",".join(segment_columns())]
-    for s in segments:
-        row: list[object] = [s.label, s.t_start_s, s.t_end_s, s.t_detected_s, s.n_samples, s.motion]
-        if s.batch is None:
-            row += [math.nan] * 60
+    """One row per segment (columns: ``segment_columns``): numbers in their shortest round-trip
+    text, NaN and missing values empty, infinities inf / -inf, the labels as they are."""
+    return "\n".join([",".join(segment_columns()), *_csv_lines([_segment_row(s) for s in segments])]) + "\n"
+
+
+def _segment_row(s: Segment) -> list[object]:
+    """segments.csv's fields of one segment: floats, ints, labels (str) and None."""
+    row: list[object] = [s.label, s.t_start_s, s.t_end_s, s.t_detected_s, s.n_samples, s.motion]
+    if s.batch is None:
+        row += [math.nan] * 60
+    else:
+        row += _elements_interleaved(s.batch.theta_I, s.batch.band).tolist()
+    for est in (s.end, s.best):
+        row.append(None if est is None else est.t_s)
+        row += _k_fields(None if est is None else est.theta_I, None if est is None else est.band)
+    for d in range(3):
+        if d < len(s.directions):
+            di = s.directions[d]
+            row += [*di.axis.tolist(), di.k_N_per_m, di.band_N_per_m, di.label, di.k_env_N_per_m]
         else:
-            row += _elements_interleaved(s.batch.theta_I, s.batch.band).tolist()
-        for est in (s.end, s.best):
-            row.append(None if est is None else est.t_s)
-            row += _k_fields(None if est is None else est.theta_I, None if est is None else est.band)
-        for d in range(3):
-            if d < len(s.directions):
-                di = s.directions[d]
-                row += [*di.axis.tolist(), di.k_N_per_m, di.band_N_per_m, di.label, di.k_env_N_per_m]
-            else:
-                row += [None] * 7
-        env = s.env
-        if env is None:
-            row += [None] * 14
-        else:
-            for k, b in zip(env.k_env_axes, env.k_env_axes_band, strict=True):
-                row += [k, b]
-            nd = env.normal_dir
-            row += [None] * 3 if env.normal is None else env.normal.tolist()
-            row += [None] * 3 if nd is None else [nd.k_N_per_m, nd.band_N_per_m, nd.label]
-            row += [None if nd is None else nd.k_env_N_per_m, env.k_env_normal_band]
-        lines.append(",".join(map(_field, row)))
-    return "\n".join(lines) + "\n"
+            row += [None] * 7
+    env = s.env
+    if env is None:
+        row += [None] * 14
+    else:
+        for k, b in zip(env.k_env_axes, env.k_env_axes_band, strict=True):
+            row += [k, b]
+        nd = env.normal_dir
+        row += [None] * 3 if env.normal is None else env.normal.tolist()
+        row += [None] * 3 if nd is None else [nd.k_N_per_m, nd.band_N_per_m, nd.label]
+        row += [None if nd is None else nd.k_env_N_per_m, env.k_env_normal_band]
+    return row
+
+
+def _csv_lines(rows: list[list[object]]) -> list[str]:
+    """Each row of segments.csv as a CSV line, what ``_field`` makes of each field: the
+    numbers by orjson (the same values in their shortest round-trip text, about 4x faster on
+    an hour-long log's segments), the labels and infinities put in place after it; any other
+    field (text where a number stands, a bool) sends the table to ``_field`` itself."""
+    put: list[dict[int, str]] = []
+    plain: list[list[object]] = []
+    for row in rows:  # orjson writes text quoted and infinities as null: those go in afterwards
+        at = {i: str(row[i]) for i in _TEXT_AT if type(row[i]) is str}
+        if math.inf in row or -math.inf in row:
+            at.update({i: repr(v) for i, v in enumerate(row) if type(v) is float and math.isinf(v)})
+        put.append(at)
+        numbers = row.copy()
+        for i in at:
+            numbers[i] = None
+        plain.append(numbers)
+    text = orjson.dumps(plain, default=_plain).decode()
+    if any(c in text for c in ('"', "\\", "t", "f")):  # a string or a bool among the numbers
+        return [",".join(map(_field, row)) for row in rows]
+    lines = text[2:-2].replace("null", "").split("],[") if rows else []
+    for k, texts in enumerate(put):
+        if texts:
+            fields = lines[k].split(",")
+            for i, v in texts.items():
+                fields[i] = v
+            lines[k] = ",".join(fields)
+    return lines
 
 
 def _segment_docs(segments: Sequence[Segment]) -> list[dict[str, Any]]:
