@@ -25,6 +25,7 @@ import functools
 import resource
 import sys
 import tempfile
+import threading
 import time
 from collections.abc import Callable
 from typing import Any
@@ -50,6 +51,8 @@ PHASES = (
 """(name in impercept.pipeline, label) of each phase timed in the main thread (figure and png
 only where the figure is drawn in this process)."""
 CSV_THREAD = "estimates.csv (thread)"
+WARM, WARM_THREAD = "warm estimator (thread)", "impercept-warm-estimator"
+"""pipeline.warm_estimator's label, and the name of the thread analyze_to_folder runs it in."""
 WAITS = (
     (pipeline._CsvInBackground, "finish", "wait estimates.csv"),
     (FigureBeside, "wait", "wait figure"),
@@ -80,6 +83,8 @@ class PhaseTimes:
     def timed(self, label: str, func: Callable[..., Any]) -> Callable[..., Any]:
         @functools.wraps(func)
         def run(*args: Any, **kwargs: Any) -> Any:
+            if threading.current_thread().name == WARM_THREAD and label != WARM:
+                return func(*args, **kwargs)  # the warm-up's own estimation: inside its span
             c0, w0 = time.thread_time(), time.monotonic()
             try:
                 return func(*args, **kwargs)
@@ -95,6 +100,7 @@ def instrument(times: PhaseTimes) -> None:
     for name, label in PHASES:
         setattr(pipeline, name, times.timed(label, getattr(pipeline, name)))
     # the writer thread's work, chunk by chunk (not its waits for the next chunk)
+    pipeline.warm_estimator = times.timed(WARM, pipeline.warm_estimator)
     pipeline.chunk_rows = times.timed(CSV_THREAD, pipeline.chunk_rows)
     writer = pipeline.EstimatesCsvWriter
     writer.write_rows = times.timed(CSV_THREAD, writer.write_rows)  # type: ignore[method-assign]
@@ -121,15 +127,15 @@ def report(times: PhaseTimes, cpu: float, wall: float, child_cpu: float) -> tupl
     waits = {label for *_, label in WAITS}
     cpu_of = {k: v for k, v in times.cpu.items() if k not in waits}
     beside = {f"{name} (process)": v[0] for name, v in times.beside.items()}
-    main_thread = sum(v for k, v in cpu_of.items() if k != CSV_THREAD)
+    main_thread = sum(v for k, v in cpu_of.items() if k not in (CSV_THREAD, WARM))
     parts = ", ".join(f"{label} {seconds:.1f}" for label, seconds in {**cpu_of, **beside}.items())
     figure_process = f" + figure process {child_cpu:.1f} cpu" if times.beside else ""
     line1 = (
         f"cpu s by phase: {parts}; main thread {main_thread:.1f}, others {cpu - main_thread:.1f}"
         f" (process {cpu:.1f} cpu{figure_process}, {wall:.1f} wall)"
     )
-    main_spans = [_span(*s) for s in times.spans if s[0] != CSV_THREAD]
-    csv_spans = [_span(*s) for s in times.spans if s[0] == CSV_THREAD]
+    main_spans = [_span(*s) for s in times.spans if s[0] not in (CSV_THREAD, WARM)]
+    csv_spans = [_span(*s) for s in times.spans if s[0] in (CSV_THREAD, WARM)]
     fig_spans = [_span(n, w0 - _T0_WALL, w1 - _T0_WALL) for n, (_, w0, w1) in times.beside.items()]
     imports = _span("imports", 0.0, min((s[1] for s in times.spans), default=0.0))
     line2 = "wall s from start: " + " | ".join(

@@ -55,6 +55,7 @@ __all__ = [
     "analyze_recording",
     "analyze_to_folder",
     "figure_data",
+    "warm_estimator",
     "write_results",
 ]
 
@@ -279,6 +280,8 @@ def _analyze_to_folder(
     figure_beside_from: int | None,
 ) -> tuple[Analysis, Path]:
     config = config or {}
+    if figure_beside_from is not None:  # one log in this process: its kernel loaded while it is read
+        threading.Thread(target=warm_estimator, name="impercept-warm-estimator", daemon=True).start()
     recording, used = _for_period(read_log(path, config), params)
     final = Path(outdir) / (name or recording.name)
     beside = figure and figure_beside_from is not None and recording.time_s.shape[0] >= figure_beside_from
@@ -304,6 +307,19 @@ def _analyze_to_folder(
         if fig_out is not None:
             fig_out.wait()  # as does the figure's process
     return analysis, final
+
+
+def warm_estimator() -> None:
+    """Run the estimation on 64 made-up samples: numba loads the estimator's compiled kernel
+    from its cache (~0.3 s of CPU, most of it Python) at its first call. analyze_to_folder runs
+    this in a thread while Arrow's reader (which releases the GIL) parses a long log, so the
+    estimation starts at once; numba's compiler lock keeps the two threads' first calls apart.
+    The numbers are thrown away; an error here would be raised again by the real estimation,
+    so none is kept."""
+    t = np.arange(64) * 1e-3
+    wave = np.column_stack([np.sin(40 * t), np.cos(30 * t), t]) * 1e-2
+    with contextlib.suppress(Exception):
+        estimate(t, wave, -500.0 * wave, Params(), every=10, sink=lambda _kept: None)
 
 
 class _CsvInBackground:

@@ -22,7 +22,8 @@ def test_every_phase_is_timed_and_they_fit_in_the_process() -> None:
     head, tail = out.removeprefix("cpu s by phase: ").split("; ")
     times = {label: float(v) for label, v in (part.rsplit(" ", 1) for part in head.split(", "))}
     # a phase that was never called (a name the pipeline no longer uses) would be missing
-    assert sorted(times) == sorted(["imports", *(label for _, label in PHASES), "estimates.csv (thread)"])
+    threads = ["estimates.csv (thread)", "warm estimator (thread)"]
+    assert sorted(times) == sorted(["imports", *(label for _, label in PHASES), *threads])
     assert all(v >= 0.0 for v in times.values())
     m = re.fullmatch(r"main thread ([\d.]+), others ([\d.]+) \(process ([\d.]+) cpu, ([\d.]+) wall\)", tail)
     assert m is not None, tail
@@ -31,7 +32,7 @@ def test_every_phase_is_timed_and_they_fit_in_the_process() -> None:
     summed = [v for k, v in times.items() if "thread" not in k]
     assert abs(main - sum(summed)) <= 0.05 * (len(summed) + 1) + 1e-9
     assert abs(main + others - process) <= 0.15 + 1e-9
-    assert times["estimates.csv (thread)"] <= others + 0.05
+    assert times["estimates.csv (thread)"] + times["warm estimator (thread)"] <= others + 0.1
     # the wall line: the main thread's phases one after the other, from the imports on
     main_spans = spans.removeprefix("wall s from start: ").split(" | ")[0].split(", ")
     labels = [part.rsplit(" ", 1)[0] for part in main_spans]
