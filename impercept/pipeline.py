@@ -298,9 +298,9 @@ def _analyze_to_folder(
         # one log in this process (figure_beside_from given, as batch/run.py does for a lone log):
         # segment_log may use the second core too; several logs at once: one thread each
         segments, refinement = segment_log(result, threads=1 if figure_beside_from is None else 2)
-        analysis = Analysis(_checked(recording, result, segments), result, segments, refinement)
-        if fig_out is not None:
+        if fig_out is not None:  # first: the figure is drawn while the segments are checked too
             fig_out.finish(figure_data(result, segments, recording.source.name))
+        analysis = Analysis(_checked(recording, result, segments), result, segments, refinement)
         _write_rest(analysis, tmp, figure=figure and fig_out is None, mcap=mcap, parquet=parquet,
                     provenance=provenance, progress=progress)  # fmt: skip
         csv_out.finish()  # raises here, inside the atomic folder, if the writer failed
