@@ -14,6 +14,7 @@ import contextlib
 import dataclasses
 import functools
 import queue
+import sys
 import threading
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -55,6 +56,7 @@ __all__ = [
     "analyze_recording",
     "analyze_to_folder",
     "figure_data",
+    "release_arrow_memory",
     "warm_estimator",
     "write_results",
 ]
@@ -182,7 +184,20 @@ def analyze_log(
     config = config or {}
     if every is None:
         every = output_every(config)
-    return analyze_recording(read_log(path, config), params, every=every, progress=progress)
+    recording = read_log(path, config)
+    release_arrow_memory()
+    return analyze_recording(recording, params, every=every, progress=progress)
+
+
+def release_arrow_memory() -> None:
+    """Hand what Arrow's memory pool holds unused back to the system, where Arrow was used (the
+    CSV and JSON readers parse with it). Its allocator (mimalloc or jemalloc) keeps freed pages
+    until it allocates again, and nothing after the read does (estimates.csv is no longer
+    Arrow's): on the hour-long CSV the read's freed buffers, ~700 MB, would stay resident
+    through the estimation (peak 1.6 GB instead of the read's own 1.1 GB). Takes ~2 ms."""
+    arrow = sys.modules.get("pyarrow")  # not imported for logs no reader parsed with Arrow
+    if arrow is not None:
+        arrow.default_memory_pool().release_unused()
 
 
 def output_every(config: Mapping[str, Any]) -> int:
@@ -283,6 +298,7 @@ def _analyze_to_folder(
     if figure_beside_from is not None:  # one log in this process: its kernel loaded while it is read
         threading.Thread(target=warm_estimator, name="impercept-warm-estimator", daemon=True).start()
     recording, used = _for_period(read_log(path, config), params)
+    release_arrow_memory()
     final = Path(outdir) / (name or recording.name)
     beside = figure and figure_beside_from is not None and recording.time_s.shape[0] >= figure_beside_from
     with contextlib.ExitStack() as stack:
