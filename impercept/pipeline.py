@@ -14,6 +14,7 @@ import contextlib
 import dataclasses
 import functools
 import queue
+import sys
 import threading
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -35,7 +36,7 @@ from impercept.report.figure import MAX_POINTS, FigureData, draw_figure, save_fi
 from impercept.report.figure_beside import FigureBeside
 from impercept.report.files import (
     EstimatesCsvWriter,
-    chunk_columns,
+    chunk_rows,
     report_json,
     segments_csv,
     write_estimates_csv,
@@ -55,6 +56,8 @@ __all__ = [
     "analyze_recording",
     "analyze_to_folder",
     "figure_data",
+    "release_arrow_memory",
+    "warm_estimator",
     "write_results",
 ]
 
@@ -181,7 +184,20 @@ def analyze_log(
     config = config or {}
     if every is None:
         every = output_every(config)
-    return analyze_recording(read_log(path, config), params, every=every, progress=progress)
+    recording = read_log(path, config)
+    release_arrow_memory()
+    return analyze_recording(recording, params, every=every, progress=progress)
+
+
+def release_arrow_memory() -> None:
+    """Hand what Arrow's memory pool holds unused back to the system, where Arrow was used (the
+    CSV and JSON readers parse with it). Its allocator (mimalloc or jemalloc) keeps freed pages
+    until it allocates again, and nothing after the read does (estimates.csv is no longer
+    Arrow's): on the hour-long CSV the read's freed buffers, ~700 MB, would stay resident
+    through the estimation (peak 1.6 GB instead of the read's own 1.1 GB). Takes ~2 ms."""
+    arrow = sys.modules.get("pyarrow")  # not imported for logs no reader parsed with Arrow
+    if arrow is not None:
+        arrow.default_memory_pool().release_unused()
 
 
 def output_every(config: Mapping[str, Any]) -> int:
@@ -279,7 +295,10 @@ def _analyze_to_folder(
     figure_beside_from: int | None,
 ) -> tuple[Analysis, Path]:
     config = config or {}
+    if figure_beside_from is not None:  # one log in this process: its kernel loaded while it is read
+        threading.Thread(target=warm_estimator, name="impercept-warm-estimator", daemon=True).start()
     recording, used = _for_period(read_log(path, config), params)
+    release_arrow_memory()
     final = Path(outdir) / (name or recording.name)
     beside = figure and figure_beside_from is not None and recording.time_s.shape[0] >= figure_beside_from
     with contextlib.ExitStack() as stack:
@@ -295,9 +314,9 @@ def _analyze_to_folder(
         # one log in this process (figure_beside_from given, as batch/run.py does for a lone log):
         # segment_log may use the second core too; several logs at once: one thread each
         segments, refinement = segment_log(result, threads=1 if figure_beside_from is None else 2)
-        analysis = Analysis(_checked(recording, result, segments), result, segments, refinement)
-        if fig_out is not None:
+        if fig_out is not None:  # first: the figure is drawn while the segments are checked too
             fig_out.finish(figure_data(result, segments, recording.source.name))
+        analysis = Analysis(_checked(recording, result, segments), result, segments, refinement)
         _write_rest(analysis, tmp, figure=figure and fig_out is None, mcap=mcap, parquet=parquet,
                     provenance=provenance, progress=progress)  # fmt: skip
         csv_out.finish()  # raises here, inside the atomic folder, if the writer failed
@@ -306,9 +325,23 @@ def _analyze_to_folder(
     return analysis, final
 
 
+def warm_estimator() -> None:
+    """Run the estimation on 64 made-up samples: numba loads the estimator's compiled kernel
+    from its cache (~0.3 s of CPU, most of it Python) at its first call. analyze_to_folder runs
+    this in a thread while Arrow's reader (which releases the GIL) parses a long log, so the
+    estimation starts at once; numba's compiler lock keeps the two threads' first calls apart.
+    The numbers are thrown away; an error here would be raised again by the real estimation,
+    so none is kept."""
+    t = np.arange(64) * 1e-3
+    wave = np.column_stack([np.sin(40 * t), np.cos(30 * t), t]) * 1e-2
+    with contextlib.suppress(Exception):
+        estimate(t, wave, -500.0 * wave, Params(), every=10, sink=lambda _kept: None)
+
+
 class _CsvInBackground:
     """estimates.csv written by a thread from the kept rows the estimation hands over (``put``);
-    Arrow's writer runs without the GIL, so it overlaps the estimation and the refinement.
+    the writer holds the GIL only while orjson formats a batch (~3 ms), so it overlaps the
+    estimation and the refinement.
     ``finish`` waits for it and raises its error if it had one; leaving the block without
     ``finish`` (an error elsewhere) stops the thread."""
 
@@ -333,8 +366,8 @@ class _CsvInBackground:
             try:
                 while (kept := self._queue.get()) is not None:
                     r = kept.rows
-                    out.write(chunk_columns(rec.time_s[r], rec.p_r_m[r], kept.p_m, rec.f_N[r], kept.e,
-                                            kept.theta_I, kept.band))  # fmt: skip
+                    out.write_rows(chunk_rows(rec.time_s[r], rec.p_r_m[r], kept.p_m, rec.f_N[r], kept.e,
+                                              kept.theta_I, kept.band))  # fmt: skip
             finally:
                 out.close()
         except BaseException as exc:  # handed to the main thread by finish()
@@ -357,9 +390,9 @@ class _CsvInBackground:
 def _write_folder(
     final: Path, result: EstimationResult, analysis_of: Callable[[], Analysis], **options: Any
 ) -> Analysis:
-    """Write the folder whole: estimates.csv in the background (Arrow's CSV writer runs without
-    the GIL) while ``analysis_of()`` (segmenting, when called from analyze_to_folder) and then
-    every other file run in this thread. Returns the analysis."""
+    """Write the folder whole: estimates.csv in the background (its writer holds the GIL only
+    while orjson formats a batch) while ``analysis_of()`` (segmenting, when called from
+    analyze_to_folder) and then every other file run in this thread. Returns the analysis."""
     with atomic_directory(final) as tmp, ThreadPoolExecutor(max_workers=1) as background:
         csv_done = background.submit(write_estimates_csv, result, tmp / "estimates.csv")
         analysis = analysis_of()

@@ -2,19 +2,20 @@
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Iterator, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import orjson
 from numpy.typing import NDArray
 
 from impercept.estimate.model import ELEMENT_NAMES, element_index
 from impercept.estimate.result import EstimationResult
 from impercept.notes import WARNINGS_KEY, warnings_of
 from impercept.read.levels import data_levels
+from impercept.report.csv_text import rows_text, text_capacity
 from impercept.report.units import PARAMETER_UNITS, SUMMARY_LEAD
 from impercept.report.units import report_units as _units_of
 from impercept.segment.refine import Refinement
@@ -25,8 +26,12 @@ __all__ = [
     "ESTIMATE_COLUMNS",
     "EstimatesCsvWriter",
     "chunk_columns",
+    "chunk_rows",
     "estimate_columns",
+    "estimate_rows",
     "json_safe",
+    "json_text",
+    "report_doc",
     "report_json",
     "report_units",
     "segments_csv",
@@ -114,34 +119,61 @@ def chunk_columns(
     return cols
 
 
-CSV_BATCH_ROWS = 1 << 16
+def estimate_rows(result: EstimationResult) -> NDArray[np.float64]:
+    """estimates.csv's rows (R, len(ESTIMATE_COLUMNS)) at the result's kept rows."""
+    rows = result.sample_rows
+    return chunk_rows(
+        result.time_s[rows], result.p_r_m[rows], result.p_m[rows], result.f_N[rows], result.e[rows],
+        result.theta_I, result.band,
+    )  # fmt: skip
+
+
+def chunk_rows(
+    time_s: NDArray[np.float64],
+    p_r_m: NDArray[np.float64],
+    p_m: NDArray[np.float64],
+    f_N: NDArray[np.float64],
+    e: NDArray[np.float64],
+    theta_I: NDArray[np.float64],
+    band: NDArray[np.float64],
+) -> NDArray[np.float64]:
+    """estimates.csv's rows (R, len(ESTIMATE_COLUMNS)), in its column order, from per-row arrays
+    as chunk_columns takes them."""
+    out = np.empty((time_s.shape[0], len(ESTIMATE_COLUMNS)))
+    out[:, 0] = time_s
+    out[:, 1:4] = p_r_m
+    out[:, 4:7] = p_m
+    out[:, 7:10] = f_N
+    out[:, 10] = e
+    out[:, 11::2] = theta_I[:, _ROWS, _COLS]  # each element of ELEMENT_NAMES, then its band
+    out[:, 12::2] = band[:, _ROWS, _COLS]
+    return out
+
+
+CSV_BATCH_ROWS = 2048
+"""Rows formatted at once by EstimatesCsvWriter (orjson holds the GIL for ~3 ms per batch)."""
 COMPACT_JSON_SEGMENTS = 500
 """report.json is indented unless it lists more segments than this."""
 
 
 class EstimatesCsvWriter:
     """estimates.csv written as its rows arrive: the shortest text that reads back as the same
-    double, NaN as an empty field, by Arrow's C++ CSV writer (several times faster than Python's
-    repr, and it runs without the GIL). ``write`` columns as chunk_columns gives them, in row
-    order, then ``close``; the text does not depend on how the rows were cut into chunks."""
+    double, NaN as an empty field, inf as inf (report/csv_text.py: orjson and a compiled pass,
+    about a third of the CPU time of Arrow's C++ CSV writer). ``write`` columns as
+    chunk_columns gives them or ``write_rows`` rows as chunk_rows gives them, in row order,
+    then ``close``; the text does not depend on how the rows were cut into chunks."""
 
     def __init__(self, path: Path) -> None:
-        import pyarrow as pa  # noqa: PLC0415 - heavy; only when writing
-        import pyarrow.csv as pacsv  # noqa: PLC0415
-
-        self._pa, self._pacsv = pa, pacsv
-        self._opts = pacsv.WriteOptions(include_header=False, batch_size=8192)
         self._fh = path.open("wb")
         self._fh.write((",".join(ESTIMATE_COLUMNS) + "\n").encode())
+        self._buffer = np.empty(text_capacity(CSV_BATCH_ROWS, len(ESTIMATE_COLUMNS)), dtype=np.uint8)
 
     def write(self, cols: Mapping[str, NDArray[np.float64]]) -> None:
-        n = cols["time_s"].shape[0]
-        for lo in range(0, n, CSV_BATCH_ROWS):
-            part = {
-                k: self._pa.array(cols[k][lo : lo + CSV_BATCH_ROWS], from_pandas=True)
-                for k in ESTIMATE_COLUMNS
-            }
-            self._pacsv.write_csv(self._pa.table(part), self._fh, self._opts)
+        self.write_rows(np.column_stack([cols[k] for k in ESTIMATE_COLUMNS]))
+
+    def write_rows(self, rows: NDArray[np.float64]) -> None:
+        for lo in range(0, rows.shape[0], CSV_BATCH_ROWS):
+            self._fh.write(rows_text(rows[lo : lo + CSV_BATCH_ROWS], self._buffer))
 
     def close(self) -> None:
         self._fh.close()
@@ -151,7 +183,7 @@ def write_estimates_csv(result: EstimationResult, path: Path) -> None:
     """estimates.csv of a whole result (EstimatesCsvWriter)."""
     out = EstimatesCsvWriter(path)
     try:
-        out.write(estimate_columns(result))
+        out.write_rows(estimate_rows(result))
     finally:
         out.close()
 
@@ -190,6 +222,10 @@ def segment_columns() -> list[str]:
     return cols
 
 
+_TEXT_AT = tuple(i for i, c in enumerate(segment_columns()) if c == "segment" or c.endswith("_label"))
+"""segments.csv's text columns: the segment's and the directions' labels."""
+
+
 def _field(v: object) -> str:
     if type(v) is float:  # most fields: checked first
         return "" if math.isnan(v) else repr(v)
@@ -201,35 +237,67 @@ def _field(v: object) -> str:
 
 
 def segments_csv(segments: Sequence[Segment]) -> str:
-    """One row per segment (columns: ``segment_columns``)."""
-    lines = [",".join(segment_columns())]
-    for s in segments:
-        row: list[object] = [s.label, s.t_start_s, s.t_end_s, s.t_detected_s, s.n_samples, s.motion]
-        if s.batch is None:
-            row += [math.nan] * 60
+    """One row per segment (columns: ``segment_columns``): numbers in their shortest round-trip
+    text, NaN and missing values empty, infinities inf / -inf, the labels as they are."""
+    return "\n".join([",".join(segment_columns()), *_csv_lines([_segment_row(s) for s in segments])]) + "\n"
+
+
+def _segment_row(s: Segment) -> list[object]:
+    """segments.csv's fields of one segment: floats, ints, labels (str) and None."""
+    row: list[object] = [s.label, s.t_start_s, s.t_end_s, s.t_detected_s, s.n_samples, s.motion]
+    if s.batch is None:
+        row += [math.nan] * 60
+    else:
+        row += _elements_interleaved(s.batch.theta_I, s.batch.band).tolist()
+    for est in (s.end, s.best):
+        row.append(None if est is None else est.t_s)
+        row += _k_fields(None if est is None else est.theta_I, None if est is None else est.band)
+    for d in range(3):
+        if d < len(s.directions):
+            di = s.directions[d]
+            row += [*di.axis.tolist(), di.k_N_per_m, di.band_N_per_m, di.label, di.k_env_N_per_m]
         else:
-            row += _elements_interleaved(s.batch.theta_I, s.batch.band).tolist()
-        for est in (s.end, s.best):
-            row.append(None if est is None else est.t_s)
-            row += _k_fields(None if est is None else est.theta_I, None if est is None else est.band)
-        for d in range(3):
-            if d < len(s.directions):
-                di = s.directions[d]
-                row += [*di.axis.tolist(), di.k_N_per_m, di.band_N_per_m, di.label, di.k_env_N_per_m]
-            else:
-                row += [None] * 7
-        env = s.env
-        if env is None:
-            row += [None] * 14
-        else:
-            for k, b in zip(env.k_env_axes, env.k_env_axes_band, strict=True):
-                row += [k, b]
-            nd = env.normal_dir
-            row += [None] * 3 if env.normal is None else env.normal.tolist()
-            row += [None] * 3 if nd is None else [nd.k_N_per_m, nd.band_N_per_m, nd.label]
-            row += [None if nd is None else nd.k_env_N_per_m, env.k_env_normal_band]
-        lines.append(",".join(map(_field, row)))
-    return "\n".join(lines) + "\n"
+            row += [None] * 7
+    env = s.env
+    if env is None:
+        row += [None] * 14
+    else:
+        for k, b in zip(env.k_env_axes, env.k_env_axes_band, strict=True):
+            row += [k, b]
+        nd = env.normal_dir
+        row += [None] * 3 if env.normal is None else env.normal.tolist()
+        row += [None] * 3 if nd is None else [nd.k_N_per_m, nd.band_N_per_m, nd.label]
+        row += [None if nd is None else nd.k_env_N_per_m, env.k_env_normal_band]
+    return row
+
+
+def _csv_lines(rows: list[list[object]]) -> list[str]:
+    """Each row of segments.csv as a CSV line, what ``_field`` makes of each field: the
+    numbers by orjson (the same values in their shortest round-trip text, about 4x faster on
+    an hour-long log's segments), the labels and infinities put in place after it; any other
+    field (text where a number stands, a bool) sends the table to ``_field`` itself."""
+    put: list[dict[int, str]] = []
+    plain: list[list[object]] = []
+    for row in rows:  # orjson writes text quoted and infinities as null: those go in afterwards
+        at = {i: str(row[i]) for i in _TEXT_AT if type(row[i]) is str}
+        if math.inf in row or -math.inf in row:
+            at.update({i: repr(v) for i, v in enumerate(row) if type(v) is float and math.isinf(v)})
+        put.append(at)
+        numbers = row.copy()
+        for i in at:
+            numbers[i] = None
+        plain.append(numbers)
+    text = orjson.dumps(plain, default=_plain).decode()
+    if any(c in text for c in ('"', "\\", "t", "f")):  # a string or a bool among the numbers
+        return [",".join(map(_field, row)) for row in rows]
+    lines = text[2:-2].replace("null", "").split("],[") if rows else []
+    for k, texts in enumerate(put):
+        if texts:
+            fields = lines[k].split(",")
+            for i, v in texts.items():
+                fields[i] = v
+            lines[k] = ",".join(fields)
+    return lines
 
 
 def _segment_docs(segments: Sequence[Segment]) -> list[dict[str, Any]]:
@@ -299,8 +367,42 @@ def report_json(
     refinement: Refinement | None = None,
     extra: Mapping[str, Any] | None = None,
 ) -> str:
-    """Parameters as given (``parameters``) and what was derived from the log apart
-    (``derived``, e.g. TH raised for a slow sample rate, with the reason), the units of every
+    """report.json's text (report_doc): indented for reading, a long log's thousands of
+    segments compactly; numbers in their shortest round-trip text (orjson, ~10x the standard
+    library's encoder on an hour-long log's 15 MB)."""
+    doc = report_doc(result, segments, source=source, details=details, provenance=provenance,
+                     refinement=refinement, extra=extra)  # fmt: skip
+    return json_text(doc, indent=len(segments) <= COMPACT_JSON_SEGMENTS)
+
+
+def json_text(doc: Any, *, indent: bool) -> str:
+    """JSON text of ``doc`` (JSON types and tuples; every float finite, as json_safe makes
+    them) ending in a newline, indented by 2 if ``indent``; the same values as the standard
+    library's ``json.dumps(doc, allow_nan=False)`` (tests/test_report_text.py)."""
+    option = orjson.OPT_NON_STR_KEYS | orjson.OPT_APPEND_NEWLINE | (orjson.OPT_INDENT_2 if indent else 0)
+    return orjson.dumps(doc, default=_plain, option=option).decode()
+
+
+def _plain(obj: Any) -> Any:
+    """What orjson does not take itself, as the standard library's encoder writes it: a
+    float subclass as its float; anything else is an error, as there."""
+    if isinstance(obj, float):
+        return float(obj)
+    raise TypeError(f"Object of type {type(obj).__name__} is not JSON serializable")
+
+
+def report_doc(
+    result: EstimationResult,
+    segments: Sequence[Segment],
+    *,
+    source: Path,
+    details: dict[str, Any],
+    provenance: Mapping[str, Any] | None = None,
+    refinement: Refinement | None = None,
+    extra: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """report.json's content: parameters as given (``parameters``) and what was derived from
+    the log apart (``derived``, e.g. TH raised for a slow sample rate, with the reason), the units of every
     column written (``units``) and of the parameters, sample period, counts and the paper's
     on-line detections; ``warnings`` (the reading's notes, impercept.notes: code, message,
     where); ``provenance`` (what produced the folder, for up-to-date checks) is kept as given
@@ -338,11 +440,8 @@ def report_json(
     if provenance is not None:
         doc["provenance"] = dict(provenance)
     doc.update(extra or {})
-    # indented for reading; a long log's thousands of segments compactly (the C encoder: 10x faster)
-    indent = 2 if len(segments) <= COMPACT_JSON_SEGMENTS else None
     # segments and detections hold finite numbers or None already: only the rest is walked
-    safe = {k: (v if k in {"segments", "detections"} else json_safe(v)) for k, v in doc.items()}
-    return json.dumps(safe, indent=indent, allow_nan=False) + "\n"
+    return {k: (v if k in {"segments", "detections"} else json_safe(v)) for k, v in doc.items()}
 
 
 def report_units() -> dict[str, str | None]:
