@@ -33,6 +33,7 @@ __all__ = [
     "qr_rows",
     "regressor_row",
     "rotate_in",
+    "rotate_in_two",
     "segment_factor",
 ]
 
@@ -40,7 +41,7 @@ NA = 13
 """Columns of a row: 10 regressors psi_s, then the 3 force components phi."""
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def regressor_row(p: NDArray[np.float64], p0: NDArray[np.float64], k: int, out: NDArray[np.float64]) -> None:
     """The regressors psi_s (10,) of sample k (k >= 2) into out[:10], eq. (9) through the bilinear
     transform: 1, the position about p0 (K), its central difference (B), its second difference (M)."""
@@ -54,7 +55,7 @@ def regressor_row(p: NDArray[np.float64], p0: NDArray[np.float64], k: int, out: 
         out[7 + a] = (p[k, a] - p[k - 1, a]) - (p[k - 1, a] - p[k - 2, a])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _row(p: NDArray[np.float64], f: NDArray[np.float64], p0: NDArray[np.float64], k: int,
          out: NDArray[np.float64]) -> None:  # fmt: skip
     regressor_row(p, p0, k, out)
@@ -62,7 +63,7 @@ def _row(p: NDArray[np.float64], f: NDArray[np.float64], p0: NDArray[np.float64]
         out[10 + a] = f[k, a] + 2.0 * f[k - 1, a] + f[k - 2, a]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def rotate_in(u: NDArray[np.float64], x: NDArray[np.float64]) -> None:
     """Givens-rotate the row x (m,) into the upper-triangular u (m, m); x is destroyed."""
     m = u.shape[0]
@@ -83,7 +84,46 @@ def rotate_in(u: NDArray[np.float64], x: NDArray[np.float64]) -> None:
         x[i] = 0.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
+def rotate_in_two(u: NDArray[np.float64], x: NDArray[np.float64], with_x: bool, v: NDArray[np.float64],
+                  y: NDArray[np.float64], with_y: bool) -> None:  # fmt: skip
+    """``rotate_in(u, x)`` (if with_x) and ``rotate_in(v, y)`` (if with_y), u, v (13, 13): the same
+    operations on each in the same order, so the same bits, but the two rotations' steps taken in
+    turn: each step's square root and divisions wait on the step before, and the other factor's
+    step fills that wait (a placement's two sides, about 1.5x faster than one after the other)."""
+    for i in range(NA):
+        xi = x[i] if with_x else 0.0
+        yi = y[i] if with_y else 0.0
+        cx = sx = cy = sy = 0.0
+        if xi != 0.0:
+            uii = u[i, i]
+            r = math.sqrt(uii * uii + xi * xi)
+            cx = uii / r
+            sx = xi / r
+            u[i, i] = r
+        if yi != 0.0:
+            vii = v[i, i]
+            r = math.sqrt(vii * vii + yi * yi)
+            cy = vii / r
+            sy = yi / r
+            v[i, i] = r
+        if xi != 0.0:
+            for j in range(i + 1, NA):
+                uij = u[i, j]
+                xj = x[j]
+                u[i, j] = cx * uij + sx * xj
+                x[j] = cx * xj - sx * uij
+            x[i] = 0.0
+        if yi != 0.0:
+            for j in range(i + 1, NA):
+                vij = v[i, j]
+                yj = y[j]
+                v[i, j] = cy * vij + sy * yj
+                y[j] = cy * yj - sy * vij
+            y[i] = 0.0
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def add_rows(u: NDArray[np.float64], p: NDArray[np.float64], f: NDArray[np.float64],
              du: NDArray[np.float64], p0: NDArray[np.float64], k0: int, k1: int) -> int:  # fmt: skip
     """Rotate the rows of samples k0 .. k1-1 (k >= 2, du > 0) into u; returns how many."""
@@ -112,7 +152,7 @@ def segment_factor(
     return u, n
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def merge(u1: NDArray[np.float64], u2: NDArray[np.float64]) -> NDArray[np.float64]:
     """The factor of the union of two segments' rows (13, 13)."""
     u = u1.copy()
@@ -124,7 +164,7 @@ def merge(u1: NDArray[np.float64], u2: NDArray[np.float64]) -> NDArray[np.float6
     return u
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _gather_rows(p: NDArray[np.float64], f: NDArray[np.float64], du: NDArray[np.float64],
                  p0: NDArray[np.float64], k0: int, k1: int, xs: NDArray[np.float64],
                  m: int) -> int:  # fmt: skip
@@ -140,7 +180,7 @@ def _gather_rows(p: NDArray[np.float64], f: NDArray[np.float64], du: NDArray[np.
     return m
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _dot4(a: NDArray[np.float64], b: NDArray[np.float64], m: int) -> float:
     """sum a[:m] b[:m] with four partial sums (a fixed order, so the same on every machine)."""
     s0 = s1 = s2 = s3 = 0.0
@@ -155,7 +195,7 @@ def _dot4(a: NDArray[np.float64], b: NDArray[np.float64], m: int) -> float:
     return (s0 + s1) + (s2 + s3)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def qr_rows(u: NDArray[np.float64], xs: NDArray[np.float64], m: int) -> None:
     """u <- the upper-triangular factor (diagonal >= 0) of the rows of u and the m rows held in
     the columns of xs (13, cap), by Householder reflections (xs destroyed): the U^T U of
@@ -186,7 +226,7 @@ def qr_rows(u: NDArray[np.float64], xs: NDArray[np.float64], m: int) -> None:
                 u[i, j] = -u[i, j]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _fill_blocks(
     p: NDArray[np.float64],
     f: NDArray[np.float64],
@@ -207,7 +247,7 @@ def _fill_blocks(
         qr_rows(us[j], xs, counts[j])
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 def _fill_blocks_two(
     p: NDArray[np.float64],
     f: NDArray[np.float64],
@@ -248,7 +288,7 @@ def _block_factors(
     return us, counts
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _range_factor(us: NDArray[np.float64], counts: NDArray[np.int64], size: int, p: NDArray[np.float64],
                   f: NDArray[np.float64], du: NDArray[np.float64], p0: NDArray[np.float64],
                   a: int, b: int) -> tuple[NDArray[np.float64], int]:  # fmt: skip
@@ -321,7 +361,7 @@ class RowBlocks:
         return cost, int(n[0]), int(n[1])
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def logdet_s(u: NDArray[np.float64], floor: float) -> float:
     """log det(n S + floor I) from the residual block of u (floor = n S0^2 keeps it finite)."""
     s = np.zeros((3, 3))
@@ -339,7 +379,7 @@ def logdet_s(u: NDArray[np.float64], floor: float) -> float:
     return math.log(det) if det > 0.0 else -math.inf
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _sweep(
     u0: NDArray[np.float64], n0: int, p: NDArray[np.float64], f: NDArray[np.float64],
     du: NDArray[np.float64], p0: NDArray[np.float64], lo: int, m: int, s0_sq: float, right: bool,
@@ -364,7 +404,43 @@ def _sweep(
         logdet[j] = logdet_s(u, n * s0_sq) if n > 0 else 0.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
+def _sweep_two(
+    u_left: NDArray[np.float64], n_left: int, u_right: NDArray[np.float64], n_right: int,
+    p: NDArray[np.float64], f: NDArray[np.float64], du: NDArray[np.float64], p0: NDArray[np.float64],
+    lo: int, m: int, s0_sq: float, left: NDArray[np.float64], nl: NDArray[np.int64],
+    right: NDArray[np.float64], nr: NDArray[np.int64],
+) -> None:  # fmt: skip
+    """``_sweep`` of the left side and of the right side, their rows rotated in turn
+    (``rotate_in_two``): each side's factor sees the same rows in the same order as in its own
+    ``_sweep``, so the same numbers. u_left, u_right are not changed."""
+    u = u_left.copy()
+    v = u_right.copy()
+    a_n = n_left
+    b_n = n_right
+    x = np.empty(NA)
+    y = np.empty(NA)
+    for i in range(m):
+        jb = m - 1 - i  # the right side's boundary (its sweep runs from hi down)
+        if i > 0:
+            ka = lo + i - 1
+            with_x = ka >= 2 and du[ka] > 0.0
+            if with_x:
+                _row(p, f, p0, ka, x)
+                a_n += 1
+            kb = lo + jb
+            with_y = kb >= 2 and du[kb] > 0.0
+            if with_y:
+                _row(p, f, p0, kb, y)
+                b_n += 1
+            rotate_in_two(u, x, with_x, v, y, with_y)
+        nl[i] = a_n
+        left[i] = logdet_s(u, a_n * s0_sq) if a_n > 0 else 0.0
+        nr[jb] = b_n
+        right[jb] = logdet_s(v, b_n * s0_sq) if b_n > 0 else 0.0
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def _combine(left: NDArray[np.float64], nl: NDArray[np.int64], right: NDArray[np.float64],
              nr: NDArray[np.int64]) -> NDArray[np.float64]:  # fmt: skip
     """n_L (log det - 3 log n_L) + n_R (log det - 3 log n_R) per boundary (0 for an empty side)."""
@@ -377,7 +453,7 @@ def _combine(left: NDArray[np.float64], nl: NDArray[np.int64], right: NDArray[np
     return out
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def placement_costs(
     u_left: NDArray[np.float64], n_left: int, u_right: NDArray[np.float64], n_right: int,
     p: NDArray[np.float64], f: NDArray[np.float64], du: NDArray[np.float64],
@@ -388,19 +464,19 @@ def placement_costs(
     u_left holds the rows before lo, u_right those from hi on. The cost is the Gaussian
     log-likelihood of two models (unknown residual covariance each),
     n_L log det(S_L + S0^2 I) + n_R log det(S_R + S0^2 I), up to a constant. (hi - lo + 1,)
-    The two sides' sweeps are independent (``RowBlocks.placement`` may run them in two threads).
+    The two sides' sweeps are independent: taken in turn here (``_sweep_two``), or in two
+    threads by ``RowBlocks.placement`` (``_sweep`` each; the same numbers).
     """
     m = hi - lo + 1
     left = np.empty(m)
     right = np.empty(m)
     nl = np.empty(m, dtype=np.int64)
     nr = np.empty(m, dtype=np.int64)
-    _sweep(u_left, n_left, p, f, du, p0, lo, m, s0_sq, False, left, nl)
-    _sweep(u_right, n_right, p, f, du, p0, lo, m, s0_sq, True, right, nr)
+    _sweep_two(u_left, n_left, u_right, n_right, p, f, du, p0, lo, m, s0_sq, left, nl, right, nr)
     return _combine(left, nl, right, nr)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _placement_side(
     us: NDArray[np.float64], counts: NDArray[np.int64], size: int, p: NDArray[np.float64],
     f: NDArray[np.float64], du: NDArray[np.float64], p0: NDArray[np.float64], a: int, b: int,
@@ -413,7 +489,7 @@ def _placement_side(
     return n
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _placement_one(
     us: NDArray[np.float64], counts: NDArray[np.int64], size: int, p: NDArray[np.float64],
     f: NDArray[np.float64], du: NDArray[np.float64], p0: NDArray[np.float64], left_edge: int,
@@ -428,7 +504,7 @@ def _placement_one(
     return placement_costs(u_left, n_left, u_right, n_right, p, f, du, p0, lo, hi, s0_sq), n
 
 
-@njit(cache=True, nogil=True, parallel=True)
+@njit(cache=True, nogil=True, parallel=True, error_model="numpy")
 def _placement_two(
     us: NDArray[np.float64], counts: NDArray[np.int64], size: int, p: NDArray[np.float64],
     f: NDArray[np.float64], du: NDArray[np.float64], p0: NDArray[np.float64], left_edge: int,
