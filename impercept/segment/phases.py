@@ -32,7 +32,7 @@ from impercept.params import PhaseParams
 from impercept.segment.batch import BatchEstimate
 from impercept.segment.directions import k_env_band, k_env_from_apparent
 from impercept.segment.forcenorms import deviation_norms
-from impercept.segment.medians import median, median_columns
+from impercept.segment.medians import median_columns, median_mad
 from impercept.segment.table import Segment
 
 __all__ = [
@@ -187,8 +187,9 @@ class ForceMemo:
     """What ``contact_pieces`` computes from one log's force ``f_N`` over a sample range, kept by
     the range: the median force of samples a .. b, and the log's force scale and the free
     spread about the median of the free-level segment's samples a .. b (both functions of f_N
-    and the range alone). Cut rounds ask again for the ranges of the segments they left alone:
-    the same numbers as computing them again, once."""
+    and the range alone), and by the range and f0 (and the noise) each range's |median - f0|
+    and the noise along it. Cut rounds ask again for the ranges of the segments they left
+    alone: the same numbers as computing them again, once."""
 
     def __init__(self, f_N: NDArray[np.float64]) -> None:
         self.f_N = f_N
@@ -196,6 +197,9 @@ class ForceMemo:
         self._free: dict[tuple[int, int], tuple[float, float]] = {}
         self._scale: dict[bytes, float] = {}
         self._dev: NDArray[np.float64] | None = None
+        self._norm: dict[tuple[int, int], float] = {}
+        self._deviation: dict[tuple[int, int, bytes], float] = {}
+        self._standoff: dict[tuple[int, int, bytes, bytes], tuple[float, float] | None] = {}
         self.contacts: dict[tuple[object, ...], list[tuple[int, int]]] = {}
         """``_contact_pieces`` of a contact, by all it reads besides f_N: its samples, its sides'
         samples, the free-level segment's, f0's bytes, the floor, the period, the noise's bytes
@@ -217,6 +221,34 @@ class ForceMemo:
             got.flags.writeable = False
         return got
 
+    def median_norm(self, a: int, b: int) -> float:
+        """|median force| [N] of samples a .. b (``_free_level``'s measure)."""
+        got = self._norm.get((a, b))
+        if got is None:
+            got = self._norm[(a, b)] = float(np.linalg.norm(self.median(a, b)))
+        return got
+
+    def deviation(self, a: int, b: int, f0: NDArray[np.float64], f0_key: bytes) -> float:
+        """|median f - f0| [N] of samples a .. b (``_free_variation``); f0_key: f0's bytes."""
+        key = (a, b, f0_key)
+        got = self._deviation.get(key)
+        if got is None:
+            got = self._deviation[key] = float(np.linalg.norm(self.median(a, b) - f0))
+        return got
+
+    def standoff(self, a: int, b: int, f0: NDArray[np.float64], f0_key: bytes, noise: NDArray[np.float64],
+                 noise_key: bytes) -> tuple[float, float] | None:  # fmt: skip
+        """(|median f - f0|, the noise's sigma along median f - f0) of samples a .. b, None where
+        the median is f0 (``_segment_standoff``); f0_key, noise_key: f0's and the noise's bytes."""
+        key = (a, b, f0_key, noise_key)
+        if key in self._standoff:
+            return self._standoff[key]
+        m = self.median(a, b) - f0
+        n = _unit(m)
+        got = None if n is None else (float(np.linalg.norm(m)), float(np.sqrt(np.sum((n * noise) ** 2))))
+        self._standoff[key] = got
+        return got
+
     def free_stats(self, a: int, b: int) -> tuple[float, float]:
         """(force scale, free spread) [N] with the free level f0 the median of samples a .. b:
         the 98th percentile of |f - f0| over the log, and 1.4826 MAD of |f - f0| over a .. b."""
@@ -224,7 +256,7 @@ class ForceMemo:
         if got is None:
             f0 = self.median(a, b)
             free_dev = deviation_norms(self.f_N[a : b + 1], f0)  # norm(f - f0, axis=1)
-            spread = 1.4826 * median(np.abs(free_dev - median(free_dev)))
+            spread = 1.4826 * median_mad(free_dev)[1]  # median(|free_dev - median(free_dev)|)
             key = f0.tobytes()
             scale = self._scale.get(key)
             if scale is None:  # the force scale is a function of f0 alone: free segments share it
@@ -249,7 +281,6 @@ def _unit(v: NDArray[np.float64]) -> NDArray[np.float64] | None:
 def _segment_standoff(
     memo: ForceMemo,
     segments: Sequence[SampleRange],
-    medians: Sequence[NDArray[np.float64]],
     f0: NDArray[np.float64],
     free_index: int,
     noise: NDArray[np.float64],
@@ -264,15 +295,15 @@ def _segment_standoff(
     base = segments[free_index]
     scale, spread = memo.free_stats(base.k_start, base.k_end)
     stand, limit = [], []
-    for med in medians:
-        m = med - f0
-        n = _unit(m)
-        if n is None:
+    f0_key, noise_key = f0.tobytes(), noise.tobytes()
+    for s in segments:  # each segment's median is memo.median(s.k_start, s.k_end), as in ``medians``
+        got = memo.standoff(s.k_start, s.k_end, f0, f0_key, noise, noise_key)
+        if got is None:
             stand.append(0.0)
             limit.append(math.inf)
             continue
-        sigma_n = float(np.sqrt(np.sum((n * noise) ** 2)))
-        stand.append(float(np.linalg.norm(m)))
+        d, sigma_n = got
+        stand.append(d)
         limit.append(
             max(prm.contact_fraction * scale, prm.contact_sigmas * sigma_n, prm.contact_spread * spread)
         )
@@ -290,13 +321,14 @@ def _free_variation(
     run of segments, without ``skip`` samples at either end (where a boundary beside a contact
     may have left part of its ramp); 0 where none is free."""
     devs = []
+    f0_key = f0.tobytes()
     for i0, i1, is_c in _runs(contact):
         if is_c:
             continue
         a, b = segments[i0].k_start, segments[i1].k_end
         if b - a > 2 * skip:
             a, b = a + skip, b - skip
-        devs.append(float(np.linalg.norm(memo.median(a, b) - f0)))
+        devs.append(memo.deviation(a, b, f0, f0_key))
     return max(devs, default=0.0)
 
 
@@ -328,8 +360,8 @@ def _run_range(segments: Sequence[SampleRange], run: tuple[int, int, bool] | Non
 def _level(dev: NDArray[np.float64], sigma_n: float, floor_N: float, prm: PhaseParams) -> tuple[float, float]:
     """(median, tolerance) of a free phase's normal force: edge_sigmas sigma or edge_spread MADs,
     at least floor_N (level_spread times the free level's variation)."""
-    med = median(dev)
-    mad = 1.4826 * median(np.abs(dev - med))
+    med, mad = median_mad(dev)  # median(dev), median(|dev - med|)
+    mad *= 1.4826
     return med, max(prm.edge_sigmas * sigma_n, prm.edge_spread * mad, floor_N)
 
 
@@ -505,9 +537,9 @@ def contact_pieces(
         return [], np.zeros(3)
     period_s = float((time_s[-1] - time_s[0]) / max(1, n_samples - 1)) or 1.0
     noise = np.nan_to_num(np.asarray(force_noise_N, dtype=np.float64))
-    medians = [memo.median(s.k_start, s.k_end) for s in segments]
-    f0, free_index = _free_level(medians)
-    stand, limit = _segment_standoff(memo, segments, medians, f0, free_index, noise, prm)
+    free_index = int(np.argmin([memo.median_norm(s.k_start, s.k_end) for s in segments]))  # _free_level
+    f0 = memo.median(segments[free_index].k_start, segments[free_index].k_end)
+    stand, limit = _segment_standoff(memo, segments, f0, free_index, noise, prm)
     contact = [d > t for d, t in zip(stand, limit, strict=True)]
     skip = max(0, round(prm.level_skip_s / period_s))
     floor = prm.level_spread * _free_variation(memo, segments, contact, f0, skip)
