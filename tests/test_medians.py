@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from impercept.segment.medians import LARGE, QUICK, _kth, median, median_columns, median_mad
+from impercept.segment.medians import LARGE, median, median_columns, median_mad
 
 
 def _values(rng: np.random.Generator, kind: int, shape: tuple[int, ...]) -> np.ndarray:
@@ -58,14 +58,14 @@ def test_the_median_of_more_values_is_numpys(kind: int) -> None:
             assert median_columns(cols[1::3]).tobytes() == np.median(cols[1::3], axis=0).tobytes()
 
 
+
 @pytest.mark.parametrize("kind", range(5))
-def test_the_compiled_selection_and_the_mad_are_numpys(kind: int) -> None:
-    """Both sides of medians.QUICK (the compiled Hoare selection below, numpy's from it on), and
-    median_mad against np.median of |x - np.median(x)|, on orders a selection may find hard:
-    sorted, reversed, constant runs, a sawtooth (budget exceeded: numpy asked instead)."""
+def test_the_mad_and_the_medians_of_ordered_values_are_numpys(kind: int) -> None:
+    """median_mad against np.median of |x - np.median(x)|, on both sides of medians.LARGE and
+    on orders where a partition's work differs: sorted, reversed, constant runs, a sawtooth."""
     rng = np.random.default_rng(20 + kind)
     with np.errstate(invalid="ignore"):
-        for n in (LARGE, LARGE + 1, 1001, QUICK - 1, QUICK, QUICK + 1):
+        for n in (1, 2, LARGE - 1, LARGE, LARGE + 1, 1001, 4096, 4097):
             base = _values(rng, kind, (n,))
             for x in (base, np.sort(base), np.sort(base)[::-1].copy(), np.repeat(base[: n // 8 + 1], 8)[:n],
                       np.tile(np.arange(16.0), n // 16 + 1)[:n] + (kind == 4) * base):  # fmt: skip
@@ -76,15 +76,3 @@ def test_the_compiled_selection_and_the_mad_are_numpys(kind: int) -> None:
                 assert np.float64(mad).tobytes() == np.float64(np.median(np.abs(x - want))).tobytes()
                 cols = np.column_stack([x, x[::-1], np.roll(x, 7)])
                 assert median_columns(cols).tobytes() == np.median(cols, axis=0).tobytes()
-
-
-def test_the_selection_partitions_and_gives_up_past_its_budget() -> None:
-    rng = np.random.default_rng(31)
-    for n in (2, 3, 64, 999, 5000):
-        for x in (rng.normal(size=n), np.round(rng.normal(size=n), 1), np.sort(rng.normal(size=n))):
-            k = int(rng.integers(0, n))
-            a = x.copy()
-            assert _kth(a, k, 10_000)
-            assert np.array_equal(np.sort(a), np.sort(x))  # a reordering of x (+0 and -0 equal)
-            assert a[k] == np.sort(x)[k] and np.all(a[:k] <= a[k]) and np.all(a[k + 1 :] >= a[k])
-        assert not _kth(rng.normal(size=n), n // 2, 0)  # no pass allowed: the caller asks numpy
