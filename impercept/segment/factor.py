@@ -297,7 +297,8 @@ def _range_factor(us: NDArray[np.float64], counts: NDArray[np.int64], size: int,
         return u, 0
     first = (a + size - 1) // size  # first whole block
     last = b // size  # blocks first .. last-1 are whole
-    xs = np.empty((NA, 2 * size))
+    # room for the partial blocks' rows only (at most 2 size; fresh memory is slow to touch)
+    xs = np.empty((NA, b - a if first >= last else (first * size - a) + (b - last * size)))
     if first >= last:  # no whole block: a .. b-1 lies within two blocks
         n = _gather_rows(p, f, du, p0, a, b, xs, 0)
         qr_rows(u, xs, n)
