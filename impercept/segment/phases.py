@@ -33,6 +33,7 @@ from impercept.segment.batch import BatchEstimate
 from impercept.segment.directions import k_env_band, k_env_from_apparent
 from impercept.segment.forcenorms import deviation_norms
 from impercept.segment.medians import median_columns, median_mad
+from impercept.segment.scans import first_above, first_within, last_above, last_within, quiet_runs
 from impercept.segment.table import Segment
 
 __all__ = [
@@ -416,35 +417,33 @@ def _edges(
     a, _, ref, own = before
     med, tol = _level((ref - f0) @ n, sigma_n, floor_N, prm)
     start = max(a, lo - win)
-    above = np.flatnonzero(dev[start - w0 : hi + 1 - w0] - med > crit_N)
-    k1 = start + int(above[0]) if above.size else lo
+    i = first_above(dev, start - w0, hi + 1 - w0, med, crit_N)  # flatnonzero(dev[..] - med > crit_N)[0]
+    k1 = start + i if i >= 0 else lo
     if not own and local > 0 and k1 - skip - start >= 2:  # where the force comes up from, just before
         med, tol = _level(dev[max(start, k1 - skip - local) - w0 : k1 - skip - w0], sigma_n, floor_N, prm)
-    quiet = np.flatnonzero(dev[start - w0 : k1 - w0] - med <= tol)
-    onset = start + int(quiet[-1]) + 1 if quiet.size else start
+    i = last_within(dev, start - w0, k1 - w0, med, tol)  # flatnonzero(dev[..] - med <= tol)[-1]
+    onset = start + i + 1 if i >= 0 else start
     _, b, ref, own = after
     med, tol = _level((ref - f0) @ n, sigma_n, floor_N, prm)
     stop = min(b, hi + win)
-    above = np.flatnonzero(dev[lo - w0 : stop + 1 - w0] - med > crit_N)
-    k2 = lo + int(above[-1]) if above.size else hi
+    i = last_above(dev, lo - w0, stop + 1 - w0, med, crit_N)
+    k2 = lo + i if i >= 0 else hi
     if not own and local > 0 and stop - (k2 + skip) >= 2:  # where the force comes down to, just after
         after_k2 = dev[k2 + skip + 1 - w0 : min(stop, k2 + skip + local) + 1 - w0]
         med, tol = _level(after_k2, sigma_n, floor_N, prm)
-    quiet = np.flatnonzero(dev[k2 + 1 - w0 : stop + 1 - w0] - med <= tol)
-    release = k2 + int(quiet[0]) if quiet.size else stop
+    i = first_within(dev, k2 + 1 - w0, stop + 1 - w0, med, tol)
+    release = k2 + i if i >= 0 else stop
     return onset, max(onset, release)
 
 
 def _split_lifts(
-    dev: NDArray[np.float64], on: int, off: int, tol: float, min_len: int
+    dev: NDArray[np.float64], on: int, off: int, tol: float, min_len: int, level: float = 0.0
 ) -> list[tuple[int, int]]:
-    """on .. off cut where the normal force above the free level ``dev`` stays within ``tol``
-    for at least ``min_len`` samples (the tool lifted off between two contacts that no segment
-    boundary separates); the pieces, each trimmed to its first and last sample beyond tol."""
-    quiet = np.concatenate([[False], dev[on : off + 1] <= tol, [False]])
-    d = np.diff(quiet.astype(np.int8))
-    starts, stops = np.flatnonzero(d == 1), np.flatnonzero(d == -1)  # quiet runs [s, e)
-    cuts = [(on + int(a), on + int(b) - 1) for a, b in zip(starts, stops, strict=True) if b - a >= min_len]
+    """on .. off cut where the normal force above the free level ``dev - level`` stays within
+    ``tol`` for at least ``min_len`` samples (the tool lifted off between two contacts that no
+    segment boundary separates); the pieces, each trimmed to its first and last sample beyond tol."""
+    runs = quiet_runs(dev[on : off + 1], level, tol, min_len)  # dev - level <= tol for min_len
+    cuts = [(on + int(a), on + int(b)) for a, b in runs.tolist()]
     pieces, k = [], on
     for a, b in cuts:
         if a > k:
@@ -483,8 +482,8 @@ def _contact_pieces(
     base = segments[free_index]
     med, tol = _level((f_N[base.k_start : base.k_end + 1] - f0) @ n, sigma_n, floor_N, prm)
     min_len = max(1, round(prm.min_lift_s / period_s))
-    dev = (f_N[on : off + 1] - f0) @ n - med  # on .. off only
-    lifts = _split_lifts(dev, 0, off - on, max(tol, prm.lift_share * mean_n), min_len)
+    dev = (f_N[on : off + 1] - f0) @ n  # on .. off only; less med in _split_lifts
+    lifts = _split_lifts(dev, 0, off - on, max(tol, prm.lift_share * mean_n), min_len, level=med)
     return [(on + a, on + b) for a, b in lifts]
 
 
