@@ -167,10 +167,19 @@ def _inner(du: NDArray[np.float64], k0: int, k1: int, margin: float) -> tuple[in
     return a, b
 
 
+def band_widths(result: EstimationResult) -> NDArray[np.float64]:
+    """The sum of the 9 stiffness bands of every kept row (rows,): ``_online``'s measure (each
+    row's 9 values are contiguous, so numpy sums them the same way whether the rows are
+    gathered first or not: the same numbers, made once per table)."""
+    width: NDArray[np.float64] = np.sum(result.band[:, 1:4, :], axis=(1, 2))
+    return width
+
+
 def _online(
-    result: EstimationResult, k0: int, k1: int
+    result: EstimationResult, k0: int, k1: int, widths: NDArray[np.float64] | None = None
 ) -> tuple[OnlineEstimate | None, OnlineEstimate | None]:
-    """(last valid, narrowest-K-band valid) on-line estimates among the kept rows in k0 .. k1."""
+    """(last valid, narrowest-K-band valid) on-line estimates among the kept rows in k0 .. k1
+    (``widths``: ``band_widths(result)``, if made)."""
     if result.rows is None:  # every sample kept: row j is sample j
         lo, hi = k0, k1 + 1
         inside = lo + np.flatnonzero(result.valid[lo:hi])
@@ -181,7 +190,7 @@ def _online(
         inside = lo + np.flatnonzero(result.valid[rows[lo:hi]])
     if inside.size == 0:
         return None, None
-    width = np.sum(result.band[inside, 1:4, :], axis=(1, 2))
+    width = np.sum(result.band[inside, 1:4, :], axis=(1, 2)) if widths is None else widths[inside]
 
     def at(j: int) -> OnlineEstimate:
         k = j if rows is None else int(rows[j])
@@ -214,12 +223,13 @@ def segments_from_boundaries(
     ends = [*bounds, n - 1]
     prm = result.params
     p0 = result.p_r_m[0]
+    widths = band_widths(result)
     out = []
     for i, (k0, k1) in enumerate(zip(starts, ends, strict=True)):
         t_det = None
         if i < len(bounds) and t_detected_s is not None and np.isfinite(t_detected_s[i]):
             t_det = float(t_detected_s[i])
-        end, best = _online(result, k0, k1)
+        end, best = _online(result, k0, k1, widths)
         a, b = _inner(result.du, k0, k1 + 1, prm.U * BATCH_MARGIN_U)
         a = max(a, k0 + 2)  # rows k0, k0+1 would reach back across the boundary
         u, n_rows = blocks.factor(a, b)
