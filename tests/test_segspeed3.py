@@ -7,7 +7,9 @@ from __future__ import annotations
 import numpy as np
 
 from impercept import Params, estimate
+from impercept.read.levels import force_noise
 from impercept.segment.factor import NA, RowBlocks, _sweep, _sweep_two, rotate_in, rotate_in_two
+from impercept.segment.medians import median_columns
 from impercept.segment.table import _online, band_widths
 from impercept.simulate.scenarios import suite
 
@@ -73,3 +75,13 @@ def test_the_band_widths_made_once_are_those_gathered_per_segment() -> None:
                 if a is not None and b is not None:
                     got = (a.k, a.t_s, a.theta_I.tobytes(), a.band.tobytes())
                     assert got == (b.k, b.t_s, b.theta_I.tobytes(), b.band.tobytes())
+
+
+def test_the_force_noise_with_the_quick_medians_is_numpys() -> None:
+    """read.levels.force_noise with medians.median_columns (phase_cuts' call) against its
+    np.median default: on noise, on quantised forces (zero second differences: the medians'
+    np.median fallback) and on a log long enough to be sampled in blocks."""
+    rng = np.random.default_rng(8)
+    f = rng.normal(size=(5000, 3)) * [0.02, 0.05, 0.1] + np.linspace(0, 5, 5000)[:, None]
+    for x in (f, np.round(f, 1), np.round(f, 3), rng.normal(size=(210_001, 3)), f[:3], f[:70]):
+        assert force_noise(x, median_columns).tobytes() == force_noise(x).tobytes()

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -21,17 +23,26 @@ def _blocks_of(x: NDArray[np.float64], order: int) -> NDArray[np.float64]:
     return np.concatenate([np.diff(x[s : s + BLOCK], order, axis=0) for s in starts])
 
 
-def force_noise(f_N: NDArray[np.float64]) -> NDArray[np.float64]:
+def _column_medians(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    out: NDArray[np.float64] = np.median(x, axis=0)
+    return out
+
+
+def force_noise(
+    f_N: NDArray[np.float64],
+    column_medians: Callable[[NDArray[np.float64]], NDArray[np.float64]] = _column_medians,
+) -> NDArray[np.float64]:
     """Per-axis white-noise level (3,) [N]: 1.4826 MAD of the second difference / sqrt(6).
 
     The second difference removes anything smooth (contact forces, a hand's motion), and of
     white noise of standard deviation s it leaves 6 s^2; the MAD ignores the odd spike. Long
-    logs are sampled in 20 blocks of 10,000 samples.
+    logs are sampled in 20 blocks of 10,000 samples. ``column_medians``: np.median(x, axis=0)
+    or a function giving the same numbers (segment/medians.py ``median_columns``, quicker).
     """
     if f_N.shape[0] < 3:
         return np.full(3, np.nan)
     d2 = _blocks_of(f_N, 2)
-    mad = np.median(np.abs(d2 - np.median(d2, axis=0)), axis=0)
+    mad = column_medians(np.abs(d2 - column_medians(d2)))
     out: NDArray[np.float64] = 1.4826 * mad / np.sqrt(6.0)
     return out
 

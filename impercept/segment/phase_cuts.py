@@ -42,6 +42,7 @@ from impercept.estimate.result import EstimationResult
 from impercept.params import PhaseParams
 from impercept.read.levels import force_noise
 from impercept.segment.factor import RowBlocks
+from impercept.segment.medians import median_columns
 from impercept.segment.phases import ForceMemo, contact_pieces
 from impercept.segment.refine import RangeMemo, merge_within
 
@@ -141,7 +142,7 @@ def phase_cut_boundaries(
     from them. The phases read the segments' sample ranges alone, so no segment is estimated
     before the last cut.
     ``memo``: the refinement's RangeMemo of this log (its blocks the ones used), if kept."""
-    phases = _Pieces(result, force_noise(result.f_N))
+    phases = _Pieces(result, force_noise(result.f_N, median_columns))  # np.median's numbers
     boundaries, t_detected_s = _cut_rounds(result, boundaries, t_detected_s, phases)
     if not result.params.refinement.PHASE_MERGE:
         return boundaries, t_detected_s
