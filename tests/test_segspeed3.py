@@ -1,6 +1,7 @@
 """The speed-ups of segspeed3 give the same bits as what they replace: the placement's two
 sides rotated in turn (factor.rotate_in_two, _sweep_two) against one side after the other
-(rotate_in, _sweep), and the table's band widths made once against gathered per segment."""
+(rotate_in, _sweep), the table's band widths made once against gathered per segment, the force
+noise with the quick column medians, and the principal directions' sign flips in plain floats."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ import numpy as np
 
 from impercept import Params, estimate
 from impercept.read.levels import force_noise
+from impercept.segment.directions import _flips
 from impercept.segment.factor import NA, RowBlocks, _sweep, _sweep_two, rotate_in, rotate_in_two
 from impercept.segment.medians import median_columns
 from impercept.segment.table import _online, band_widths
@@ -85,3 +87,16 @@ def test_the_force_noise_with_the_quick_medians_is_numpys() -> None:
     f = rng.normal(size=(5000, 3)) * [0.02, 0.05, 0.1] + np.linspace(0, 5, 5000)[:, None]
     for x in (f, np.round(f, 1), np.round(f, 3), rng.normal(size=(210_001, 3)), f[:3], f[:70]):
         assert force_noise(x, median_columns).tobytes() == force_noise(x).tobytes()
+
+
+def test_the_flips_are_numpys_argmax_picks() -> None:
+    """directions._flips against the numpy expression it replaces, with ties of |value|
+    (the first wins), -0, infinities and NaN."""
+    rng = np.random.default_rng(9)
+    for _ in range(500):
+        m = int(rng.integers(0, 4))
+        o = rng.choice([-2.0, -1.0, -0.0, 0.0, 1.0, 2.0, np.inf, -np.inf, np.nan, 0.5], size=(3, m))
+        if rng.random() < 0.5:
+            o = rng.normal(size=(3, m))
+        want = o[np.argmax(np.abs(o), axis=0), np.arange(m)] < 0 if m else np.zeros(0, dtype=bool)
+        assert _flips(o) == want.tolist()

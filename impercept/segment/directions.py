@@ -94,9 +94,26 @@ def principal_directions(
         vals, y = np.linalg.eigh(p.T @ sym @ p)
         ordered = np.column_stack((p @ y[:, np.argsort(vals)[::-1]], q[:, ~keep]))
     ordered = ordered / np.linalg.norm(ordered, axis=0)
-    flip = ordered[np.argmax(np.abs(ordered), axis=0), np.arange(ordered.shape[1])] < 0
-    ordered[:, flip] *= -1.0
+    ordered[:, _flips(ordered)] *= -1.0
     return along_many(theta_I, s_eff, g, ordered, kv=kv, a_param=a_param)
+
+
+def _flips(ordered: NDArray[np.float64]) -> list[bool]:
+    """Whether each column's largest |component| (the first of equal ones) is negative:
+    ``ordered[np.argmax(np.abs(ordered), axis=0), cols] < 0``, in plain floats (exact
+    comparisons; numpy itself where a NaN would make argmax pick it)."""
+    cols = ordered.T.tolist()
+    if any(math.isnan(x) for c in cols for x in c):
+        picked = ordered[np.argmax(np.abs(ordered), axis=0), np.arange(ordered.shape[1])] < 0
+        return [bool(x) for x in picked]
+    out = []
+    for c in cols:
+        best = 0
+        for i in range(1, len(c)):
+            if abs(c[i]) > abs(c[best]):
+                best = i
+        out.append(c[best] < 0)
+    return out
 
 
 def _label(k: float, band: float, kv: float) -> tuple[str, float | None]:
@@ -196,8 +213,9 @@ def contact_normal(
     f = mean_force_N / norm
     vals, vecs = np.linalg.eig(k.T)  # columns u with K^T u = lambda u, i.e. u^T K = lambda u^T
     best, best_cos = None, math.cos(math.radians(MAX_FRICTION_ANGLE_DEG))
+    real = ((vals.imag == 0.0) & ~np.any(vecs.imag != 0.0, axis=0)).tolist()  # each column's test at once
     for j in range(3):
-        if vals[j].imag != 0.0 or np.any(vecs[:, j].imag != 0.0):
+        if not real[j]:
             continue  # a complex pair: no real direction
         u = vecs[:, j].real / np.linalg.norm(vecs[:, j].real)
         c = float(u @ f)
