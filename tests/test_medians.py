@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from impercept.segment.medians import LARGE, median, median_columns, median_mad
+from impercept.segment.medians import LARGE, median, median_columns, median_mad, percentile_in_place
 
 
 def _values(rng: np.random.Generator, kind: int, shape: tuple[int, ...]) -> np.ndarray:
@@ -76,3 +76,20 @@ def test_the_mad_and_the_medians_of_ordered_values_are_numpys(kind: int) -> None
                 assert np.float64(mad).tobytes() == np.float64(np.median(np.abs(x - want))).tobytes()
                 cols = np.column_stack([x, x[::-1], np.roll(x, 7)])
                 assert median_columns(cols).tobytes() == np.median(cols, axis=0).tobytes()
+
+
+def test_the_percentile_is_numpys() -> None:
+    """percentile_in_place against np.percentile(x, q, overwrite_input=True), on every n up to
+    a few hundred and q from 0 to 100 (the force scales' 98 among them), with ties, +0 and -0,
+    infinities and NaN; x is left a reordering of itself."""
+    rng = np.random.default_rng(41)
+    with np.errstate(invalid="ignore"):
+        for kind in range(5):
+            for n in [*range(1, 40), 63, 64, 65, 257, 1000, 4001]:
+                x = _values(rng, kind, (n,))
+                for q in (98, 98.0, 0, 100, 50, 2.5, 99.9, float(rng.uniform(0, 100))):
+                    a, b = x.copy(), x.copy()
+                    got = percentile_in_place(a, q)
+                    want = float(np.percentile(b, q, overwrite_input=True))
+                    assert np.float64(got).tobytes() == np.float64(want).tobytes(), (kind, n, q)
+                    assert np.array_equal(np.sort(a), np.sort(x), equal_nan=True)

@@ -36,7 +36,7 @@ from numpy.typing import NDArray
 from impercept.params import RefineParams
 from impercept.segment.batch import BatchEstimate
 from impercept.segment.forcenorms import deviation_norms
-from impercept.segment.medians import median_columns
+from impercept.segment.medians import median_columns, percentile_in_place
 
 _DEFAULT = RefineParams()
 
@@ -318,4 +318,4 @@ def force_scale(f_N: NDArray[np.float64], percentile: float = _DEFAULT.FORCE_SCA
     step = max(1, f_N.shape[0] // 1_000_000)
     f = f_N[::step]
     dev = deviation_norms(f, median_columns(f))  # norm(f - median(f, axis=0), axis=1), bit for bit
-    return float(np.percentile(dev, percentile, overwrite_input=True)) if dev.size else 0.0
+    return percentile_in_place(dev, percentile) if dev.size else 0.0  # np.percentile(dev, percentile)

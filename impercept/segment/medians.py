@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-__all__ = ["median", "median_columns", "median_mad"]
+__all__ = ["median", "median_columns", "median_mad", "percentile_in_place"]
 
 
 @njit(cache=True, nogil=True)
@@ -144,3 +144,30 @@ def median_columns(x: NDArray[np.float64]) -> NDArray[np.float64]:
         return out
     full: NDArray[np.float64] = np.median(x, axis=0)
     return full
+
+
+def percentile_in_place(x: NDArray[np.float64], q: float) -> float:
+    """float(np.percentile(x, q, overwrite_input=True)) of a 1-D float64 array (n >= 1), x left
+    partitioned as numpy leaves it: numpy's "linear" method written out, for one q given as a
+    Python number. The virtual index v = (n - 1) q / 100 and its floor pick the two order
+    statistics a <= b (the same values whatever partition finds them), and the interpolation
+    is numpy's _lerp: a + (b - a) g, or b - (b - a) (1 - g) where g = v - floor(v) >= 0.5; NaN
+    where x holds one (partitioned last, as np.percentile reads it)."""
+    n = x.shape[0]
+    v = (n - 1) * (q / 100)  # np.true_divide(q, 100), then (n - 1) * q: the same two roundings
+    if v >= n - 1:  # numpy's index -1 for both, and g = v + 1
+        lo = hi = n - 1
+        below = -1
+    elif v < 0:
+        lo = hi = below = 0
+    else:
+        below = lo = math.floor(v)
+        hi = lo + 1
+    x.partition(sorted({0, n - 1, lo, hi}))
+    last = float(x[n - 1])
+    if math.isnan(last):
+        return last
+    a, b = float(x[lo]), float(x[hi])
+    g: float = v - below
+    diff = b - a
+    return b - diff * (1 - g) if g >= 0.5 else a + diff * g

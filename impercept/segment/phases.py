@@ -32,7 +32,7 @@ from impercept.params import PhaseParams
 from impercept.segment.batch import BatchEstimate
 from impercept.segment.directions import k_env_band, k_env_from_apparent
 from impercept.segment.forcenorms import deviation_norms
-from impercept.segment.medians import median_columns, median_mad
+from impercept.segment.medians import median_columns, median_mad, percentile_in_place
 from impercept.segment.scans import first_above, first_within, last_above, last_within, quiet_runs
 from impercept.segment.table import Segment
 
@@ -339,7 +339,7 @@ def _force_scale(
     """The log's force scale [N]: the 98th percentile of |f - f0| (``out``: a buffer (N,) for
     |f - f0|, left partitioned)."""
     dev = deviation_norms(f_N, f0, out)  # np.linalg.norm(f_N - f0, axis=1), bit for bit
-    return float(np.percentile(dev, 98, overwrite_input=True)) if dev.size else 0.0
+    return percentile_in_place(dev, 98) if dev.size else 0.0  # np.percentile(dev, 98, overwrite_input=True)
 
 
 def _runs(flags: Sequence[bool]) -> list[tuple[int, int, bool]]:
