@@ -213,9 +213,8 @@ def contact_normal(
     f = mean_force_N / norm
     vals, vecs = np.linalg.eig(k.T)  # columns u with K^T u = lambda u, i.e. u^T K = lambda u^T
     best, best_cos = None, math.cos(math.radians(MAX_FRICTION_ANGLE_DEG))
-    real = ((vals.imag == 0.0) & ~np.any(vecs.imag != 0.0, axis=0)).tolist()  # each column's test at once
     for j in range(3):
-        if not real[j]:
+        if vals[j].imag != 0.0 or np.any(vecs[:, j].imag != 0.0):
             continue  # a complex pair: no real direction
         u = vecs[:, j].real / np.linalg.norm(vecs[:, j].real)
         c = float(u @ f)
