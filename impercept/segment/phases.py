@@ -32,7 +32,8 @@ from impercept.params import PhaseParams
 from impercept.segment.batch import BatchEstimate
 from impercept.segment.directions import k_env_band, k_env_from_apparent
 from impercept.segment.forcenorms import deviation_norms
-from impercept.segment.medians import median, median_columns
+from impercept.segment.medians import median_columns, median_mad, percentile_in_place
+from impercept.segment.scans import first_above, first_within, last_above, last_within, quiet_runs
 from impercept.segment.table import Segment
 
 __all__ = [
@@ -187,8 +188,9 @@ class ForceMemo:
     """What ``contact_pieces`` computes from one log's force ``f_N`` over a sample range, kept by
     the range: the median force of samples a .. b, and the log's force scale and the free
     spread about the median of the free-level segment's samples a .. b (both functions of f_N
-    and the range alone). Cut rounds ask again for the ranges of the segments they left alone:
-    the same numbers as computing them again, once."""
+    and the range alone), and by the range and f0 (and the noise) each range's |median - f0|
+    and the noise along it. Cut rounds ask again for the ranges of the segments they left
+    alone: the same numbers as computing them again, once."""
 
     def __init__(self, f_N: NDArray[np.float64]) -> None:
         self.f_N = f_N
@@ -196,6 +198,9 @@ class ForceMemo:
         self._free: dict[tuple[int, int], tuple[float, float]] = {}
         self._scale: dict[bytes, float] = {}
         self._dev: NDArray[np.float64] | None = None
+        self._norm: dict[tuple[int, int], float] = {}
+        self._deviation: dict[tuple[int, int, bytes], float] = {}
+        self._standoff: dict[tuple[int, int, bytes, bytes], tuple[float, float] | None] = {}
         self.contacts: dict[tuple[object, ...], list[tuple[int, int]]] = {}
         """``_contact_pieces`` of a contact, by all it reads besides f_N: its samples, its sides'
         samples, the free-level segment's, f0's bytes, the floor, the period, the noise's bytes
@@ -217,6 +222,34 @@ class ForceMemo:
             got.flags.writeable = False
         return got
 
+    def median_norm(self, a: int, b: int) -> float:
+        """|median force| [N] of samples a .. b (``_free_level``'s measure)."""
+        got = self._norm.get((a, b))
+        if got is None:
+            got = self._norm[(a, b)] = float(np.linalg.norm(self.median(a, b)))
+        return got
+
+    def deviation(self, a: int, b: int, f0: NDArray[np.float64], f0_key: bytes) -> float:
+        """|median f - f0| [N] of samples a .. b (``_free_variation``); f0_key: f0's bytes."""
+        key = (a, b, f0_key)
+        got = self._deviation.get(key)
+        if got is None:
+            got = self._deviation[key] = float(np.linalg.norm(self.median(a, b) - f0))
+        return got
+
+    def standoff(self, a: int, b: int, f0: NDArray[np.float64], f0_key: bytes, noise: NDArray[np.float64],
+                 noise_key: bytes) -> tuple[float, float] | None:  # fmt: skip
+        """(|median f - f0|, the noise's sigma along median f - f0) of samples a .. b, None where
+        the median is f0 (``_segment_standoff``); f0_key, noise_key: f0's and the noise's bytes."""
+        key = (a, b, f0_key, noise_key)
+        if key in self._standoff:
+            return self._standoff[key]
+        m = self.median(a, b) - f0
+        n = _unit(m)
+        got = None if n is None else (float(np.linalg.norm(m)), float(np.sqrt(np.sum((n * noise) ** 2))))
+        self._standoff[key] = got
+        return got
+
     def free_stats(self, a: int, b: int) -> tuple[float, float]:
         """(force scale, free spread) [N] with the free level f0 the median of samples a .. b:
         the 98th percentile of |f - f0| over the log, and 1.4826 MAD of |f - f0| over a .. b."""
@@ -224,7 +257,7 @@ class ForceMemo:
         if got is None:
             f0 = self.median(a, b)
             free_dev = deviation_norms(self.f_N[a : b + 1], f0)  # norm(f - f0, axis=1)
-            spread = 1.4826 * median(np.abs(free_dev - median(free_dev)))
+            spread = 1.4826 * median_mad(free_dev)[1]  # median(|free_dev - median(free_dev)|)
             key = f0.tobytes()
             scale = self._scale.get(key)
             if scale is None:  # the force scale is a function of f0 alone: free segments share it
@@ -249,7 +282,6 @@ def _unit(v: NDArray[np.float64]) -> NDArray[np.float64] | None:
 def _segment_standoff(
     memo: ForceMemo,
     segments: Sequence[SampleRange],
-    medians: Sequence[NDArray[np.float64]],
     f0: NDArray[np.float64],
     free_index: int,
     noise: NDArray[np.float64],
@@ -264,15 +296,15 @@ def _segment_standoff(
     base = segments[free_index]
     scale, spread = memo.free_stats(base.k_start, base.k_end)
     stand, limit = [], []
-    for med in medians:
-        m = med - f0
-        n = _unit(m)
-        if n is None:
+    f0_key, noise_key = f0.tobytes(), noise.tobytes()
+    for s in segments:  # each segment's median is memo.median(s.k_start, s.k_end), as in ``medians``
+        got = memo.standoff(s.k_start, s.k_end, f0, f0_key, noise, noise_key)
+        if got is None:
             stand.append(0.0)
             limit.append(math.inf)
             continue
-        sigma_n = float(np.sqrt(np.sum((n * noise) ** 2)))
-        stand.append(float(np.linalg.norm(m)))
+        d, sigma_n = got
+        stand.append(d)
         limit.append(
             max(prm.contact_fraction * scale, prm.contact_sigmas * sigma_n, prm.contact_spread * spread)
         )
@@ -290,13 +322,14 @@ def _free_variation(
     run of segments, without ``skip`` samples at either end (where a boundary beside a contact
     may have left part of its ramp); 0 where none is free."""
     devs = []
+    f0_key = f0.tobytes()
     for i0, i1, is_c in _runs(contact):
         if is_c:
             continue
         a, b = segments[i0].k_start, segments[i1].k_end
         if b - a > 2 * skip:
             a, b = a + skip, b - skip
-        devs.append(float(np.linalg.norm(memo.median(a, b) - f0)))
+        devs.append(memo.deviation(a, b, f0, f0_key))
     return max(devs, default=0.0)
 
 
@@ -306,7 +339,7 @@ def _force_scale(
     """The log's force scale [N]: the 98th percentile of |f - f0| (``out``: a buffer (N,) for
     |f - f0|, left partitioned)."""
     dev = deviation_norms(f_N, f0, out)  # np.linalg.norm(f_N - f0, axis=1), bit for bit
-    return float(np.percentile(dev, 98, overwrite_input=True)) if dev.size else 0.0
+    return percentile_in_place(dev, 98) if dev.size else 0.0  # np.percentile(dev, 98, overwrite_input=True)
 
 
 def _runs(flags: Sequence[bool]) -> list[tuple[int, int, bool]]:
@@ -328,8 +361,8 @@ def _run_range(segments: Sequence[SampleRange], run: tuple[int, int, bool] | Non
 def _level(dev: NDArray[np.float64], sigma_n: float, floor_N: float, prm: PhaseParams) -> tuple[float, float]:
     """(median, tolerance) of a free phase's normal force: edge_sigmas sigma or edge_spread MADs,
     at least floor_N (level_spread times the free level's variation)."""
-    med = median(dev)
-    mad = 1.4826 * median(np.abs(dev - med))
+    med, mad = median_mad(dev)  # median(dev), median(|dev - med|)
+    mad *= 1.4826
     return med, max(prm.edge_sigmas * sigma_n, prm.edge_spread * mad, floor_N)
 
 
@@ -384,35 +417,33 @@ def _edges(
     a, _, ref, own = before
     med, tol = _level((ref - f0) @ n, sigma_n, floor_N, prm)
     start = max(a, lo - win)
-    above = np.flatnonzero(dev[start - w0 : hi + 1 - w0] - med > crit_N)
-    k1 = start + int(above[0]) if above.size else lo
+    i = first_above(dev, start - w0, hi + 1 - w0, med, crit_N)  # flatnonzero(dev[..] - med > crit_N)[0]
+    k1 = start + i if i >= 0 else lo
     if not own and local > 0 and k1 - skip - start >= 2:  # where the force comes up from, just before
         med, tol = _level(dev[max(start, k1 - skip - local) - w0 : k1 - skip - w0], sigma_n, floor_N, prm)
-    quiet = np.flatnonzero(dev[start - w0 : k1 - w0] - med <= tol)
-    onset = start + int(quiet[-1]) + 1 if quiet.size else start
+    i = last_within(dev, start - w0, k1 - w0, med, tol)  # flatnonzero(dev[..] - med <= tol)[-1]
+    onset = start + i + 1 if i >= 0 else start
     _, b, ref, own = after
     med, tol = _level((ref - f0) @ n, sigma_n, floor_N, prm)
     stop = min(b, hi + win)
-    above = np.flatnonzero(dev[lo - w0 : stop + 1 - w0] - med > crit_N)
-    k2 = lo + int(above[-1]) if above.size else hi
+    i = last_above(dev, lo - w0, stop + 1 - w0, med, crit_N)
+    k2 = lo + i if i >= 0 else hi
     if not own and local > 0 and stop - (k2 + skip) >= 2:  # where the force comes down to, just after
         after_k2 = dev[k2 + skip + 1 - w0 : min(stop, k2 + skip + local) + 1 - w0]
         med, tol = _level(after_k2, sigma_n, floor_N, prm)
-    quiet = np.flatnonzero(dev[k2 + 1 - w0 : stop + 1 - w0] - med <= tol)
-    release = k2 + int(quiet[0]) if quiet.size else stop
+    i = first_within(dev, k2 + 1 - w0, stop + 1 - w0, med, tol)
+    release = k2 + i if i >= 0 else stop
     return onset, max(onset, release)
 
 
 def _split_lifts(
-    dev: NDArray[np.float64], on: int, off: int, tol: float, min_len: int
+    dev: NDArray[np.float64], on: int, off: int, tol: float, min_len: int, level: float = 0.0
 ) -> list[tuple[int, int]]:
-    """on .. off cut where the normal force above the free level ``dev`` stays within ``tol``
-    for at least ``min_len`` samples (the tool lifted off between two contacts that no segment
-    boundary separates); the pieces, each trimmed to its first and last sample beyond tol."""
-    quiet = np.concatenate([[False], dev[on : off + 1] <= tol, [False]])
-    d = np.diff(quiet.astype(np.int8))
-    starts, stops = np.flatnonzero(d == 1), np.flatnonzero(d == -1)  # quiet runs [s, e)
-    cuts = [(on + int(a), on + int(b) - 1) for a, b in zip(starts, stops, strict=True) if b - a >= min_len]
+    """on .. off cut where the normal force above the free level ``dev - level`` stays within
+    ``tol`` for at least ``min_len`` samples (the tool lifted off between two contacts that no
+    segment boundary separates); the pieces, each trimmed to its first and last sample beyond tol."""
+    runs = quiet_runs(dev[on : off + 1], level, tol, min_len)  # dev - level <= tol for min_len
+    cuts = [(on + int(a), on + int(b)) for a, b in runs.tolist()]
     pieces, k = [], on
     for a, b in cuts:
         if a > k:
@@ -451,8 +482,8 @@ def _contact_pieces(
     base = segments[free_index]
     med, tol = _level((f_N[base.k_start : base.k_end + 1] - f0) @ n, sigma_n, floor_N, prm)
     min_len = max(1, round(prm.min_lift_s / period_s))
-    dev = (f_N[on : off + 1] - f0) @ n - med  # on .. off only
-    lifts = _split_lifts(dev, 0, off - on, max(tol, prm.lift_share * mean_n), min_len)
+    dev = (f_N[on : off + 1] - f0) @ n  # on .. off only; less med in _split_lifts
+    lifts = _split_lifts(dev, 0, off - on, max(tol, prm.lift_share * mean_n), min_len, level=med)
     return [(on + a, on + b) for a, b in lifts]
 
 
@@ -505,9 +536,9 @@ def contact_pieces(
         return [], np.zeros(3)
     period_s = float((time_s[-1] - time_s[0]) / max(1, n_samples - 1)) or 1.0
     noise = np.nan_to_num(np.asarray(force_noise_N, dtype=np.float64))
-    medians = [memo.median(s.k_start, s.k_end) for s in segments]
-    f0, free_index = _free_level(medians)
-    stand, limit = _segment_standoff(memo, segments, medians, f0, free_index, noise, prm)
+    free_index = int(np.argmin([memo.median_norm(s.k_start, s.k_end) for s in segments]))  # _free_level
+    f0 = memo.median(segments[free_index].k_start, segments[free_index].k_end)
+    stand, limit = _segment_standoff(memo, segments, f0, free_index, noise, prm)
     contact = [d > t for d, t in zip(stand, limit, strict=True)]
     skip = max(0, round(prm.level_skip_s / period_s))
     floor = prm.level_spread * _free_variation(memo, segments, contact, f0, skip)
