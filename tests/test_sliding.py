@@ -22,7 +22,14 @@ from impercept.estimate.result import EstimationResult
 from impercept.params import RefineParams
 from impercept.segment.factor import RowBlocks
 from impercept.segment.refine import merge_within
-from impercept.segment.sliding import friction_share, sliding_normals
+from impercept.segment.sliding import (
+    _jacobi,
+    _least_squares,
+    _push_direction,
+    friction_residuals,
+    friction_share,
+    sliding_normals,
+)
 from impercept.simulate.hand_wiping import raster_path
 
 T = 0.01
@@ -113,3 +120,72 @@ def test_the_normal_is_the_friction_free_axis_and_a_sponge_met_sideways_is_no_sl
     into = np.maximum(path[700:, 0] - 0.0, 0.0)
     sponge[700:] -= 300.0 * into[:, None] * t1
     assert sliding_normals(p, sponge, T, 0, 700, n, mean, rp) is None
+
+
+def _literal_sliding_normals(
+    p: NDArray[np.float64], f: NDArray[np.float64], bounds: tuple[int, int, int], n: NDArray[np.float64]
+) -> NDArray[np.float64] | None:
+    """sliding_normals as its doc composes it, from friction_residuals and _push_direction (numpy)."""
+    k0, k, k1 = bounds
+    rp = RefineParams()
+    r2, _, lo, friction = friction_residuals(p, f, T, k0, k1, n, rp.SLIDE_SPEED)
+    if r2.size == 0:
+        return None
+    n = _push_direction(f[lo : lo + r2.size] - friction)
+    r2, variance, lo, friction = friction_residuals(p, f, T, k0, k1, n, rp.SLIDE_SPEED)
+    cut = k - lo
+    if not variance > 0 or not 0 < cut < r2.size:
+        return None
+    limit = (1.0 - rp.SLIDE_SHARE) * variance
+    if not (np.mean(r2[:cut]) <= limit and np.mean(r2[cut:]) <= limit):
+        return None
+    pushed = f[lo : lo + r2.size] - friction
+    return np.column_stack([_push_direction(pushed[:cut]), _push_direction(pushed[cut:])])
+
+
+def test_the_compiled_fit_is_the_numpy_one() -> None:
+    # circles with friction, a sensor offset and noise (accepted), a tangential spring and a
+    # still tip (refused), a boundary too near an edge, too few samples
+    t, p, v = _circle(900)
+    rng = np.random.default_rng(3)
+    push = 20.0 * (1.0 + 0.25 * np.sin(2 * np.pi * 0.6 * t))
+    tilt = np.array([0.1, -0.05, 1.0]) / np.linalg.norm([0.1, -0.05, 1.0])
+    friction = np.column_stack([-0.3 * push[:, None] * v, push]) + np.array([0.4, -0.7, 0.9])
+    friction += rng.normal(0.0, 0.05, friction.shape)
+    spring = np.column_stack([-500.0 * p[:, :2], push])
+    rp = RefineParams()
+    cases = [
+        (p, friction, (0, 400, 900), Z),
+        (p, friction, (100, 520, 880), tilt),
+        (p, spring, (0, 400, 900), Z),
+        (np.zeros_like(p), friction, (0, 400, 900), Z),
+        (p, friction, (0, 1, 900), Z),
+        (p, friction, (0, 2, 4), Z),
+    ]
+    outcomes = []
+    for pos, force, bounds, n in cases:
+        want = _literal_sliding_normals(pos, force, bounds, n)
+        got = sliding_normals(pos, force, T, *bounds, n, rp)
+        outcomes.append(got is not None)
+        assert (got is None) == (want is None)
+        if got is not None and want is not None:
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    assert outcomes == [True, True, False, False, False, False]
+
+
+def test_the_compiled_least_squares_and_eigenvectors_are_numpys() -> None:
+    rng = np.random.default_rng(5)
+    a = rng.normal(size=(4, 6))
+    g = a @ a.T
+    rhs = rng.normal(size=4)
+    np.testing.assert_allclose(_least_squares(g, rhs), np.linalg.solve(g, rhs), rtol=1e-10)
+    singular = np.diag([3.0, 3.0, 0.0, 0.0])  # u = 0: the friction columns vanish, min-norm
+    singular[0, 1] = singular[1, 0] = 1.0
+    want = np.linalg.lstsq(singular, rhs, rcond=None)[0]
+    np.testing.assert_allclose(_least_squares(singular, rhs), want, rtol=1e-12, atol=1e-15)
+    c = rng.normal(size=(3, 3))
+    c = c @ c.T
+    vals, vecs = _jacobi(c)
+    np.testing.assert_allclose(np.sort(vals), np.linalg.eigvalsh(c), rtol=1e-12)
+    np.testing.assert_allclose(c @ vecs, vecs * vals, atol=1e-12)
+    np.testing.assert_allclose(vecs.T @ vecs, np.eye(3), atol=1e-14)

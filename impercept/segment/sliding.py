@@ -43,6 +43,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from impercept.params import RefineParams
@@ -143,22 +144,14 @@ def sliding_normals(
     on each side a mean squared residual of at most 1 - SLIDE_SHARE of the tangential force's
     variance over both: the same friction explains each side's tangential force (a side with
     little tangential force of its own, one stroke between reversals, is judged by how well the
-    law fits it, not by its own small variance). None where it does not."""
-    r2, variance, lo, friction = friction_residuals(p_r_m, f_N, period_s, k0, k1, normal, rp.SLIDE_SPEED)
-    if r2.size == 0:
+    law fits it, not by its own small variance). None where it does not. Compiled
+    (``_sliding_normals``; tests/test_sliding.py holds it to friction_residuals and
+    _push_direction, composed as this doc says)."""
+    out = np.empty((3, 2))
+    p, f, n = (np.ascontiguousarray(a, dtype=np.float64) for a in (p_r_m, f_N, normal))
+    if not _sliding_normals(p, f, period_s, k0, k, k1, n, rp.SLIDE_SPEED, rp.SLIDE_SHARE, out):
         return None
-    # the mean force leans with the sensor's offsets and the friction left in it: fit again in
-    # the tangent plane of the friction-free force's own axis
-    normal = _push_direction(f_N[lo : lo + r2.size] - friction)
-    r2, variance, lo, friction = friction_residuals(p_r_m, f_N, period_s, k0, k1, normal, rp.SLIDE_SPEED)
-    cut = k - lo
-    if r2.size == 0 or not variance > 0 or not 0 < cut < r2.size:
-        return None
-    limit = (1.0 - rp.SLIDE_SHARE) * variance
-    if not (float(np.mean(r2[:cut])) <= limit and float(np.mean(r2[cut:])) <= limit):
-        return None
-    pushed = f_N[lo : lo + r2.size] - friction  # the force less its friction
-    return np.column_stack([_push_direction(side) for side in (pushed[:cut], pushed[cut:])])
+    return out
 
 
 def _push_direction(f: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -298,3 +291,246 @@ def sliding_evidence(
     if scale_N > 0 and rp.FORCE_JUMP > 0 and norm > 0:
         out = max(out, normal_jump(a, b, x, mean / norm) / (rp.FORCE_JUMP * scale_N))
     return out, ("contrast" if out > rp.MERGE_FACTOR else "")
+
+
+@njit(cache=True, nogil=True)
+def _sliding_normals(p: NDArray[np.float64], f: NDArray[np.float64], period_s: float, k0: int, k: int,
+                     k1: int, normal: NDArray[np.float64], slide_speed: float, share: float,
+                     out: NDArray[np.float64]) -> bool:  # fmt: skip
+    """``sliding_normals`` compiled: True with the two sides' normals in out (3, 2), False where
+    it returns None. The fits of ``friction_residuals`` (its sums in one pass, the 4 x 4 normal
+    equations solved as lstsq does: least squares, min-norm where u vanishes) and the axes of
+    ``_push_direction`` (the 3 x 3 covariance's principal eigenvector, by Jacobi rotations)."""
+    n_all = p.shape[0]
+    lo, hi = max(k0, 1), min(k1, n_all - 1)
+    m = hi - lo
+    if m < 5:
+        return False
+    cols = np.empty((5, m))  # f_n, f_t1, f_t2, u1, u2 of each sample
+    pushed = np.empty((m, 3))  # the force less its fitted friction
+    t1, t2, coef = _friction_fit(p, f, period_s, lo, hi, normal, slide_speed, cols)
+    _push(f, lo, cols, t1, t2, coef, pushed)
+    again = _axis(pushed, 0, m)  # the friction-free force's axis: fit again in its tangent plane
+    t1, t2, coef = _friction_fit(p, f, period_s, lo, hi, again, slide_speed, cols)
+    cut = k - lo
+    if not 0 < cut < m:
+        return False
+    _push(f, lo, cols, t1, t2, coef, pushed)
+    mean1 = 0.0
+    mean2 = 0.0
+    for j in range(m):
+        mean1 += cols[1, j]
+        mean2 += cols[2, j]
+    mean1 /= m
+    mean2 /= m
+    variance = 0.0
+    rss_a = 0.0
+    rss_b = 0.0
+    for j in range(m):
+        d1, d2 = cols[1, j] - mean1, cols[2, j] - mean2
+        variance += d1 * d1 + d2 * d2
+        w = coef[2] * cols[0, j] + coef[3]  # mu f_n + d
+        r1 = cols[1, j] - coef[0] - w * cols[3, j]
+        r2 = cols[2, j] - coef[1] - w * cols[4, j]
+        if j < cut:
+            rss_a += r1 * r1 + r2 * r2
+        else:
+            rss_b += r1 * r1 + r2 * r2
+    variance /= m
+    if not variance > 0:
+        return False
+    limit = (1.0 - share) * variance
+    if not (rss_a / cut <= limit and rss_b / (m - cut) <= limit):
+        return False
+    a = _axis(pushed, 0, cut)
+    b = _axis(pushed, cut, m)
+    for r in range(3):
+        out[r, 0] = a[r]
+        out[r, 1] = b[r]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _friction_fit(p: NDArray[np.float64], f: NDArray[np.float64], period_s: float, lo: int, hi: int,
+                  normal: NDArray[np.float64], slide_speed: float,
+                  cols: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                                      NDArray[np.float64]]:  # fmt: skip
+    """(t1, t2, [c_t1, c_t2, mu, d]) of ``friction_residuals``'s fit over samples lo .. hi-1,
+    with f_n, f_t1, f_t2, u1, u2 of each sample into cols (5, hi - lo)."""
+    n0, n1, n2 = normal[0], normal[1], normal[2]
+    t1 = _tangent(n0, n1, n2)
+    t2 = np.array((n1 * t1[2] - n2 * t1[1], n2 * t1[0] - n0 * t1[2], n0 * t1[1] - n1 * t1[0]))  # n x t1
+    m = hi - lo
+    vs2 = slide_speed * slide_speed
+    two_t = 2.0 * period_s
+    g = np.zeros((4, 4))
+    rhs = np.zeros(4)
+    for j in range(m):
+        i = lo + j
+        fx, fy, fz = f[i, 0], f[i, 1], f[i, 2]
+        ft1 = fx * t1[0] + fy * t1[1] + fz * t1[2]
+        ft2 = fx * t2[0] + fy * t2[1] + fz * t2[2]
+        fn = fx * n0 + fy * n1 + fz * n2  # f_n = n^T f
+        dx, dy, dz = p[i + 1, 0] - p[i - 1, 0], p[i + 1, 1] - p[i - 1, 1], p[i + 1, 2] - p[i - 1, 2]
+        vt1 = (dx * t1[0] + dy * t1[1] + dz * t1[2]) / two_t  # v_t(k), central
+        vt2 = (dx * t2[0] + dy * t2[1] + dz * t2[2]) / two_t
+        scale = 1.0 / math.sqrt(vt1 * vt1 + vt2 * vt2 + vs2)
+        u1, u2 = vt1 * scale, vt2 * scale  # u = v_t / sqrt(|v_t|^2 + v_s^2)
+        uu = u1 * u1 + u2 * u2
+        ftu = ft1 * u1 + ft2 * u2  # u . f_t
+        # the normal equations of the rows [e_j (c_t), f_n u_j (mu), u_j (d)] -> f_t,j
+        g[0, 2] += fn * u1
+        g[0, 3] += u1
+        g[1, 2] += fn * u2
+        g[1, 3] += u2
+        g[2, 2] += fn * fn * uu
+        g[2, 3] += fn * uu
+        g[3, 3] += uu
+        rhs[0] += ft1
+        rhs[1] += ft2
+        rhs[2] += fn * ftu
+        rhs[3] += ftu
+        cols[0, j], cols[1, j], cols[2, j], cols[3, j], cols[4, j] = fn, ft1, ft2, u1, u2
+    g[0, 0] = m
+    g[1, 1] = m
+    for r in range(4):
+        for c in range(r):
+            g[r, c] = g[c, r]
+    return t1, t2, _least_squares(g, rhs)
+
+
+@njit(cache=True, nogil=True)
+def _tangent(n0: float, n1: float, n2: float) -> NDArray[np.float64]:
+    """``_tangents``' t1: n x e_j / |n x e_j| with e_j the axis least along n."""
+    a0, a1, a2 = abs(n0), abs(n1), abs(n2)
+    if a0 <= a1 and a0 <= a2:
+        t = np.array((0.0, n2, -n1))
+    elif a1 <= a2:
+        t = np.array((-n2, 0.0, n0))
+    else:
+        t = np.array((n1, -n0, 0.0))
+    return t / math.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
+
+
+@njit(cache=True, nogil=True)
+def _push(f: NDArray[np.float64], lo: int, cols: NDArray[np.float64], t1: NDArray[np.float64],
+          t2: NDArray[np.float64], coef: NDArray[np.float64],
+          pushed: NDArray[np.float64]) -> None:  # fmt: skip
+    """pushed[j] = f[lo + j] - (mu f_n + d)(u1 t1 + u2 t2): the force less its fitted friction."""
+    for j in range(cols.shape[1]):
+        w = coef[2] * cols[0, j] + coef[3]  # mu f_n + d
+        a, b = w * cols[3, j], w * cols[4, j]
+        for r in range(3):
+            pushed[j, r] = f[lo + j, r] - (a * t1[r] + b * t2[r])
+
+
+@njit(cache=True, nogil=True)
+def _axis(x: NDArray[np.float64], j0: int, j1: int) -> NDArray[np.float64]:
+    """``_push_direction`` of rows j0 .. j1-1 of x (m, 3): the principal axis of their
+    covariance, signed as their mean."""
+    mean = np.zeros(3)
+    for j in range(j0, j1):
+        for r in range(3):
+            mean[r] += x[j, r]
+    for r in range(3):
+        mean[r] /= j1 - j0
+    cov = np.zeros((3, 3))
+    for j in range(j0, j1):
+        d0, d1, d2 = x[j, 0] - mean[0], x[j, 1] - mean[1], x[j, 2] - mean[2]
+        cov[0, 0] += d0 * d0
+        cov[0, 1] += d0 * d1
+        cov[0, 2] += d0 * d2
+        cov[1, 1] += d1 * d1
+        cov[1, 2] += d1 * d2
+        cov[2, 2] += d2 * d2
+    cov[1, 0], cov[2, 0], cov[2, 1] = cov[0, 1], cov[0, 2], cov[1, 2]
+    vals, vecs = _jacobi(cov)
+    top = 0
+    for r in range(1, 3):
+        if vals[r] >= vals[top]:
+            top = r
+    axis = vecs[:, top].copy()
+    if axis[0] * mean[0] + axis[1] * mean[1] + axis[2] * mean[2] < 0:
+        axis = -axis
+    return axis
+
+
+@njit(cache=True, nogil=True)
+def _least_squares(g: NDArray[np.float64], rhs: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The min-norm least-squares solution of g x = rhs for a symmetric g (n, n), as
+    np.linalg.lstsq(g, rhs, rcond=None): singular values (here |eigenvalues|) at most
+    n eps times the largest taken as 0."""
+    vals, vecs = _jacobi(g)
+    n = g.shape[0]
+    top = 0.0
+    for r in range(n):
+        top = max(top, abs(vals[r]))
+    cutoff = n * 2.220446049250313e-16 * top
+    x = np.zeros(n)
+    for c in range(n):
+        if abs(vals[c]) > cutoff:
+            proj = 0.0
+            for r in range(n):
+                proj += vecs[r, c] * rhs[r]
+            proj /= vals[c]
+            for r in range(n):
+                x[r] += proj * vecs[r, c]
+    return x
+
+
+@njit(cache=True, nogil=True)
+def _jacobi(a_in: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(eigenvalues (n,), eigenvectors (n, n) as columns) of the symmetric a (n, n), by cyclic
+    Jacobi rotations (each zeroes one off-diagonal element: a' = J^T a J) until none is left
+    above the rounding of its diagonal."""
+    a = a_in.copy()
+    n = a.shape[0]
+    v = np.eye(n)
+    for sweep in range(64):
+        off = 0.0
+        for r in range(n):
+            for c in range(r + 1, n):
+                off += abs(a[r, c])
+        if off == 0.0:
+            break
+        for r in range(n - 1):
+            for c in range(r + 1, n):
+                arc = a[r, c]
+                if arc == 0.0:
+                    continue
+                arr, acc = a[r, r], a[c, c]
+                small = 100.0 * abs(arc)
+                if sweep > 3 and abs(arr) + small == abs(arr) and abs(acc) + small == abs(acc):
+                    a[r, c] = a[c, r] = 0.0  # below the rounding of both diagonal elements
+                    continue
+                _rotate(a, v, r, c)
+    vals = np.empty(n)
+    for r in range(n):
+        vals[r] = a[r, r]
+    return vals, v
+
+
+@njit(cache=True, nogil=True)
+def _rotate(a: NDArray[np.float64], v: NDArray[np.float64], r: int, c: int) -> None:
+    """One Jacobi rotation J (in the plane r, c) zeroing a[r, c]: a <- J^T a J, v <- v J, with
+    tan(phi) the smaller root of t^2 + 2 theta t - 1 = 0, theta = (a_cc - a_rr) / (2 a_rc)."""
+    n = a.shape[0]
+    theta = (a[c, c] - a[r, r]) / (2.0 * a[r, c])
+    t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
+    if theta < 0:
+        t = -t
+    cos = 1.0 / math.sqrt(t * t + 1.0)
+    sin = t * cos
+    for i in range(n):  # columns r, c: a J
+        air, aic = a[i, r], a[i, c]
+        a[i, r] = cos * air - sin * aic
+        a[i, c] = sin * air + cos * aic
+    for i in range(n):  # rows r, c: J^T (a J)
+        ari, aci = a[r, i], a[c, i]
+        a[r, i] = cos * ari - sin * aci
+        a[c, i] = sin * ari + cos * aci
+    a[r, c] = a[c, r] = 0.0
+    for i in range(n):
+        vir, vic = v[i, r], v[i, c]
+        v[i, r] = cos * vir - sin * vic
+        v[i, c] = sin * vir + cos * vic
