@@ -9,6 +9,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from impercept.segment.left_normal import stiffest_left_normal
+
 __all__ = [
     "MAX_FRICTION_ANGLE_DEG",
     "UNKNOWN_BAND_FRACTION",
@@ -196,6 +198,8 @@ def contact_normal(
     k_app = k Kv / (k + Kv)). The mean force is tilted off n by friction (atan(f_t / f_n), up to
     atan(mu)), and along that tilt v^T K v takes sin^2 of the tangent's stick (K_t, rigid: Kv):
     the spring reads stiffer. theta_I (10, 3) with K[a, b] = theta_I[1 + b, a]."""
+    if stiffest:  # the same choice, the eigenproblem in closed form (compiled)
+        return stiffest_left_normal(theta_I, mean_force_N, MAX_FRICTION_ANGLE_DEG)
     k = theta_I[1:4, :].T
     norm = float(np.linalg.norm(mean_force_N))
     if not (np.all(np.isfinite(k)) and norm > 0 and math.isfinite(norm)):
