@@ -304,34 +304,26 @@ def _sliding_normals(p: NDArray[np.float64], f: NDArray[np.float64], period_s: f
     n_all = p.shape[0]
     lo, hi = max(k0, 1), min(k1, n_all - 1)
     m = hi - lo
-    if m < 5:
-        return False
-    cols = np.empty((5, m))  # f_n, f_t1, f_t2, u1, u2 of each sample
-    pushed = np.empty((m, 3))  # the force less its fitted friction
-    t1, t2, coef = _friction_fit(p, f, period_s, lo, hi, normal, slide_speed, cols)
-    _push(f, lo, cols, t1, t2, coef, pushed)
-    again = _axis(pushed, 0, m)  # the friction-free force's axis: fit again in its tangent plane
-    t1, t2, coef = _friction_fit(p, f, period_s, lo, hi, again, slide_speed, cols)
     cut = k - lo
-    if not 0 < cut < m:
+    if m < 5 or not 0 < cut < m:
         return False
-    _push(f, lo, cols, t1, t2, coef, pushed)
-    mean1 = 0.0
-    mean2 = 0.0
-    for j in range(m):
-        mean1 += cols[1, j]
-        mean2 += cols[2, j]
-    mean1 /= m
-    mean2 /= m
+    cols = np.empty((m, 5))  # f_n, f_t1, f_t2, u1, u2 of each sample
+    pushed = np.empty((m, 3))  # the force less its fitted friction
+    t1, t2, coef, _, _ = _friction_fit(p, f, period_s, lo, hi, normal, slide_speed, cols)
+    mean = _push(f, lo, cols, t1, t2, coef, pushed, 0, m)
+    again = _axis(pushed, 0, m, mean)  # the friction-free force's axis: fit again in its tangent plane
+    t1, t2, coef, sum1, sum2 = _friction_fit(p, f, period_s, lo, hi, again, slide_speed, cols)
+    mean1, mean2 = sum1 / m, sum2 / m  # the tangential force's mean
     variance = 0.0
     rss_a = 0.0
     rss_b = 0.0
+    c0, c1, c2, c3 = coef[0], coef[1], coef[2], coef[3]
     for j in range(m):
-        d1, d2 = cols[1, j] - mean1, cols[2, j] - mean2
+        fn, ft1, ft2, u1, u2 = cols[j, 0], cols[j, 1], cols[j, 2], cols[j, 3], cols[j, 4]
+        d1, d2 = ft1 - mean1, ft2 - mean2
         variance += d1 * d1 + d2 * d2
-        w = coef[2] * cols[0, j] + coef[3]  # mu f_n + d
-        r1 = cols[1, j] - coef[0] - w * cols[3, j]
-        r2 = cols[2, j] - coef[1] - w * cols[4, j]
+        w = c2 * fn + c3  # mu f_n + d
+        r1, r2 = ft1 - c0 - w * u1, ft2 - c1 - w * u2
         if j < cut:
             rss_a += r1 * r1 + r2 * r2
         else:
@@ -342,11 +334,11 @@ def _sliding_normals(p: NDArray[np.float64], f: NDArray[np.float64], period_s: f
     limit = (1.0 - share) * variance
     if not (rss_a / cut <= limit and rss_b / (m - cut) <= limit):
         return False
-    a = _axis(pushed, 0, cut)
-    b = _axis(pushed, cut, m)
-    for r in range(3):
-        out[r, 0] = a[r]
-        out[r, 1] = b[r]
+    for j0, j1, c in ((0, cut, 0), (cut, m, 1)):
+        side = _push(f, lo, cols, t1, t2, coef, pushed, j0, j1)
+        axis = _axis(pushed, j0, j1, side)
+        for r in range(3):
+            out[r, c] = axis[r]
     return True
 
 
@@ -354,49 +346,52 @@ def _sliding_normals(p: NDArray[np.float64], f: NDArray[np.float64], period_s: f
 def _friction_fit(p: NDArray[np.float64], f: NDArray[np.float64], period_s: float, lo: int, hi: int,
                   normal: NDArray[np.float64], slide_speed: float,
                   cols: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64],
-                                                      NDArray[np.float64]]:  # fmt: skip
-    """(t1, t2, [c_t1, c_t2, mu, d]) of ``friction_residuals``'s fit over samples lo .. hi-1,
-    with f_n, f_t1, f_t2, u1, u2 of each sample into cols (5, hi - lo)."""
+                                                      NDArray[np.float64], float, float]:  # fmt: skip
+    """(t1, t2, [c_t1, c_t2, mu, d], sum of f_t1, sum of f_t2) of ``friction_residuals``'s fit
+    over samples lo .. hi-1, with f_n, f_t1, f_t2, u1, u2 of each sample into cols (hi - lo, 5)."""
     n0, n1, n2 = normal[0], normal[1], normal[2]
     t1 = _tangent(n0, n1, n2)
-    t2 = np.array((n1 * t1[2] - n2 * t1[1], n2 * t1[0] - n0 * t1[2], n0 * t1[1] - n1 * t1[0]))  # n x t1
+    a0, a1, a2 = t1[0], t1[1], t1[2]
+    b0, b1, b2 = n1 * a2 - n2 * a1, n2 * a0 - n0 * a2, n0 * a1 - n1 * a0  # t2 = n x t1
     m = hi - lo
     vs2 = slide_speed * slide_speed
     two_t = 2.0 * period_s
-    g = np.zeros((4, 4))
-    rhs = np.zeros(4)
+    g02 = g03 = g12 = g13 = g22 = g23 = g33 = 0.0
+    r0 = r1 = r2 = r3 = 0.0
     for j in range(m):
         i = lo + j
         fx, fy, fz = f[i, 0], f[i, 1], f[i, 2]
-        ft1 = fx * t1[0] + fy * t1[1] + fz * t1[2]
-        ft2 = fx * t2[0] + fy * t2[1] + fz * t2[2]
+        ft1 = fx * a0 + fy * a1 + fz * a2
+        ft2 = fx * b0 + fy * b1 + fz * b2
         fn = fx * n0 + fy * n1 + fz * n2  # f_n = n^T f
         dx, dy, dz = p[i + 1, 0] - p[i - 1, 0], p[i + 1, 1] - p[i - 1, 1], p[i + 1, 2] - p[i - 1, 2]
-        vt1 = (dx * t1[0] + dy * t1[1] + dz * t1[2]) / two_t  # v_t(k), central
-        vt2 = (dx * t2[0] + dy * t2[1] + dz * t2[2]) / two_t
+        vt1 = (dx * a0 + dy * a1 + dz * a2) / two_t  # v_t(k), central
+        vt2 = (dx * b0 + dy * b1 + dz * b2) / two_t
         scale = 1.0 / math.sqrt(vt1 * vt1 + vt2 * vt2 + vs2)
         u1, u2 = vt1 * scale, vt2 * scale  # u = v_t / sqrt(|v_t|^2 + v_s^2)
         uu = u1 * u1 + u2 * u2
         ftu = ft1 * u1 + ft2 * u2  # u . f_t
         # the normal equations of the rows [e_j (c_t), f_n u_j (mu), u_j (d)] -> f_t,j
-        g[0, 2] += fn * u1
-        g[0, 3] += u1
-        g[1, 2] += fn * u2
-        g[1, 3] += u2
-        g[2, 2] += fn * fn * uu
-        g[2, 3] += fn * uu
-        g[3, 3] += uu
-        rhs[0] += ft1
-        rhs[1] += ft2
-        rhs[2] += fn * ftu
-        rhs[3] += ftu
-        cols[0, j], cols[1, j], cols[2, j], cols[3, j], cols[4, j] = fn, ft1, ft2, u1, u2
-    g[0, 0] = m
-    g[1, 1] = m
-    for r in range(4):
-        for c in range(r):
-            g[r, c] = g[c, r]
-    return t1, t2, _least_squares(g, rhs)
+        g02 += fn * u1
+        g03 += u1
+        g12 += fn * u2
+        g13 += u2
+        g22 += fn * fn * uu
+        g23 += fn * uu
+        g33 += uu
+        r0 += ft1
+        r1 += ft2
+        r2 += fn * ftu
+        r3 += ftu
+        cols[j, 0], cols[j, 1], cols[j, 2], cols[j, 3], cols[j, 4] = fn, ft1, ft2, u1, u2
+    g = np.array([
+        [m, 0.0, g02, g03],
+        [0.0, m, g12, g13],
+        [g02, g12, g22, g23],
+        [g03, g13, g23, g33],
+    ])  # fmt: skip
+    rhs = np.array((r0, r1, r2, r3))
+    return t1, np.array((b0, b1, b2)), _least_squares(g, rhs), r0, r1
 
 
 @njit(cache=True, nogil=True)
@@ -414,43 +409,50 @@ def _tangent(n0: float, n1: float, n2: float) -> NDArray[np.float64]:
 
 @njit(cache=True, nogil=True)
 def _push(f: NDArray[np.float64], lo: int, cols: NDArray[np.float64], t1: NDArray[np.float64],
-          t2: NDArray[np.float64], coef: NDArray[np.float64],
-          pushed: NDArray[np.float64]) -> None:  # fmt: skip
-    """pushed[j] = f[lo + j] - (mu f_n + d)(u1 t1 + u2 t2): the force less its fitted friction."""
-    for j in range(cols.shape[1]):
-        w = coef[2] * cols[0, j] + coef[3]  # mu f_n + d
-        a, b = w * cols[3, j], w * cols[4, j]
-        for r in range(3):
-            pushed[j, r] = f[lo + j, r] - (a * t1[r] + b * t2[r])
+          t2: NDArray[np.float64], coef: NDArray[np.float64], pushed: NDArray[np.float64], j0: int,
+          j1: int) -> NDArray[np.float64]:  # fmt: skip
+    """pushed[j] = f[lo + j] - (mu f_n + d)(u1 t1 + u2 t2) for j0 <= j < j1: the force less its
+    fitted friction; returns their mean (3,)."""
+    a0, a1, a2, b0, b1, b2 = t1[0], t1[1], t1[2], t2[0], t2[1], t2[2]
+    c2, c3 = coef[2], coef[3]
+    s0 = s1 = s2 = 0.0
+    for j in range(j0, j1):
+        w = c2 * cols[j, 0] + c3  # mu f_n + d
+        x, y = w * cols[j, 3], w * cols[j, 4]
+        i = lo + j
+        q0 = f[i, 0] - (x * a0 + y * b0)
+        q1 = f[i, 1] - (x * a1 + y * b1)
+        q2 = f[i, 2] - (x * a2 + y * b2)
+        pushed[j, 0], pushed[j, 1], pushed[j, 2] = q0, q1, q2
+        s0 += q0
+        s1 += q1
+        s2 += q2
+    n = j1 - j0
+    return np.array((s0 / n, s1 / n, s2 / n))
 
 
 @njit(cache=True, nogil=True)
-def _axis(x: NDArray[np.float64], j0: int, j1: int) -> NDArray[np.float64]:
-    """``_push_direction`` of rows j0 .. j1-1 of x (m, 3): the principal axis of their
-    covariance, signed as their mean."""
-    mean = np.zeros(3)
+def _axis(x: NDArray[np.float64], j0: int, j1: int, mean: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``_push_direction`` of rows j0 .. j1-1 of x (m, 3), their mean given: the principal axis
+    of their covariance, signed as their mean."""
+    m0, m1, m2 = mean[0], mean[1], mean[2]
+    c00 = c01 = c02 = c11 = c12 = c22 = 0.0
     for j in range(j0, j1):
-        for r in range(3):
-            mean[r] += x[j, r]
-    for r in range(3):
-        mean[r] /= j1 - j0
-    cov = np.zeros((3, 3))
-    for j in range(j0, j1):
-        d0, d1, d2 = x[j, 0] - mean[0], x[j, 1] - mean[1], x[j, 2] - mean[2]
-        cov[0, 0] += d0 * d0
-        cov[0, 1] += d0 * d1
-        cov[0, 2] += d0 * d2
-        cov[1, 1] += d1 * d1
-        cov[1, 2] += d1 * d2
-        cov[2, 2] += d2 * d2
-    cov[1, 0], cov[2, 0], cov[2, 1] = cov[0, 1], cov[0, 2], cov[1, 2]
+        d0, d1, d2 = x[j, 0] - m0, x[j, 1] - m1, x[j, 2] - m2
+        c00 += d0 * d0
+        c01 += d0 * d1
+        c02 += d0 * d2
+        c11 += d1 * d1
+        c12 += d1 * d2
+        c22 += d2 * d2
+    cov = np.array([[c00, c01, c02], [c01, c11, c12], [c02, c12, c22]])
     vals, vecs = _jacobi(cov)
     top = 0
     for r in range(1, 3):
         if vals[r] >= vals[top]:
             top = r
     axis = vecs[:, top].copy()
-    if axis[0] * mean[0] + axis[1] * mean[1] + axis[2] * mean[2] < 0:
+    if axis[0] * m0 + axis[1] * m1 + axis[2] * m2 < 0:
         axis = -axis
     return axis
 
