@@ -12,6 +12,8 @@ sideways is no sliding contact."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
+import math
 
 import numpy as np
 import pytest
@@ -20,6 +22,7 @@ from numpy.typing import NDArray
 from impercept import Params, estimate
 from impercept.estimate.result import EstimationResult
 from impercept.params import RefineParams
+from impercept.segment.batch import BatchEstimate, batch_estimate
 from impercept.segment.factor import RowBlocks
 from impercept.segment.refine import merge_within
 from impercept.segment.sliding import (
@@ -28,6 +31,8 @@ from impercept.segment.sliding import (
     _push_direction,
     friction_residuals,
     friction_share,
+    normal_contrast,
+    normals_determined,
     sliding_normals,
 )
 from impercept.simulate.hand_wiping import raster_path
@@ -189,3 +194,90 @@ def test_the_compiled_least_squares_and_eigenvectors_are_numpys() -> None:
     np.testing.assert_allclose(np.sort(vals), np.linalg.eigvalsh(c), rtol=1e-12)
     np.testing.assert_allclose(c @ vecs, vecs * vals, atol=1e-12)
     np.testing.assert_allclose(vecs.T @ vecs, np.eye(3), atol=1e-14)
+
+
+def _literal_band(est: BatchEstimate, v: NDArray[np.float64], a_param: float) -> float:
+    return math.sqrt(max(0.0, a_param * float(v @ est.s_eff @ v) * float(v @ est.g[1:4, 1:4] @ v)))
+
+
+def _literal_k_env(k: float, kv: float) -> float:
+    if not math.isfinite(kv):
+        return k
+    if k >= kv:
+        return math.inf
+    return k * kv / (kv - k) if k > 0 else k
+
+
+def _literal_relative(k1: float, k2: float) -> float:
+    if math.isinf(k1) and math.isinf(k2):
+        return 0.0
+    if math.isinf(k1) or math.isinf(k2):
+        return 1.0
+    top = max(abs(k1), abs(k2))
+    return abs(k1 - k2) / top if top > 0 else 0.0
+
+
+def _literal_contrast(
+    a: BatchEstimate,
+    b: BatchEstimate,
+    normals: NDArray[np.float64],
+    a_param: float,
+    kv: float,
+    motion: tuple[float, float],
+) -> float:
+    """normal_contrast as its doc states it, in numpy and plain floats."""
+    rp = RefineParams()
+    sides = []
+    for est, mot in ((a, motion[0]), (b, motion[1])):
+        k = est.theta_I[1:4, :].T
+        vals = [float(v @ k @ v) for v in normals.T]
+        bands = [_literal_band(est, v, a_param) for v in normals.T]
+        defect = max(max(0.0, -kj - bj) for kj, bj in zip(vals, bands, strict=True))
+        root = max(mot, 1.0) ** (rp.MOTION_POWER / 2)
+        sides.append((vals, bands, [max(bj / root, rp.PASSIVITY * defect) for bj in bands]))
+    (k1, b1, se1), (k2, b2, se2) = sides
+    out = 0.0
+    for j in range(normals.shape[1]):
+        significance = abs(k1[j] - k2[j]) / max(se1[j] + se2[j], 1e-300)
+        e1 = _literal_k_env(k1[j] + b1[j] if k1[j] >= kv - b1[j] else k1[j], kv)
+        e2 = _literal_k_env(k2[j] + b2[j] if k2[j] >= kv - b2[j] else k2[j], kv)
+        out = max(out, min(_literal_relative(e1, e2) / rp.RELATIVE_CHANGE, significance))
+    return out
+
+
+def _literal_determined(
+    est: BatchEstimate, v: NDArray[np.float64], a_param: float, kv: float, limit: float
+) -> bool:
+    k = float(v @ est.theta_I[1:4, :].T @ v)
+    return _literal_band(est, v, a_param) <= limit * (kv if math.isfinite(kv) else max(1.0, abs(k)))
+
+
+def test_the_compiled_normal_evidence_is_the_literal_one() -> None:
+    # fits of stretches of a wiping log whose surface turns soft at 6 s, along their own normals
+    res = _wiping(2_000.0, 1.0)
+    blocks = RowBlocks(res.p_m, res.f_N, res.du, res.p_r_m[0])
+    prm = res.params
+    fits = []
+    for k0, k1 in ((100, 400), (400, 590), (610, 900), (900, 1150)):
+        est = batch_estimate(
+            *blocks.factor(k0, k1), period_s=T, p0_m=res.p_r_m[0], a_param=prm.A, s0_N=prm.S0
+        )
+        assert est is not None
+        fits.append(est)
+    tilt = np.array([0.1, 0.0, 1.0]) / np.linalg.norm([0.1, 0.0, 1.0])
+    normals = np.column_stack([Z, tilt])
+    rp = RefineParams()
+    contrasts = []
+    for a, b in itertools.pairwise(fits):
+        for kv in (prm.Kv, math.inf):
+            for motion in ((0.5, 3.0), (40.0, 7.0)):
+                want = _literal_contrast(a, b, normals, prm.A, kv, motion)
+                got = normal_contrast(a, b, normals, prm.A, kv, motion, rp)
+                assert got == pytest.approx(want, rel=1e-10)
+                contrasts.append(got)
+            for limit in (0.5, 1e-6):
+                strict = dataclasses.replace(rp, DETERMINED=limit)
+                want_det = all(_literal_determined(e, v, prm.A, kv, limit) for e in (a, b) for v in normals.T)
+                assert normals_determined((a, b), normals, prm.A, kv, strict) == want_det
+    assert max(contrasts) > 1.0 > min(contrasts)  # the soft surface tells, the one surface does not
+    assert normals_determined((fits[0], None), normals, prm.A, prm.Kv, rp) is False

@@ -190,20 +190,51 @@ def normals_determined(
 ) -> bool:
     """Whether every fit pins the stiffness down along each column of normals (3, m): the band
     sqrt(A (v^T S v)(v^T G_KK v)) at most DETERMINED x Kv (x the largest |k| there when Kv is
-    inf), as evidence.determined asks along the direction that changed."""
-    if any(e is None for e in fits):
-        return False
+    inf), as evidence.determined asks along the direction that changed. Compiled
+    (``_determined_along``)."""
+    v = np.ascontiguousarray(normals, dtype=np.float64)
     for est in fits:
-        assert est is not None
-        k = est.theta_I[1:4, :].T
-        if not np.all(np.isfinite(k)):
+        if est is None or not _determined_along(v, est.theta_I, est.s_eff, est.g, a_param, kv, rp.DETERMINED):
             return False
-        for j in range(normals.shape[1]):
-            v = normals[:, j]
-            scale = kv if math.isfinite(kv) else max(1.0, abs(float(v @ k @ v)))
-            if not _band(est, v, a_param) <= rp.DETERMINED * scale:
-                return False
     return True
+
+
+@njit(cache=True, nogil=True)
+def _determined_along(v: NDArray[np.float64], theta: NDArray[np.float64], s_eff: NDArray[np.float64],
+                      g: NDArray[np.float64], a_param: float, kv: float, limit: float) -> bool:  # fmt: skip
+    """``normals_determined`` of one fit (theta_I (10, 3), s_eff (3, 3), g (10, 10))."""
+    for r in range(1, 4):
+        for c in range(3):
+            if not math.isfinite(theta[r, c]):
+                return False
+    for j in range(v.shape[1]):
+        k, band = _along(v, j, theta, s_eff, g, a_param)
+        scale = kv if math.isfinite(kv) else max(1.0, abs(k))
+        if not band <= limit * scale:
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _along(v: NDArray[np.float64], j: int, theta: NDArray[np.float64], s_eff: NDArray[np.float64],
+           g: NDArray[np.float64], a_param: float) -> tuple[float, float]:  # fmt: skip
+    """(v^T K v, its band sqrt(A (v^T S v)(v^T G_KK v))) along column j of v (3, m); K[a, b] =
+    theta[1 + b, a], G_KK = g[1:4, 1:4] (contrast.py's band)."""
+    k = 0.0
+    sv = 0.0
+    gv = 0.0
+    for b in range(3):  # (v^T M) v, as numpy's v @ M @ v
+        kr = 0.0
+        sr = 0.0
+        gr = 0.0
+        for a in range(3):
+            kr += v[a, j] * theta[1 + b, a]
+            sr += v[a, j] * s_eff[a, b]
+            gr += v[a, j] * g[1 + a, 1 + b]
+        k += kr * v[b, j]
+        sv += sr * v[b, j]
+        gv += gr * v[b, j]
+    return k, math.sqrt(max(0.0, a_param * sv * gv))
 
 
 def normal_contrast(
@@ -223,31 +254,43 @@ def normal_contrast(
     rigid). The principal defect stiffness_contrast takes is, on a sliding contact, friction's
     negative tangential stiffness (a skew or indefinite K in the tangent plane), not a sign that
     the fit is not the environment's along the normal."""
-    ka, kb = a.theta_I[1:4, :].T, b.theta_I[1:4, :].T
-    if not (np.isfinite(ka).all() and np.isfinite(kb).all()):
-        return math.inf
-    sides = []
-    for k, est, mot in ((ka, a, motion[0]), (kb, b, motion[1])):
-        vals = [float(v @ k @ v) for v in normals.T]
-        bands = [_band(est, v, a_param) for v in normals.T]
-        defect = max(max(0.0, -kv_ - bd) for kv_, bd in zip(vals, bands, strict=True))
-        root = max(mot, 1.0) ** (rp.MOTION_POWER / 2)
-        sides.append((vals, bands, [max(bd / root, rp.PASSIVITY * defect) for bd in bands]))
-    (k1, b1, se1), (k2, b2, se2) = sides
+    root_a, root_b = (max(mot, 1.0) ** (rp.MOTION_POWER / 2) for mot in motion)
+    return _contrast_along_normals(
+        np.ascontiguousarray(normals, dtype=np.float64), a.theta_I, a.s_eff, a.g, b.theta_I, b.s_eff, b.g,
+        a_param, kv, root_a, root_b, rp.PASSIVITY, rp.RELATIVE_CHANGE,
+    )  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def _contrast_along_normals(v: NDArray[np.float64], ta: NDArray[np.float64], sa: NDArray[np.float64],
+                            ga: NDArray[np.float64], tb: NDArray[np.float64], sb: NDArray[np.float64],
+                            gb: NDArray[np.float64], a_param: float, kv: float, root_a: float,
+                            root_b: float, passivity: float, relative_change: float) -> float:  # fmt: skip
+    """``normal_contrast`` compiled; root_a, root_b: max(motion, 1)^(MOTION_POWER / 2) of each side."""
+    for r in range(1, 4):
+        for c in range(3):
+            if not (math.isfinite(ta[r, c]) and math.isfinite(tb[r, c])):
+                return math.inf
+    m = v.shape[1]
+    k1, b1, k2, b2 = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    defect_a = 0.0
+    defect_b = 0.0
+    for j in range(m):
+        k1[j], b1[j] = _along(v, j, ta, sa, ga, a_param)
+        k2[j], b2[j] = _along(v, j, tb, sb, gb, a_param)
+        defect_a = max(defect_a, -k1[j] - b1[j])  # max over v of max(0, -k - b)
+        defect_b = max(defect_b, -k2[j] - b2[j])
     out = 0.0
-    for j in range(normals.shape[1]):
-        significance = abs(k1[j] - k2[j]) / max(se1[j] + se2[j], 1e-300)
-        e1 = _k_env(k1[j] + b1[j] if k1[j] >= kv - b1[j] else k1[j], kv)
-        e2 = _k_env(k2[j] + b2[j] if k2[j] >= kv - b2[j] else k2[j], kv)
-        change = _relative(e1, e2) / rp.RELATIVE_CHANGE
-        out = max(out, min(change, significance))
+    for j in range(m):
+        se1 = max(b1[j] / root_a, passivity * defect_a)
+        se2 = max(b2[j] / root_b, passivity * defect_b)
+        significance = abs(k1[j] - k2[j]) / max(se1 + se2, 1e-300)
+        e1 = _k_env_nb(k1[j] + b1[j] if k1[j] >= kv - b1[j] else k1[j], kv)
+        e2 = _k_env_nb(k2[j] + b2[j] if k2[j] >= kv - b2[j] else k2[j], kv)
+        change = _relative_nb(e1, e2) / relative_change
+        least = significance if significance < change else change  # min(change, significance)
+        out = least if least > out else out
     return out
-
-
-def _band(est: BatchEstimate, v: NDArray[np.float64], a_param: float) -> float:
-    """The band of v^T K v along the unit v (3,): sqrt(A (v^T S v)(v^T G_KK v)) (contrast.py's)."""
-    s, g = float(v @ est.s_eff @ v), float(v @ est.g[1:4, 1:4] @ v)
-    return math.sqrt(max(0.0, a_param * s * g))
 
 
 def _k_env(k: float, kv: float) -> float:
@@ -268,6 +311,12 @@ def _relative(k1: float, k2: float) -> float:
         return 1.0
     top = max(abs(k1), abs(k2))
     return abs(k1 - k2) / top if top > 0 else 0.0
+
+
+_k_env_nb = njit(cache=True, nogil=True)(_k_env)
+"""``_k_env`` compiled, for _contrast_along_normals (one source, the same arithmetic)."""
+_relative_nb = njit(cache=True, nogil=True)(_relative)
+"""``_relative`` compiled, for _contrast_along_normals."""
 
 
 def sliding_evidence(
