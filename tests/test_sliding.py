@@ -12,6 +12,8 @@ sideways is no sliding contact."""
 from __future__ import annotations
 
 import dataclasses
+import itertools
+import math
 
 import numpy as np
 import pytest
@@ -20,9 +22,19 @@ from numpy.typing import NDArray
 from impercept import Params, estimate
 from impercept.estimate.result import EstimationResult
 from impercept.params import RefineParams
+from impercept.segment.batch import BatchEstimate, batch_estimate
 from impercept.segment.factor import RowBlocks
 from impercept.segment.refine import merge_within
-from impercept.segment.sliding import friction_share, sliding_normals
+from impercept.segment.sliding import (
+    _jacobi,
+    _least_squares,
+    _push_direction,
+    friction_residuals,
+    friction_share,
+    normal_contrast,
+    normals_determined,
+    sliding_normals,
+)
 from impercept.simulate.hand_wiping import raster_path
 
 T = 0.01
@@ -113,3 +125,159 @@ def test_the_normal_is_the_friction_free_axis_and_a_sponge_met_sideways_is_no_sl
     into = np.maximum(path[700:, 0] - 0.0, 0.0)
     sponge[700:] -= 300.0 * into[:, None] * t1
     assert sliding_normals(p, sponge, T, 0, 700, n, mean, rp) is None
+
+
+def _literal_sliding_normals(
+    p: NDArray[np.float64], f: NDArray[np.float64], bounds: tuple[int, int, int], n: NDArray[np.float64]
+) -> NDArray[np.float64] | None:
+    """sliding_normals as its doc composes it, from friction_residuals and _push_direction (numpy)."""
+    k0, k, k1 = bounds
+    rp = RefineParams()
+    r2, _, lo, friction = friction_residuals(p, f, T, k0, k1, n, rp.SLIDE_SPEED)
+    if r2.size == 0:
+        return None
+    n = _push_direction(f[lo : lo + r2.size] - friction)
+    r2, variance, lo, friction = friction_residuals(p, f, T, k0, k1, n, rp.SLIDE_SPEED)
+    cut = k - lo
+    if not variance > 0 or not 0 < cut < r2.size:
+        return None
+    limit = (1.0 - rp.SLIDE_SHARE) * variance
+    if not (np.mean(r2[:cut]) <= limit and np.mean(r2[cut:]) <= limit):
+        return None
+    pushed = f[lo : lo + r2.size] - friction
+    return np.column_stack([_push_direction(pushed[:cut]), _push_direction(pushed[cut:])])
+
+
+def test_the_compiled_fit_is_the_numpy_one() -> None:
+    # circles with friction, a sensor offset and noise (accepted), a tangential spring and a
+    # still tip (refused), a boundary too near an edge, too few samples
+    t, p, v = _circle(900)
+    rng = np.random.default_rng(3)
+    push = 20.0 * (1.0 + 0.25 * np.sin(2 * np.pi * 0.6 * t))
+    tilt = np.array([0.1, -0.05, 1.0]) / np.linalg.norm([0.1, -0.05, 1.0])
+    friction = np.column_stack([-0.3 * push[:, None] * v, push]) + np.array([0.4, -0.7, 0.9])
+    friction += rng.normal(0.0, 0.05, friction.shape)
+    spring = np.column_stack([-500.0 * p[:, :2], push])
+    rp = RefineParams()
+    cases = [
+        (p, friction, (0, 400, 900), Z),
+        (p, friction, (100, 520, 880), tilt),
+        (p, spring, (0, 400, 900), Z),
+        (np.zeros_like(p), friction, (0, 400, 900), Z),
+        (p, friction, (0, 1, 900), Z),
+        (p, friction, (0, 2, 4), Z),
+    ]
+    outcomes = []
+    for pos, force, bounds, n in cases:
+        want = _literal_sliding_normals(pos, force, bounds, n)
+        got = sliding_normals(pos, force, T, *bounds, n, rp)
+        outcomes.append(got is not None)
+        assert (got is None) == (want is None)
+        if got is not None and want is not None:
+            np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+    assert outcomes == [True, True, False, False, False, False]
+
+
+def test_the_compiled_least_squares_and_eigenvectors_are_numpys() -> None:
+    rng = np.random.default_rng(5)
+    a = rng.normal(size=(4, 6))
+    g = a @ a.T
+    rhs = rng.normal(size=4)
+    np.testing.assert_allclose(_least_squares(g, rhs), np.linalg.solve(g, rhs), rtol=1e-10)
+    singular = np.diag([3.0, 3.0, 0.0, 0.0])  # u = 0: the friction columns vanish, min-norm
+    singular[0, 1] = singular[1, 0] = 1.0
+    want = np.linalg.lstsq(singular, rhs, rcond=None)[0]
+    np.testing.assert_allclose(_least_squares(singular, rhs), want, rtol=1e-12, atol=1e-15)
+    c = rng.normal(size=(3, 3))
+    c = c @ c.T
+    vals, vecs = _jacobi(c)
+    np.testing.assert_allclose(np.sort(vals), np.linalg.eigvalsh(c), rtol=1e-12)
+    np.testing.assert_allclose(c @ vecs, vecs * vals, atol=1e-12)
+    np.testing.assert_allclose(vecs.T @ vecs, np.eye(3), atol=1e-14)
+
+
+def _literal_band(est: BatchEstimate, v: NDArray[np.float64], a_param: float) -> float:
+    return math.sqrt(max(0.0, a_param * float(v @ est.s_eff @ v) * float(v @ est.g[1:4, 1:4] @ v)))
+
+
+def _literal_k_env(k: float, kv: float) -> float:
+    if not math.isfinite(kv):
+        return k
+    if k >= kv:
+        return math.inf
+    return k * kv / (kv - k) if k > 0 else k
+
+
+def _literal_relative(k1: float, k2: float) -> float:
+    if math.isinf(k1) and math.isinf(k2):
+        return 0.0
+    if math.isinf(k1) or math.isinf(k2):
+        return 1.0
+    top = max(abs(k1), abs(k2))
+    return abs(k1 - k2) / top if top > 0 else 0.0
+
+
+def _literal_contrast(
+    a: BatchEstimate,
+    b: BatchEstimate,
+    normals: NDArray[np.float64],
+    a_param: float,
+    kv: float,
+    motion: tuple[float, float],
+) -> float:
+    """normal_contrast as its doc states it, in numpy and plain floats."""
+    rp = RefineParams()
+    sides = []
+    for est, mot in ((a, motion[0]), (b, motion[1])):
+        k = est.theta_I[1:4, :].T
+        vals = [float(v @ k @ v) for v in normals.T]
+        bands = [_literal_band(est, v, a_param) for v in normals.T]
+        defect = max(max(0.0, -kj - bj) for kj, bj in zip(vals, bands, strict=True))
+        root = max(mot, 1.0) ** (rp.MOTION_POWER / 2)
+        sides.append((vals, bands, [max(bj / root, rp.PASSIVITY * defect) for bj in bands]))
+    (k1, b1, se1), (k2, b2, se2) = sides
+    out = 0.0
+    for j in range(normals.shape[1]):
+        significance = abs(k1[j] - k2[j]) / max(se1[j] + se2[j], 1e-300)
+        e1 = _literal_k_env(k1[j] + b1[j] if k1[j] >= kv - b1[j] else k1[j], kv)
+        e2 = _literal_k_env(k2[j] + b2[j] if k2[j] >= kv - b2[j] else k2[j], kv)
+        out = max(out, min(_literal_relative(e1, e2) / rp.RELATIVE_CHANGE, significance))
+    return out
+
+
+def _literal_determined(
+    est: BatchEstimate, v: NDArray[np.float64], a_param: float, kv: float, limit: float
+) -> bool:
+    k = float(v @ est.theta_I[1:4, :].T @ v)
+    return _literal_band(est, v, a_param) <= limit * (kv if math.isfinite(kv) else max(1.0, abs(k)))
+
+
+def test_the_compiled_normal_evidence_is_the_literal_one() -> None:
+    # fits of stretches of a wiping log whose surface turns soft at 6 s, along their own normals
+    res = _wiping(2_000.0, 1.0)
+    blocks = RowBlocks(res.p_m, res.f_N, res.du, res.p_r_m[0])
+    prm = res.params
+    fits = []
+    for k0, k1 in ((100, 400), (400, 590), (610, 900), (900, 1150)):
+        est = batch_estimate(
+            *blocks.factor(k0, k1), period_s=T, p0_m=res.p_r_m[0], a_param=prm.A, s0_N=prm.S0
+        )
+        assert est is not None
+        fits.append(est)
+    tilt = np.array([0.1, 0.0, 1.0]) / np.linalg.norm([0.1, 0.0, 1.0])
+    normals = np.column_stack([Z, tilt])
+    rp = RefineParams()
+    contrasts = []
+    for a, b in itertools.pairwise(fits):
+        for kv in (prm.Kv, math.inf):
+            for motion in ((0.5, 3.0), (40.0, 7.0)):
+                want = _literal_contrast(a, b, normals, prm.A, kv, motion)
+                got = normal_contrast(a, b, normals, prm.A, kv, motion, rp)
+                assert got == pytest.approx(want, rel=1e-10)
+                contrasts.append(got)
+            for limit in (0.5, 1e-6):
+                strict = dataclasses.replace(rp, DETERMINED=limit)
+                want_det = all(_literal_determined(e, v, prm.A, kv, limit) for e in (a, b) for v in normals.T)
+                assert normals_determined((a, b), normals, prm.A, kv, strict) == want_det
+    assert max(contrasts) > 1.0 > min(contrasts)  # the soft surface tells, the one surface does not
+    assert normals_determined((fits[0], None), normals, prm.A, prm.Kv, rp) is False

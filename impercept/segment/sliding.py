@@ -43,6 +43,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from impercept.params import RefineParams
@@ -143,22 +144,14 @@ def sliding_normals(
     on each side a mean squared residual of at most 1 - SLIDE_SHARE of the tangential force's
     variance over both: the same friction explains each side's tangential force (a side with
     little tangential force of its own, one stroke between reversals, is judged by how well the
-    law fits it, not by its own small variance). None where it does not."""
-    r2, variance, lo, friction = friction_residuals(p_r_m, f_N, period_s, k0, k1, normal, rp.SLIDE_SPEED)
-    if r2.size == 0:
+    law fits it, not by its own small variance). None where it does not. Compiled
+    (``_sliding_normals``; tests/test_sliding.py holds it to friction_residuals and
+    _push_direction, composed as this doc says)."""
+    out = np.empty((3, 2))
+    p, f, n = (np.ascontiguousarray(a, dtype=np.float64) for a in (p_r_m, f_N, normal))
+    if not _sliding_normals(p, f, period_s, k0, k, k1, n, rp.SLIDE_SPEED, rp.SLIDE_SHARE, out):
         return None
-    # the mean force leans with the sensor's offsets and the friction left in it: fit again in
-    # the tangent plane of the friction-free force's own axis
-    normal = _push_direction(f_N[lo : lo + r2.size] - friction)
-    r2, variance, lo, friction = friction_residuals(p_r_m, f_N, period_s, k0, k1, normal, rp.SLIDE_SPEED)
-    cut = k - lo
-    if r2.size == 0 or not variance > 0 or not 0 < cut < r2.size:
-        return None
-    limit = (1.0 - rp.SLIDE_SHARE) * variance
-    if not (float(np.mean(r2[:cut])) <= limit and float(np.mean(r2[cut:])) <= limit):
-        return None
-    pushed = f_N[lo : lo + r2.size] - friction  # the force less its friction
-    return np.column_stack([_push_direction(side) for side in (pushed[:cut], pushed[cut:])])
+    return out
 
 
 def _push_direction(f: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -197,20 +190,51 @@ def normals_determined(
 ) -> bool:
     """Whether every fit pins the stiffness down along each column of normals (3, m): the band
     sqrt(A (v^T S v)(v^T G_KK v)) at most DETERMINED x Kv (x the largest |k| there when Kv is
-    inf), as evidence.determined asks along the direction that changed."""
-    if any(e is None for e in fits):
-        return False
+    inf), as evidence.determined asks along the direction that changed. Compiled
+    (``_determined_along``)."""
+    v = np.ascontiguousarray(normals, dtype=np.float64)
     for est in fits:
-        assert est is not None
-        k = est.theta_I[1:4, :].T
-        if not np.all(np.isfinite(k)):
+        if est is None or not _determined_along(v, est.theta_I, est.s_eff, est.g, a_param, kv, rp.DETERMINED):
             return False
-        for j in range(normals.shape[1]):
-            v = normals[:, j]
-            scale = kv if math.isfinite(kv) else max(1.0, abs(float(v @ k @ v)))
-            if not _band(est, v, a_param) <= rp.DETERMINED * scale:
-                return False
     return True
+
+
+@njit(cache=True, nogil=True)
+def _determined_along(v: NDArray[np.float64], theta: NDArray[np.float64], s_eff: NDArray[np.float64],
+                      g: NDArray[np.float64], a_param: float, kv: float, limit: float) -> bool:  # fmt: skip
+    """``normals_determined`` of one fit (theta_I (10, 3), s_eff (3, 3), g (10, 10))."""
+    for r in range(1, 4):
+        for c in range(3):
+            if not math.isfinite(theta[r, c]):
+                return False
+    for j in range(v.shape[1]):
+        k, band = _along(v, j, theta, s_eff, g, a_param)
+        scale = kv if math.isfinite(kv) else max(1.0, abs(k))
+        if not band <= limit * scale:
+            return False
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _along(v: NDArray[np.float64], j: int, theta: NDArray[np.float64], s_eff: NDArray[np.float64],
+           g: NDArray[np.float64], a_param: float) -> tuple[float, float]:  # fmt: skip
+    """(v^T K v, its band sqrt(A (v^T S v)(v^T G_KK v))) along column j of v (3, m); K[a, b] =
+    theta[1 + b, a], G_KK = g[1:4, 1:4] (contrast.py's band)."""
+    k = 0.0
+    sv = 0.0
+    gv = 0.0
+    for b in range(3):  # (v^T M) v, as numpy's v @ M @ v
+        kr = 0.0
+        sr = 0.0
+        gr = 0.0
+        for a in range(3):
+            kr += v[a, j] * theta[1 + b, a]
+            sr += v[a, j] * s_eff[a, b]
+            gr += v[a, j] * g[1 + a, 1 + b]
+        k += kr * v[b, j]
+        sv += sr * v[b, j]
+        gv += gr * v[b, j]
+    return k, math.sqrt(max(0.0, a_param * sv * gv))
 
 
 def normal_contrast(
@@ -230,31 +254,43 @@ def normal_contrast(
     rigid). The principal defect stiffness_contrast takes is, on a sliding contact, friction's
     negative tangential stiffness (a skew or indefinite K in the tangent plane), not a sign that
     the fit is not the environment's along the normal."""
-    ka, kb = a.theta_I[1:4, :].T, b.theta_I[1:4, :].T
-    if not (np.isfinite(ka).all() and np.isfinite(kb).all()):
-        return math.inf
-    sides = []
-    for k, est, mot in ((ka, a, motion[0]), (kb, b, motion[1])):
-        vals = [float(v @ k @ v) for v in normals.T]
-        bands = [_band(est, v, a_param) for v in normals.T]
-        defect = max(max(0.0, -kv_ - bd) for kv_, bd in zip(vals, bands, strict=True))
-        root = max(mot, 1.0) ** (rp.MOTION_POWER / 2)
-        sides.append((vals, bands, [max(bd / root, rp.PASSIVITY * defect) for bd in bands]))
-    (k1, b1, se1), (k2, b2, se2) = sides
+    root_a, root_b = (max(mot, 1.0) ** (rp.MOTION_POWER / 2) for mot in motion)
+    return _contrast_along_normals(
+        np.ascontiguousarray(normals, dtype=np.float64), a.theta_I, a.s_eff, a.g, b.theta_I, b.s_eff, b.g,
+        a_param, kv, root_a, root_b, rp.PASSIVITY, rp.RELATIVE_CHANGE,
+    )  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def _contrast_along_normals(v: NDArray[np.float64], ta: NDArray[np.float64], sa: NDArray[np.float64],
+                            ga: NDArray[np.float64], tb: NDArray[np.float64], sb: NDArray[np.float64],
+                            gb: NDArray[np.float64], a_param: float, kv: float, root_a: float,
+                            root_b: float, passivity: float, relative_change: float) -> float:  # fmt: skip
+    """``normal_contrast`` compiled; root_a, root_b: max(motion, 1)^(MOTION_POWER / 2) of each side."""
+    for r in range(1, 4):
+        for c in range(3):
+            if not (math.isfinite(ta[r, c]) and math.isfinite(tb[r, c])):
+                return math.inf
+    m = v.shape[1]
+    k1, b1, k2, b2 = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    defect_a = 0.0
+    defect_b = 0.0
+    for j in range(m):
+        k1[j], b1[j] = _along(v, j, ta, sa, ga, a_param)
+        k2[j], b2[j] = _along(v, j, tb, sb, gb, a_param)
+        defect_a = max(defect_a, -k1[j] - b1[j])  # max over v of max(0, -k - b)
+        defect_b = max(defect_b, -k2[j] - b2[j])
     out = 0.0
-    for j in range(normals.shape[1]):
-        significance = abs(k1[j] - k2[j]) / max(se1[j] + se2[j], 1e-300)
-        e1 = _k_env(k1[j] + b1[j] if k1[j] >= kv - b1[j] else k1[j], kv)
-        e2 = _k_env(k2[j] + b2[j] if k2[j] >= kv - b2[j] else k2[j], kv)
-        change = _relative(e1, e2) / rp.RELATIVE_CHANGE
-        out = max(out, min(change, significance))
+    for j in range(m):
+        se1 = max(b1[j] / root_a, passivity * defect_a)
+        se2 = max(b2[j] / root_b, passivity * defect_b)
+        significance = abs(k1[j] - k2[j]) / max(se1 + se2, 1e-300)
+        e1 = _k_env_nb(k1[j] + b1[j] if k1[j] >= kv - b1[j] else k1[j], kv)
+        e2 = _k_env_nb(k2[j] + b2[j] if k2[j] >= kv - b2[j] else k2[j], kv)
+        change = _relative_nb(e1, e2) / relative_change
+        least = significance if significance < change else change  # min(change, significance)
+        out = least if least > out else out
     return out
-
-
-def _band(est: BatchEstimate, v: NDArray[np.float64], a_param: float) -> float:
-    """The band of v^T K v along the unit v (3,): sqrt(A (v^T S v)(v^T G_KK v)) (contrast.py's)."""
-    s, g = float(v @ est.s_eff @ v), float(v @ est.g[1:4, 1:4] @ v)
-    return math.sqrt(max(0.0, a_param * s * g))
 
 
 def _k_env(k: float, kv: float) -> float:
@@ -275,6 +311,12 @@ def _relative(k1: float, k2: float) -> float:
         return 1.0
     top = max(abs(k1), abs(k2))
     return abs(k1 - k2) / top if top > 0 else 0.0
+
+
+_k_env_nb = njit(cache=True, nogil=True)(_k_env)
+"""``_k_env`` compiled, for _contrast_along_normals (one source, the same arithmetic)."""
+_relative_nb = njit(cache=True, nogil=True)(_relative)
+"""``_relative`` compiled, for _contrast_along_normals."""
 
 
 def sliding_evidence(
@@ -298,3 +340,248 @@ def sliding_evidence(
     if scale_N > 0 and rp.FORCE_JUMP > 0 and norm > 0:
         out = max(out, normal_jump(a, b, x, mean / norm) / (rp.FORCE_JUMP * scale_N))
     return out, ("contrast" if out > rp.MERGE_FACTOR else "")
+
+
+@njit(cache=True, nogil=True)
+def _sliding_normals(p: NDArray[np.float64], f: NDArray[np.float64], period_s: float, k0: int, k: int,
+                     k1: int, normal: NDArray[np.float64], slide_speed: float, share: float,
+                     out: NDArray[np.float64]) -> bool:  # fmt: skip
+    """``sliding_normals`` compiled: True with the two sides' normals in out (3, 2), False where
+    it returns None. The fits of ``friction_residuals`` (its sums in one pass, the 4 x 4 normal
+    equations solved as lstsq does: least squares, min-norm where u vanishes) and the axes of
+    ``_push_direction`` (the 3 x 3 covariance's principal eigenvector, by Jacobi rotations)."""
+    n_all = p.shape[0]
+    lo, hi = max(k0, 1), min(k1, n_all - 1)
+    m = hi - lo
+    cut = k - lo
+    if m < 5 or not 0 < cut < m:
+        return False
+    cols = np.empty((m, 5))  # f_n, f_t1, f_t2, u1, u2 of each sample
+    pushed = np.empty((m, 3))  # the force less its fitted friction
+    t1, t2, coef, _, _ = _friction_fit(p, f, period_s, lo, hi, normal, slide_speed, cols)
+    mean = _push(f, lo, cols, t1, t2, coef, pushed, 0, m)
+    again = _axis(pushed, 0, m, mean)  # the friction-free force's axis: fit again in its tangent plane
+    t1, t2, coef, sum1, sum2 = _friction_fit(p, f, period_s, lo, hi, again, slide_speed, cols)
+    mean1, mean2 = sum1 / m, sum2 / m  # the tangential force's mean
+    variance = 0.0
+    rss_a = 0.0
+    rss_b = 0.0
+    c0, c1, c2, c3 = coef[0], coef[1], coef[2], coef[3]
+    for j in range(m):
+        fn, ft1, ft2, u1, u2 = cols[j, 0], cols[j, 1], cols[j, 2], cols[j, 3], cols[j, 4]
+        d1, d2 = ft1 - mean1, ft2 - mean2
+        variance += d1 * d1 + d2 * d2
+        w = c2 * fn + c3  # mu f_n + d
+        r1, r2 = ft1 - c0 - w * u1, ft2 - c1 - w * u2
+        if j < cut:
+            rss_a += r1 * r1 + r2 * r2
+        else:
+            rss_b += r1 * r1 + r2 * r2
+    variance /= m
+    if not variance > 0:
+        return False
+    limit = (1.0 - share) * variance
+    if not (rss_a / cut <= limit and rss_b / (m - cut) <= limit):
+        return False
+    for j0, j1, c in ((0, cut, 0), (cut, m, 1)):
+        side = _push(f, lo, cols, t1, t2, coef, pushed, j0, j1)
+        axis = _axis(pushed, j0, j1, side)
+        for r in range(3):
+            out[r, c] = axis[r]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _friction_fit(p: NDArray[np.float64], f: NDArray[np.float64], period_s: float, lo: int, hi: int,
+                  normal: NDArray[np.float64], slide_speed: float,
+                  cols: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                                      NDArray[np.float64], float, float]:  # fmt: skip
+    """(t1, t2, [c_t1, c_t2, mu, d], sum of f_t1, sum of f_t2) of ``friction_residuals``'s fit
+    over samples lo .. hi-1, with f_n, f_t1, f_t2, u1, u2 of each sample into cols (hi - lo, 5)."""
+    n0, n1, n2 = normal[0], normal[1], normal[2]
+    t1 = _tangent(n0, n1, n2)
+    a0, a1, a2 = t1[0], t1[1], t1[2]
+    b0, b1, b2 = n1 * a2 - n2 * a1, n2 * a0 - n0 * a2, n0 * a1 - n1 * a0  # t2 = n x t1
+    m = hi - lo
+    vs2 = slide_speed * slide_speed
+    two_t = 2.0 * period_s
+    g02 = g03 = g12 = g13 = g22 = g23 = g33 = 0.0
+    r0 = r1 = r2 = r3 = 0.0
+    for j in range(m):
+        i = lo + j
+        fx, fy, fz = f[i, 0], f[i, 1], f[i, 2]
+        ft1 = fx * a0 + fy * a1 + fz * a2
+        ft2 = fx * b0 + fy * b1 + fz * b2
+        fn = fx * n0 + fy * n1 + fz * n2  # f_n = n^T f
+        dx, dy, dz = p[i + 1, 0] - p[i - 1, 0], p[i + 1, 1] - p[i - 1, 1], p[i + 1, 2] - p[i - 1, 2]
+        vt1 = (dx * a0 + dy * a1 + dz * a2) / two_t  # v_t(k), central
+        vt2 = (dx * b0 + dy * b1 + dz * b2) / two_t
+        scale = 1.0 / math.sqrt(vt1 * vt1 + vt2 * vt2 + vs2)
+        u1, u2 = vt1 * scale, vt2 * scale  # u = v_t / sqrt(|v_t|^2 + v_s^2)
+        uu = u1 * u1 + u2 * u2
+        ftu = ft1 * u1 + ft2 * u2  # u . f_t
+        # the normal equations of the rows [e_j (c_t), f_n u_j (mu), u_j (d)] -> f_t,j
+        g02 += fn * u1
+        g03 += u1
+        g12 += fn * u2
+        g13 += u2
+        g22 += fn * fn * uu
+        g23 += fn * uu
+        g33 += uu
+        r0 += ft1
+        r1 += ft2
+        r2 += fn * ftu
+        r3 += ftu
+        cols[j, 0], cols[j, 1], cols[j, 2], cols[j, 3], cols[j, 4] = fn, ft1, ft2, u1, u2
+    g = np.array([
+        [m, 0.0, g02, g03],
+        [0.0, m, g12, g13],
+        [g02, g12, g22, g23],
+        [g03, g13, g23, g33],
+    ])  # fmt: skip
+    rhs = np.array((r0, r1, r2, r3))
+    return t1, np.array((b0, b1, b2)), _least_squares(g, rhs), r0, r1
+
+
+@njit(cache=True, nogil=True)
+def _tangent(n0: float, n1: float, n2: float) -> NDArray[np.float64]:
+    """``_tangents``' t1: n x e_j / |n x e_j| with e_j the axis least along n."""
+    a0, a1, a2 = abs(n0), abs(n1), abs(n2)
+    if a0 <= a1 and a0 <= a2:
+        t = np.array((0.0, n2, -n1))
+    elif a1 <= a2:
+        t = np.array((-n2, 0.0, n0))
+    else:
+        t = np.array((n1, -n0, 0.0))
+    return t / math.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
+
+
+@njit(cache=True, nogil=True)
+def _push(f: NDArray[np.float64], lo: int, cols: NDArray[np.float64], t1: NDArray[np.float64],
+          t2: NDArray[np.float64], coef: NDArray[np.float64], pushed: NDArray[np.float64], j0: int,
+          j1: int) -> NDArray[np.float64]:  # fmt: skip
+    """pushed[j] = f[lo + j] - (mu f_n + d)(u1 t1 + u2 t2) for j0 <= j < j1: the force less its
+    fitted friction; returns their mean (3,)."""
+    a0, a1, a2, b0, b1, b2 = t1[0], t1[1], t1[2], t2[0], t2[1], t2[2]
+    c2, c3 = coef[2], coef[3]
+    s0 = s1 = s2 = 0.0
+    for j in range(j0, j1):
+        w = c2 * cols[j, 0] + c3  # mu f_n + d
+        x, y = w * cols[j, 3], w * cols[j, 4]
+        i = lo + j
+        q0 = f[i, 0] - (x * a0 + y * b0)
+        q1 = f[i, 1] - (x * a1 + y * b1)
+        q2 = f[i, 2] - (x * a2 + y * b2)
+        pushed[j, 0], pushed[j, 1], pushed[j, 2] = q0, q1, q2
+        s0 += q0
+        s1 += q1
+        s2 += q2
+    n = j1 - j0
+    return np.array((s0 / n, s1 / n, s2 / n))
+
+
+@njit(cache=True, nogil=True)
+def _axis(x: NDArray[np.float64], j0: int, j1: int, mean: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``_push_direction`` of rows j0 .. j1-1 of x (m, 3), their mean given: the principal axis
+    of their covariance, signed as their mean."""
+    m0, m1, m2 = mean[0], mean[1], mean[2]
+    c00 = c01 = c02 = c11 = c12 = c22 = 0.0
+    for j in range(j0, j1):
+        d0, d1, d2 = x[j, 0] - m0, x[j, 1] - m1, x[j, 2] - m2
+        c00 += d0 * d0
+        c01 += d0 * d1
+        c02 += d0 * d2
+        c11 += d1 * d1
+        c12 += d1 * d2
+        c22 += d2 * d2
+    cov = np.array([[c00, c01, c02], [c01, c11, c12], [c02, c12, c22]])
+    vals, vecs = _jacobi(cov)
+    top = 0
+    for r in range(1, 3):
+        if vals[r] >= vals[top]:
+            top = r
+    axis = vecs[:, top].copy()
+    if axis[0] * m0 + axis[1] * m1 + axis[2] * m2 < 0:
+        axis = -axis
+    return axis
+
+
+@njit(cache=True, nogil=True)
+def _least_squares(g: NDArray[np.float64], rhs: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The min-norm least-squares solution of g x = rhs for a symmetric g (n, n), as
+    np.linalg.lstsq(g, rhs, rcond=None): singular values (here |eigenvalues|) at most
+    n eps times the largest taken as 0."""
+    vals, vecs = _jacobi(g)
+    n = g.shape[0]
+    top = 0.0
+    for r in range(n):
+        top = max(top, abs(vals[r]))
+    cutoff = n * 2.220446049250313e-16 * top
+    x = np.zeros(n)
+    for c in range(n):
+        if abs(vals[c]) > cutoff:
+            proj = 0.0
+            for r in range(n):
+                proj += vecs[r, c] * rhs[r]
+            proj /= vals[c]
+            for r in range(n):
+                x[r] += proj * vecs[r, c]
+    return x
+
+
+@njit(cache=True, nogil=True)
+def _jacobi(a_in: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(eigenvalues (n,), eigenvectors (n, n) as columns) of the symmetric a (n, n), by cyclic
+    Jacobi rotations (each zeroes one off-diagonal element: a' = J^T a J) until none is left
+    above the rounding of its diagonal."""
+    a = a_in.copy()
+    n = a.shape[0]
+    v = np.eye(n)
+    for sweep in range(64):
+        off = 0.0
+        for r in range(n):
+            for c in range(r + 1, n):
+                off += abs(a[r, c])
+        if off == 0.0:
+            break
+        for r in range(n - 1):
+            for c in range(r + 1, n):
+                arc = a[r, c]
+                if arc == 0.0:
+                    continue
+                arr, acc = a[r, r], a[c, c]
+                small = 100.0 * abs(arc)
+                if sweep > 3 and abs(arr) + small == abs(arr) and abs(acc) + small == abs(acc):
+                    a[r, c] = a[c, r] = 0.0  # below the rounding of both diagonal elements
+                    continue
+                _rotate(a, v, r, c)
+    vals = np.empty(n)
+    for r in range(n):
+        vals[r] = a[r, r]
+    return vals, v
+
+
+@njit(cache=True, nogil=True)
+def _rotate(a: NDArray[np.float64], v: NDArray[np.float64], r: int, c: int) -> None:
+    """One Jacobi rotation J (in the plane r, c) zeroing a[r, c]: a <- J^T a J, v <- v J, with
+    tan(phi) the smaller root of t^2 + 2 theta t - 1 = 0, theta = (a_cc - a_rr) / (2 a_rc)."""
+    n = a.shape[0]
+    theta = (a[c, c] - a[r, r]) / (2.0 * a[r, c])
+    t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
+    if theta < 0:
+        t = -t
+    cos = 1.0 / math.sqrt(t * t + 1.0)
+    sin = t * cos
+    for i in range(n):  # columns r, c: a J
+        air, aic = a[i, r], a[i, c]
+        a[i, r] = cos * air - sin * aic
+        a[i, c] = sin * air + cos * aic
+    for i in range(n):  # rows r, c: J^T (a J)
+        ari, aci = a[r, i], a[c, i]
+        a[r, i] = cos * ari - sin * aci
+        a[c, i] = sin * ari + cos * aci
+    a[r, c] = a[c, r] = 0.0
+    for i in range(n):
+        vir, vic = v[i, r], v[i, c]
+        v[i, r] = cos * vir - sin * vic
+        v[i, c] = sin * vir + cos * vic
