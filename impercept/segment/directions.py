@@ -224,15 +224,12 @@ def contact_normal(
     f = mean_force_N / norm
     vals, vecs = np.linalg.eig(k.T)  # columns u with K^T u = lambda u, i.e. u^T K = lambda u^T
     cone = math.cos(math.radians(MAX_FRICTION_ANGLE_DEG))
-    best, best_cos, best_k = None, cone, -math.inf
+    best, best_cos = None, cone
     for j in range(3):
         if vals[j].imag != 0.0 or np.any(vecs[:, j].imag != 0.0):
             continue  # a complex pair: no real direction
         u = vecs[:, j].real / np.linalg.norm(vecs[:, j].real)
         c = float(u @ f)
-        if stiffest:
-            if abs(c) >= cone and float(vals[j].real) > best_k:
-                best, best_k = (u if c > 0 else -u), float(vals[j].real)
-        elif abs(c) >= best_cos:
+        if abs(c) >= best_cos:
             best, best_cos = (u if c > 0 else -u), abs(c)
     return best
