@@ -50,6 +50,7 @@ __all__ = [
     "passivity_defect",
     "principal_of",
     "relative_env_change",
+    "slip_kept",
     "stiffness_contrast",
 ]
 
@@ -259,6 +260,43 @@ def _contrast_along(vecs: NDArray[np.float64], ka: NDArray[np.float64], kb: NDAr
         change = _relative_nb(e1, e2) / relative_change
         out = max(out, change if change < significance else significance)
     return out
+
+
+@njit(cache=True, nogil=True)
+def slip_kept(vecs: NDArray[np.float64], ka: NDArray[np.float64], kb: NDArray[np.float64],
+              sa: NDArray[np.float64], ga: NDArray[np.float64], sb: NDArray[np.float64],
+              gb: NDArray[np.float64], lam_a2: float, lam_b2: float, va2: NDArray[np.float64],
+              vb2: NDArray[np.float64], a_param: float, kv: float,
+              limit: float) -> tuple[bool, NDArray[np.bool_]]:  # fmt: skip
+    """refine.slip_directions' tests, compiled: (whether both sides touch something, i.e. each
+    side's largest principal stiffness lam_2 lies beyond its band along its eigenvector v_2;
+    (m,) whether each column v of vecs (3, m) is kept: not k >= Kv - band with band <= limit on
+    the stiffer side, k = v^T K v, band = sqrt(A (v^T S v)(v^T G_KK v))). ka, kb: each side's
+    K (3, 3), sa, ga, sb, gb: its S and G_KK. The quadratic forms sum in _quad's order, not
+    numpy's v @ M @ v (the last bits may differ): they decide which columns are kept, and the
+    columns themselves are returned unchanged."""
+    m = vecs.shape[1]
+    one = np.zeros((3, 1))
+    for j in range(3):
+        one[j, 0] = va2[j]
+    if not lam_a2 > math.sqrt(max(0.0, a_param * _quad(one, sa, 0) * _quad(one, ga, 0))):
+        return False, np.zeros(m, dtype=np.bool_)
+    for j in range(3):
+        one[j, 0] = vb2[j]
+    if not lam_b2 > math.sqrt(max(0.0, a_param * _quad(one, sb, 0) * _quad(one, gb, 0))):
+        return False, np.zeros(m, dtype=np.bool_)
+    keep = np.ones(m, dtype=np.bool_)
+    for j in range(m):
+        k1 = _quad(vecs, ka, j)
+        k2 = _quad(vecs, kb, j)
+        b1 = math.sqrt(max(0.0, a_param * _quad(vecs, sa, j) * _quad(vecs, ga, j)))
+        b2 = math.sqrt(max(0.0, a_param * _quad(vecs, sb, j) * _quad(vecs, gb, j)))
+        # np.argmax((k1, k2)): the first NaN, else the larger, the first of equal ones
+        second = not math.isnan(k1) and (math.isnan(k2) or k2 > k1)
+        k, band = (k2, b2) if second else (k1, b1)
+        if k >= kv - band and band <= limit:
+            keep[j] = False
+    return True, keep
 
 
 def boundary_contrast(

@@ -81,6 +81,7 @@ from impercept.segment.contrast import (
     force_scale,
     principal_of,
     relative_env_change,
+    slip_kept,
 )
 from impercept.segment.directions import contact_normal
 from impercept.segment.evidence import (
@@ -369,7 +370,8 @@ class _Segments:
             elif self.stick:
                 pa, pb = determined_directions(a, b, (self.principal(i), self.principal(i + 1)))
                 vecs = np.concatenate((pa[1], pb[1]), axis=1)
-                normals = slip_directions(self.normals(i), vecs, a, b, prm.A, prm.Kv, rp.DETERMINED * prm.Kv)
+                normals = slip_directions(self.normals(i), vecs, a, b, prm.A, prm.Kv, rp.DETERMINED * prm.Kv,
+                                          (self.principal(i), self.principal(i + 1)))
             principal = (self.principal(i), self.principal(i + 1))
             contrast = boundary_contrast(a, b, prm.A, prm.Kv, motion, x, self.scale_N, rp, principal, normals)
             lr = self.lr(i) if math.isfinite(self.lr_thr) else math.nan  # off: reported at the end
@@ -668,6 +670,7 @@ def slip_directions(
     a_param: float,
     kv: float,
     limit: float,
+    principal: tuple[Principal, Principal] | None = None,
 ) -> NDArray[np.float64] | None:
     """(3, m): the two sides' contact normals (3, 2), then those of the directions ``vecs``
     (3, j; the two sides' principal directions) along which the stiffer side is not rigid and
@@ -680,27 +683,18 @@ def slip_directions(
     None (judge along the principal directions, as the rounds do) unless both sides touch
     something (their largest principal stiffness beyond its band): a tip stuck after free
     motion is a contact gained, not friction's switch."""
-    for side in (a, b):  # friction needs a contact on both sides: some stiffness beyond its band
-        lam, vec = principal_of(side)
-        if not lam[2] > _band(side, vec[:, 2], a_param):
-            return None
-    keep = [normals]
-    for j in range(vecs.shape[1]):
-        v = vecs[:, j]
-        ks = [float(v @ side.theta_I[1:4, :].T @ v) for side in (a, b)]
-        bands = [_band(side, v, a_param) for side in (a, b)]
-        stiff = int(np.argmax(ks))
-        if not (ks[stiff] >= kv - bands[stiff] and bands[stiff] <= limit):
-            keep.append(vecs[:, j : j + 1])
-    out: NDArray[np.float64] = np.concatenate(keep, axis=1)
+    pa, pb = principal or (principal_of(a), principal_of(b))
+    c = np.ascontiguousarray
+    ka, kb = (c(e.theta_I[1:4, :].T) for e in (a, b))
+    ga, gb = (c(e.g[1:4, 1:4]) for e in (a, b))
+    touch, keep = slip_kept(
+        c(vecs), ka, kb, c(a.s_eff), ga, c(b.s_eff), gb, float(pa[0][2]), float(pb[0][2]),
+        c(pa[1][:, 2]), c(pb[1][:, 2]), a_param, kv, limit,
+    )  # fmt: skip
+    if not touch:  # friction needs a contact on both sides: some stiffness beyond its band
+        return None
+    out: NDArray[np.float64] = np.concatenate((normals, vecs[:, keep]), axis=1)
     return out
-
-
-def _band(est: BatchEstimate, v: NDArray[np.float64], a_param: float) -> float:
-    """The band of v^T K v along the unit vector v (3,): sqrt(A (v^T S v)(v^T G_KK v)), as
-    contrast.py's."""
-    s, g = float(v @ est.s_eff @ v), float(v @ est.g[1:4, 1:4] @ v)
-    return math.sqrt(max(0.0, a_param * s * g))
 
 
 def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
