@@ -192,6 +192,16 @@ def stiffness_contrast(
     (CONTRAST_ALONG_NORMALS: the two sides' contact normals); the passivity defects stay each
     side's own (along its softest principal direction).
     """
+    root_a, root_b = max(motion_a, 1.0) ** (rp.MOTION_POWER / 2), max(motion_b, 1.0) ** (rp.MOTION_POWER / 2)
+    if principal is not None:  # the same numbers in one compiled call where no eigenvalue repeats
+        (lam_a, vec_a), (lam_b, vec_b) = principal
+        known, out = _contrast_known(
+            a.theta_I, b.theta_I, a.s_eff, a.g, b.s_eff, b.g, lam_a, vec_a, lam_b, vec_b,
+            _NO_DIRECTIONS if directions is None else directions, directions is not None, a_param, kv,
+            root_a, root_b, rp.PASSIVITY, rp.RELATIVE_CHANGE, 1e-9,
+        )  # fmt: skip
+        if known:
+            return out
     ka, kb = a.theta_I[1:4, :].T, b.theta_I[1:4, :].T
     if not (np.isfinite(ka).all() and np.isfinite(kb).all()):
         return math.inf
@@ -204,10 +214,65 @@ def stiffness_contrast(
     g_a, g_b = (np.ascontiguousarray(e.g[1:4, 1:4]) for e in (a, b))
     return _contrast_along(
         vecs, np.ascontiguousarray(ka), np.ascontiguousarray(kb), a.s_eff, g_a, b.s_eff, g_b,
-        float(lam_a[0]), float(lam_b[0]), a_param, kv,
-        max(motion_a, 1.0) ** (rp.MOTION_POWER / 2), max(motion_b, 1.0) ** (rp.MOTION_POWER / 2),
+        float(lam_a[0]), float(lam_b[0]), a_param, kv, root_a, root_b,
         rp.PASSIVITY, rp.RELATIVE_CHANGE, soft[0], soft[1], first,
     )  # fmt: skip
+
+
+_NO_DIRECTIONS = np.zeros((3, 0))
+"""``directions`` None, for _contrast_known (which takes an array)."""
+
+
+@njit(cache=True, nogil=True)
+def _repeats(lam: NDArray[np.float64], rtol: float) -> bool:
+    """Whether ``_degenerate_runs`` of the ascending lam (3,) finds a run: two neighbours within
+    rtol x max |lam|."""
+    tol = rtol * max(abs(lam[0]), abs(lam[-1]))
+    for j in range(1, lam.shape[0]):  # noqa: SIM110 (a loop numba compiles, not any() of a generator)
+        if lam[j] - lam[j - 1] <= tol:
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def _contrast_known(ta: NDArray[np.float64], tb: NDArray[np.float64], sa: NDArray[np.float64],
+                    ga: NDArray[np.float64], sb: NDArray[np.float64], gb: NDArray[np.float64],
+                    lam_a: NDArray[np.float64], vec_a: NDArray[np.float64], lam_b: NDArray[np.float64],
+                    vec_b: NDArray[np.float64], directions: NDArray[np.float64], along: bool,
+                    a_param: float, kv: float, root_a: float, root_b: float, passivity: float,
+                    relative_change: float, rtol: float) -> tuple[bool, float]:  # fmt: skip
+    """(True, ``stiffness_contrast``) from theta_I (10, 3), s_eff (3, 3), g (10, 10) of both
+    sides and their principal directions, the same arithmetic as its Python path
+    (``_contrast_along`` on the same columns); (False, 0) where that path has more to do: K not
+    finite (inf), or a repeated eigenvalue (``determined_directions`` rotates its vectors).
+    ``along``: judge along the columns of ``directions`` (else along the principal ones)."""
+    for r in range(1, 4):
+        for c in range(3):
+            if not (math.isfinite(ta[r, c]) and math.isfinite(tb[r, c])):
+                return False, 0.0
+    if _repeats(lam_a, rtol) or _repeats(lam_b, rtol):
+        return False, 0.0
+    if along:
+        vecs = np.empty((3, 2 + directions.shape[1]))
+        for r in range(3):
+            vecs[r, 0] = vec_a[r, 0]
+            vecs[r, 1] = vec_b[r, 0]
+            for j in range(directions.shape[1]):
+                vecs[r, 2 + j] = directions[r, j]
+        soft_b, first = 1, 2
+    else:
+        vecs = np.empty((3, 6))
+        for r in range(3):
+            for j in range(3):
+                vecs[r, j] = vec_a[r, j]
+                vecs[r, 3 + j] = vec_b[r, j]
+        soft_b, first = 3, 0
+    ka = np.ascontiguousarray(ta[1:4, :].T)
+    kb = np.ascontiguousarray(tb[1:4, :].T)
+    out = _contrast_along(vecs, ka, kb, sa, np.ascontiguousarray(ga[1:4, 1:4]), sb,
+                          np.ascontiguousarray(gb[1:4, 1:4]), lam_a[0], lam_b[0], a_param, kv, root_a,
+                          root_b, passivity, relative_change, 0, soft_b, first)  # fmt: skip
+    return True, out
 
 
 @njit(cache=True, nogil=True)
@@ -323,12 +388,21 @@ def boundary_contrast(
 def boundary_state(p_m: NDArray[np.float64], period_s: float, k: int) -> NDArray[np.float64]:
     """x (10,) = [1, p, v, a] at sample k (k >= 2) from the virtual positions p_m (N, 3) [m],
     as the regressors see it (eq. (8)-(13)): Theta_I^T x is a model's force there [N]."""
-    t = period_s
-    q0, q1, q2 = (p_m[j].tolist() for j in (k, k - 1, k - 2))  # plain floats: the same arithmetic
-    p = [0.25 * (q0[i] + q2[i]) + 0.5 * q1[i] for i in range(3)]
-    v = [(q0[i] - q2[i]) / (2.0 * t) for i in range(3)]
-    a = [(q0[i] - 2.0 * q1[i] + q2[i]) / t**2 for i in range(3)]
-    return np.array([1.0, *p, *v, *a])
+    assert 2 <= k < p_m.shape[0], "a boundary state needs samples k - 2 .. k"
+    return _boundary_state(p_m, float(period_s), int(k))
+
+
+@njit(cache=True, nogil=True)
+def _boundary_state(p_m: NDArray[np.float64], t: float, k: int) -> NDArray[np.float64]:
+    """``boundary_state``, compiled (the same operations on each float, in the same order)."""
+    out = np.empty(10)
+    out[0] = 1.0
+    for i in range(3):
+        q0, q1, q2 = p_m[k, i], p_m[k - 1, i], p_m[k - 2, i]
+        out[1 + i] = 0.25 * (q0 + q2) + 0.5 * q1  # p, eq. (8)
+        out[4 + i] = (q0 - q2) / (2.0 * t)  # v
+        out[7 + i] = (q0 - 2.0 * q1 + q2) / t**2  # a
+    return out
 
 
 def force_jump(a: BatchEstimate, b: BatchEstimate, x: NDArray[np.float64]) -> float:

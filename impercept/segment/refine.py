@@ -151,13 +151,23 @@ class _Piece:
     """One segment's factor (13, 13) and row count, and its batch estimate and principal
     directions once asked for (each computed once)."""
 
-    __slots__ = ("_est", "_known", "_principal", "n", "u")
+    __slots__ = ("_est", "_known", "_normal", "_principal", "n", "u")
 
     def __init__(self, u: NDArray[np.float64], n: int) -> None:
         self.u, self.n = u, n
         self._est: BatchEstimate | None = None
         self._known = False
         self._principal: Principal | None = None
+        self._normal: NDArray[np.float64] | None = None
+
+    def normal(self) -> NDArray[np.float64]:
+        """(3,): the unit direction of the mean force (``_Segments.normals``; computed once)."""
+        if self._normal is None:
+            u = self.u
+            mean = u[0, 10:13] / u[0, 0] if u[0, 0] != 0 else np.zeros(3)
+            norm = float(np.linalg.norm(mean))
+            self._normal = mean / norm if norm > 0 else np.array((0.0, 0.0, 1.0))
+        return self._normal
 
     def estimate(self, res: EstimationResult) -> BatchEstimate | None:
         if not self._known:
@@ -318,12 +328,7 @@ class _Segments:
         """(3, 2): the contact normals of segments i and i+1, each the unit direction of its mean
         force. From the factor: (U^T U)[0, 10:13] = sum phi and U's first column is U[0, 0]
         alone, so mean phi = U[0, 10:13] / U[0, 0] (phi = 4 f on average; the direction is f's)."""
-        out = np.zeros((3, 2))
-        for j, p in enumerate(self.pieces[i : i + 2]):
-            mean = p.u[0, 10:13] / p.u[0, 0] if p.u[0, 0] != 0 else np.zeros(3)
-            norm = float(np.linalg.norm(mean))
-            out[:, j] = mean / norm if norm > 0 else (0.0, 0.0, 1.0)
-        return out
+        return np.column_stack((self.pieces[i].normal(), self.pieces[i + 1].normal()))  # (_Piece.normal)
 
     def frame_normals(self, i: int) -> NDArray[np.float64]:
         """(3, 2): the normals of the contact frame across boundary i (merge_within's
