@@ -1,8 +1,9 @@
 """The compiled twins in segment/contrast.py against the numpy forms they stand in for.
 
-``_contrast_known`` (stiffness_contrast's one-call path when the principal directions are
-given) and ``boundary_state``'s compiled body must give the same bits as the Python path;
-``slip_kept`` (refine.slip_directions' tests) sums its quadratic forms in another order than
+``sym_eigh`` (np.linalg.eigh's LAPACK gufunc called directly), ``_contrast_known``
+(stiffness_contrast's one-call path when the principal directions are given) and
+``boundary_state``'s compiled body must give the same bits as the Python path; ``slip_kept``
+(refine.slip_directions' tests) sums its quadratic forms in another order than
 numpy's v @ M @ v, so it is held to the same decisions, on cases away from the thresholds.
 """
 
@@ -16,7 +17,7 @@ from numpy.typing import NDArray
 
 from impercept.params import RefineParams
 from impercept.segment.batch import BatchEstimate
-from impercept.segment.contrast import boundary_state, principal_of, slip_kept, stiffness_contrast
+from impercept.segment.contrast import boundary_state, principal_of, slip_kept, stiffness_contrast, sym_eigh
 
 A = 0.5
 
@@ -116,3 +117,18 @@ def test_slip_kept_makes_the_numpy_forms_decisions() -> None:
             assert keep.tolist() == want
             seen.update(want)
     assert seen == {True, False}  # both decisions were made
+
+
+def test_sym_eigh_is_numpys_eigh_bit_for_bit() -> None:
+    rng = np.random.default_rng(7)
+    cases = [np.zeros((3, 3)), 700.0 * np.eye(3), np.diag([0.0, 0.0, 1.0]), np.ones((3, 3))]
+    cases.append(np.diag([1e200, 1.0, 0.0]))  # beyond 1e150: np.linalg.eigh itself
+    for _ in range(300):
+        k = rng.normal(size=(3, 3)) * 10 ** rng.uniform(-100, 100)
+        cases.append(0.5 * (k + k.T))
+    for m in cases:
+        lam, vec = sym_eigh(m)
+        want = np.linalg.eigh(m)
+        assert lam.tobytes() == want[0].tobytes() and vec.tobytes() == want[1].tobytes()
+    with pytest.raises(np.linalg.LinAlgError):  # np.linalg.eigh's own error where it does not converge
+        sym_eigh(np.full((3, 3), math.nan))

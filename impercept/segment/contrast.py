@@ -31,6 +31,7 @@ import math
 
 import numpy as np
 from numba import njit
+from numpy.linalg import _umath_linalg
 from numpy.typing import NDArray
 
 from impercept.params import RefineParams
@@ -52,6 +53,7 @@ __all__ = [
     "relative_env_change",
     "slip_kept",
     "stiffness_contrast",
+    "sym_eigh",
 ]
 
 def _k_env(k: float, kv: float) -> float:
@@ -95,7 +97,19 @@ Principal = tuple[NDArray[np.float64], NDArray[np.float64]]
 def principal_of(est: BatchEstimate) -> Principal:
     """``Principal`` of est's sym(K), K = theta_I[1:4].T."""
     k = est.theta_I[1:4, :].T
-    lam, vec = np.linalg.eigh(0.5 * (k + k.T))
+    return sym_eigh(0.5 * (k + k.T))
+
+
+def sym_eigh(m: NDArray[np.float64]) -> Principal:
+    """np.linalg.eigh(m) of a symmetric float (3, 3) m, the same LAPACK call: its gufunc called
+    directly where every |m_ij| is finite and their sum below 1e150 (without np.linalg.eigh's
+    checks and error-state context, a few microseconds of a call the merging makes hundreds of
+    times per log; tests/test_contrast_compiled.py), np.linalg.eigh itself otherwise (its
+    LinAlgError where it does not converge)."""
+    if not sum(map(abs, m.ravel().tolist())) < 1e150:  # a NaN or inf fails this too
+        lam, vec = np.linalg.eigh(m)
+        return lam, vec
+    lam, vec = _umath_linalg.eigh_lo(m, signature="d->dd")
     return lam, vec
 
 

@@ -328,7 +328,9 @@ class _Segments:
         """(3, 2): the contact normals of segments i and i+1, each the unit direction of its mean
         force. From the factor: (U^T U)[0, 10:13] = sum phi and U's first column is U[0, 0]
         alone, so mean phi = U[0, 10:13] / U[0, 0] (phi = 4 f on average; the direction is f's)."""
-        return np.column_stack((self.pieces[i].normal(), self.pieces[i + 1].normal()))  # (_Piece.normal)
+        out = np.empty((3, 2))
+        out[:, 0], out[:, 1] = self.pieces[i].normal(), self.pieces[i + 1].normal()  # (_Piece.normal)
+        return out
 
     def frame_normals(self, i: int) -> NDArray[np.float64]:
         """(3, 2): the normals of the contact frame across boundary i (merge_within's
