@@ -1,10 +1,12 @@
-"""The compiled twins in segment/contrast.py against the numpy forms they stand in for.
+"""The compiled twins in the merging's judgement (segment/contrast.py, refine.py) against the
+numpy forms they stand in for.
 
 ``sym_eigh`` (np.linalg.eigh's LAPACK gufunc called directly), ``_contrast_known``
 (stiffness_contrast's one-call path when the principal directions are given) and
 ``boundary_state``'s compiled body must give the same bits as the Python path; ``slip_kept``
 (refine.slip_directions' tests) sums its quadratic forms in another order than
-numpy's v @ M @ v, so it is held to the same decisions, on cases away from the thresholds.
+numpy's v @ M @ v, so it is held to the same decisions, on cases away from the thresholds;
+refine._nearest_online to _Segments._online's numpy form.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from numpy.typing import NDArray
 from impercept.params import RefineParams
 from impercept.segment.batch import BatchEstimate
 from impercept.segment.contrast import boundary_state, principal_of, slip_kept, stiffness_contrast, sym_eigh
+from impercept.segment.refine import _nearest_online
 
 A = 0.5
 
@@ -132,3 +135,24 @@ def test_sym_eigh_is_numpys_eigh_bit_for_bit() -> None:
         assert lam.tobytes() == want[0].tobytes() and vec.tobytes() == want[1].tobytes()
     with pytest.raises(np.linalg.LinAlgError):  # np.linalg.eigh's own error where it does not converge
         sym_eigh(np.full((3, 3), math.nan))
+
+
+def _numpy_online(online_cu: NDArray[np.float64], here: float, u: float, at: NDArray[np.float64]) -> bool:
+    gap = np.abs(online_cu - here)
+    j = int(np.argmin(gap))
+    if gap[j] > u:
+        return False
+    return bool(np.all(np.abs(at - online_cu[j]) >= gap[j]))
+
+
+def test_the_compiled_online_test_is_the_numpy_forms() -> None:
+    rng = np.random.default_rng(8)
+    seen = set()
+    for _ in range(500):
+        online = np.sort(np.round(rng.uniform(0.0, 20.0, int(rng.integers(1, 8))), 1))  # ties too
+        at = np.sort(np.round(rng.uniform(0.0, 20.0, int(rng.integers(1, 8))), 1))
+        here = float(at[int(rng.integers(at.size))])
+        want = _numpy_online(online, here, 1.0, at)
+        assert _nearest_online(online, here, 1.0, at) == want
+        seen.add(want)
+    assert seen == {True, False}

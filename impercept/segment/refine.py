@@ -67,6 +67,7 @@ import itertools
 import math
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from impercept.estimate.kernel import MIN_MOVING
@@ -315,14 +316,10 @@ class _Segments:
         detection stands behind one boundary only)."""
         if self.online_cu.size == 0 or not self.bounds:
             return False
-        here = self.cu0[self.bounds[i] + 1]
-        gap = np.abs(self.online_cu - here)
-        j = int(np.argmin(gap))
-        if gap[j] > self.res.params.U:
-            return False
         if self._at is None:  # every boundary's forgetting distance, until the boundaries change
             self._at = self.cu0[np.asarray(self.bounds, dtype=np.int64) + 1]
-        return bool(np.all(np.abs(self._at - self.online_cu[j]) >= gap[j]))
+        here = float(self.cu0[self.bounds[i] + 1])
+        return _nearest_online(self.online_cu, here, self.res.params.U, self._at)
 
     def normals(self, i: int) -> NDArray[np.float64]:
         """(3, 2): the contact normals of segments i and i+1, each the unit direction of its mean
@@ -490,6 +487,26 @@ class _Segments:
         for j in (i - 1, i):  # the boundaries on either side of the merged segment
             if 0 <= j < len(self._distances):
                 self._distances[j] = None
+
+
+@njit(cache=True, nogil=True)
+def _nearest_online(online_cu: NDArray[np.float64], here: float, u: float, at: NDArray[np.float64]) -> bool:
+    """``_Segments._online`` compiled: whether the detection nearest ``here`` (online_cu: each
+    detection's change instant, np.argmin's first of the nearest) is within u of it and no
+    boundary (``at``: every boundary's) is nearer to that detection (|at - c| >= the gap)."""
+    j = 0
+    best = abs(online_cu[0] - here)
+    for m in range(1, online_cu.shape[0]):
+        g = abs(online_cu[m] - here)
+        if g < best or (math.isnan(g) and not math.isnan(best)):
+            j, best = m, g
+    if best > u:
+        return False
+    c = online_cu[j]
+    for m in range(at.shape[0]):  # noqa: SIM110 (a loop numba compiles)
+        if not abs(at[m] - c) >= best:
+            return False
+    return True
 
 
 def _place(
