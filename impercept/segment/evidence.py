@@ -35,12 +35,14 @@ import math
 
 import numpy as np
 from numba import njit
+from numpy.linalg import _umath_linalg
 from numpy.typing import NDArray
 
 from impercept.estimate.regressors import regressors
 from impercept.estimate.result import EstimationResult
 from impercept.params import RefineParams
 from impercept.segment.batch import BatchEstimate
+from impercept.segment.contrast import sym_eigh
 from impercept.segment.factor import RowBlocks, rotate_in
 
 __all__ = [
@@ -105,8 +107,9 @@ def stiffness_lr(
     floor = n * s0_N**2 * np.eye(3)
     w1 = u_a[10:, 10:].T @ u_a[10:, 10:] + u_b[10:, 10:].T @ u_b[10:, 10:]
     w0 = _shared_k_residual(np.ascontiguousarray(u_a), np.ascontiguousarray(u_b))
-    s1, ld1 = np.linalg.slogdet(w1 + floor)
-    s0, ld0 = np.linalg.slogdet(w0 + floor)
+    # np.linalg.slogdet's own gufunc, called directly (the same LAPACK call and bits, without its checks)
+    s1, ld1 = _umath_linalg.slogdet(w1 + floor, signature="d->dd")
+    s0, ld0 = _umath_linalg.slogdet(w0 + floor, signature="d->dd")
     if s1 <= 0 or s0 <= 0:
         return 0.0
     return max(0.0, float(n * (ld0 - ld1)))
@@ -225,7 +228,7 @@ def _band(est: BatchEstimate, v: NDArray[np.float64], a_param: float) -> float:
 def changed_direction(a: BatchEstimate, b: BatchEstimate) -> NDArray[np.float64]:
     """The unit eigenvector (3,) of sym(K_a - K_b) of largest |eigenvalue|: where K changed most."""
     d = a.theta_I[1:4, :].T - b.theta_I[1:4, :].T
-    lam, vec = np.linalg.eigh(0.5 * (d + d.T))
+    lam, vec = sym_eigh(0.5 * (d + d.T))  # np.linalg.eigh's bits
     out: NDArray[np.float64] = vec[:, int(np.argmax(np.abs(lam)))]
     return out
 
@@ -248,11 +251,11 @@ def determined(
     if not all(np.all(np.isfinite(k)) for k in ks):
         return False
     changed = changed_direction(a, b)
-    _, vec_m = np.linalg.eigh(0.5 * (ks[0] + ks[0].T))
+    _, vec_m = sym_eigh(0.5 * (ks[0] + ks[0].T))
     checks = [(e, changed) for e in (merged, a, b)] + [(merged, vec_m[:, j]) for j in range(3)]
     if rp.PASSIVE_DETERMINED > 0:
         for est in (a, b):
-            _, vec_e = np.linalg.eigh(0.5 * (est.theta_I[1:4, :].T + est.theta_I[1:4, :]))
+            _, vec_e = sym_eigh(0.5 * (est.theta_I[1:4, :].T + est.theta_I[1:4, :]))
             lam_min = float(vec_e[:, 0] @ est.theta_I[1:4, :].T @ vec_e[:, 0])
             if -lam_min > _band(est, vec_e[:, 0], a_param):
                 return False  # not passive: its stiffness is not the environment's

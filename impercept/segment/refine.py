@@ -679,11 +679,13 @@ def contact_frame(normals: NDArray[np.float64]) -> NDArray[np.float64]:
     mean = normals[:, 0] + normals[:, 1]
     norm = float(np.linalg.norm(mean))
     n = mean / norm if norm > 0 else normals[:, 0]
-    seed = np.eye(3)[int(np.argmin(np.abs(n)))]  # the axis least along n
+    seed = np.zeros(3)
+    seed[int(np.argmin(np.abs(n)))] = 1.0  # the axis least along n
     t1 = _cross(n, seed)
     t1 /= np.linalg.norm(t1)
-    t2 = _cross(n, t1)
-    return np.column_stack((normals, t1, t2))
+    out = np.empty((3, 4))  # = np.column_stack((normals, t1, t2))
+    out[:, :2], out[:, 2], out[:, 3] = normals, t1, _cross(n, t1)
+    return out
 
 
 def slip_directions(
