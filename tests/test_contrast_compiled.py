@@ -1,7 +1,7 @@
 """The compiled twins in the merging's judgement (segment/contrast.py, refine.py) against the
 numpy forms they stand in for.
 
-``sym_eigh`` (np.linalg.eigh's LAPACK gufunc called directly), ``_contrast_known``
+``symmetric_eigh.sym_eigh`` (np.linalg.eigh's LAPACK gufunc called directly), ``_contrast_known``
 (stiffness_contrast's one-call path when the principal directions are given) and
 ``boundary_state``'s compiled body must give the same bits as the Python path; ``slip_kept``
 (refine.slip_directions' tests) sums its quadratic forms in another order than
@@ -19,8 +19,9 @@ from numpy.typing import NDArray
 
 from impercept.params import RefineParams
 from impercept.segment.batch import BatchEstimate
-from impercept.segment.contrast import boundary_state, principal_of, slip_kept, stiffness_contrast, sym_eigh
+from impercept.segment.contrast import boundary_state, principal_of, slip_kept, stiffness_contrast
 from impercept.segment.refine import _nearest_online
+from impercept.segment.symmetric_eigh import sym_eigh
 
 A = 0.5
 

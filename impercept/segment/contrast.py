@@ -31,13 +31,13 @@ import math
 
 import numpy as np
 from numba import njit
-from numpy.linalg import _umath_linalg
 from numpy.typing import NDArray
 
 from impercept.params import RefineParams
 from impercept.segment.batch import BatchEstimate
 from impercept.segment.forcenorms import deviation_norms
 from impercept.segment.medians import median_columns, percentile_in_place
+from impercept.segment.symmetric_eigh import sym_eigh
 
 _DEFAULT = RefineParams()
 
@@ -53,7 +53,6 @@ __all__ = [
     "relative_env_change",
     "slip_kept",
     "stiffness_contrast",
-    "sym_eigh",
 ]
 
 def _k_env(k: float, kv: float) -> float:
@@ -100,19 +99,6 @@ def principal_of(est: BatchEstimate) -> Principal:
     return sym_eigh(0.5 * (k + k.T))
 
 
-def sym_eigh(m: NDArray[np.float64]) -> Principal:
-    """np.linalg.eigh(m) of a symmetric float (3, 3) m, the same LAPACK call: its gufunc called
-    directly where every |m_ij| is finite and their sum below 1e150 (without np.linalg.eigh's
-    checks and error-state context, a few microseconds of a call the merging makes hundreds of
-    times per log; tests/test_contrast_compiled.py), np.linalg.eigh itself otherwise (its
-    LinAlgError where it does not converge)."""
-    if not sum(map(abs, m.ravel().tolist())) < 1e150:  # a NaN or inf fails this too
-        lam, vec = np.linalg.eigh(m)
-        return lam, vec
-    lam, vec = _umath_linalg.eigh_lo(m, signature="d->dd")
-    return lam, vec
-
-
 def _degenerate_runs(lam: NDArray[np.float64], rtol: float) -> list[tuple[int, int]]:
     """(start, stop) of each run of >= 2 ascending eigenvalues lam (m,) whose neighbours differ
     by at most rtol x max |lam| (equal up to rounding)."""
@@ -143,7 +129,7 @@ def _along_other(own: Principal, other: BatchEstimate, rtol: float) -> Principal
     vec = vec.copy()
     for start, stop in runs:
         q = vec[:, start:stop]  # an orthonormal basis of the eigenspace, any rotation of it
-        _, w = np.linalg.eigh(q.T @ k_sym @ q)  # the other side's stiffness within it
+        _, w = sym_eigh(q.T @ k_sym @ q)  # the other side's stiffness within it (np.linalg.eigh's bits)
         vec[:, start:stop] = q @ w
     return lam, vec
 

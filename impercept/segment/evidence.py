@@ -42,8 +42,8 @@ from impercept.estimate.regressors import regressors
 from impercept.estimate.result import EstimationResult
 from impercept.params import RefineParams
 from impercept.segment.batch import BatchEstimate
-from impercept.segment.contrast import sym_eigh
 from impercept.segment.factor import RowBlocks, rotate_in
+from impercept.segment.symmetric_eigh import sym_eigh
 
 __all__ = [
     "LR_DOF",
