@@ -10,6 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from impercept.segment.left_normal import stiffest_left_normal
+from impercept.segment.symmetric_eigh import sym_eigh
 
 __all__ = [
     "MAX_FRICTION_ANGLE_DEG",
@@ -85,15 +86,15 @@ def principal_directions(
     sym = 0.5 * (k + k.T)
     g_kk = 0.5 * (g[1:4, 1:4] + g[1:4, 1:4].T)
     scale = kv if math.isfinite(kv) else max(float(np.max(np.abs(k))), 1.0)
-    w, q = np.linalg.eigh(g_kk)
+    w, q = sym_eigh(g_kk)  # np.linalg.eigh, the same bits
     bands = np.sqrt(np.maximum(0.0, a_param * ((q.T @ s_eff) * q.T).sum(axis=1) * w))
     keep = bands <= UNKNOWN_BAND_FRACTION * scale
     if np.all(keep):  # the usual case: sym(K)'s own eigenvectors
-        vals, vec = np.linalg.eigh(sym)
+        vals, vec = sym_eigh(sym)
         ordered = vec[:, np.argsort(vals)[::-1]]
     else:
         p = q[:, keep]
-        vals, y = np.linalg.eigh(p.T @ sym @ p)
+        vals, y = sym_eigh(p.T @ sym @ p)
         ordered = np.column_stack((p @ y[:, np.argsort(vals)[::-1]], q[:, ~keep]))
     ordered = ordered / np.linalg.norm(ordered, axis=0)
     ordered[:, _flips(ordered)] *= -1.0
