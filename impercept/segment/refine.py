@@ -67,6 +67,7 @@ import itertools
 import math
 
 import numpy as np
+from numba import njit
 from numpy.typing import NDArray
 
 from impercept.estimate.kernel import MIN_MOVING
@@ -81,6 +82,7 @@ from impercept.segment.contrast import (
     force_scale,
     principal_of,
     relative_env_change,
+    slip_kept,
 )
 from impercept.segment.directions import contact_normal
 from impercept.segment.evidence import (
@@ -150,13 +152,23 @@ class _Piece:
     """One segment's factor (13, 13) and row count, and its batch estimate and principal
     directions once asked for (each computed once)."""
 
-    __slots__ = ("_est", "_known", "_principal", "n", "u")
+    __slots__ = ("_est", "_known", "_normal", "_principal", "n", "u")
 
     def __init__(self, u: NDArray[np.float64], n: int) -> None:
         self.u, self.n = u, n
         self._est: BatchEstimate | None = None
         self._known = False
         self._principal: Principal | None = None
+        self._normal: NDArray[np.float64] | None = None
+
+    def normal(self) -> NDArray[np.float64]:
+        """(3,): the unit direction of the mean force (``_Segments.normals``; computed once)."""
+        if self._normal is None:
+            u = self.u
+            mean = u[0, 10:13] / u[0, 0] if u[0, 0] != 0 else np.zeros(3)
+            norm = float(np.linalg.norm(mean))
+            self._normal = mean / norm if norm > 0 else np.array((0.0, 0.0, 1.0))
+        return self._normal
 
     def estimate(self, res: EstimationResult) -> BatchEstimate | None:
         if not self._known:
@@ -304,24 +316,17 @@ class _Segments:
         detection stands behind one boundary only)."""
         if self.online_cu.size == 0 or not self.bounds:
             return False
-        here = self.cu0[self.bounds[i] + 1]
-        gap = np.abs(self.online_cu - here)
-        j = int(np.argmin(gap))
-        if gap[j] > self.res.params.U:
-            return False
         if self._at is None:  # every boundary's forgetting distance, until the boundaries change
             self._at = self.cu0[np.asarray(self.bounds, dtype=np.int64) + 1]
-        return bool(np.all(np.abs(self._at - self.online_cu[j]) >= gap[j]))
+        here = float(self.cu0[self.bounds[i] + 1])
+        return _nearest_online(self.online_cu, here, self.res.params.U, self._at)
 
     def normals(self, i: int) -> NDArray[np.float64]:
         """(3, 2): the contact normals of segments i and i+1, each the unit direction of its mean
         force. From the factor: (U^T U)[0, 10:13] = sum phi and U's first column is U[0, 0]
         alone, so mean phi = U[0, 10:13] / U[0, 0] (phi = 4 f on average; the direction is f's)."""
-        out = np.zeros((3, 2))
-        for j, p in enumerate(self.pieces[i : i + 2]):
-            mean = p.u[0, 10:13] / p.u[0, 0] if p.u[0, 0] != 0 else np.zeros(3)
-            norm = float(np.linalg.norm(mean))
-            out[:, j] = mean / norm if norm > 0 else (0.0, 0.0, 1.0)
+        out = np.empty((3, 2))
+        out[:, 0], out[:, 1] = self.pieces[i].normal(), self.pieces[i + 1].normal()  # (_Piece.normal)
         return out
 
     def frame_normals(self, i: int) -> NDArray[np.float64]:
@@ -369,7 +374,8 @@ class _Segments:
             elif self.stick:
                 pa, pb = determined_directions(a, b, (self.principal(i), self.principal(i + 1)))
                 vecs = np.concatenate((pa[1], pb[1]), axis=1)
-                normals = slip_directions(self.normals(i), vecs, a, b, prm.A, prm.Kv, rp.DETERMINED * prm.Kv)
+                normals = slip_directions(self.normals(i), vecs, a, b, prm.A, prm.Kv, rp.DETERMINED * prm.Kv,
+                                          (self.principal(i), self.principal(i + 1)))
             principal = (self.principal(i), self.principal(i + 1))
             contrast = boundary_contrast(a, b, prm.A, prm.Kv, motion, x, self.scale_N, rp, principal, normals)
             lr = self.lr(i) if math.isfinite(self.lr_thr) else math.nan  # off: reported at the end
@@ -481,6 +487,26 @@ class _Segments:
         for j in (i - 1, i):  # the boundaries on either side of the merged segment
             if 0 <= j < len(self._distances):
                 self._distances[j] = None
+
+
+@njit(cache=True, nogil=True)
+def _nearest_online(online_cu: NDArray[np.float64], here: float, u: float, at: NDArray[np.float64]) -> bool:
+    """``_Segments._online`` compiled: whether the detection nearest ``here`` (online_cu: each
+    detection's change instant, np.argmin's first of the nearest) is within u of it and no
+    boundary (``at``: every boundary's) is nearer to that detection (|at - c| >= the gap)."""
+    j = 0
+    best = abs(online_cu[0] - here)
+    for m in range(1, online_cu.shape[0]):
+        g = abs(online_cu[m] - here)
+        if g < best or (math.isnan(g) and not math.isnan(best)):
+            j, best = m, g
+    if best > u:
+        return False
+    c = online_cu[j]
+    for m in range(at.shape[0]):  # noqa: SIM110 (a loop numba compiles)
+        if not abs(at[m] - c) >= best:
+            return False
+    return True
 
 
 def _place(
@@ -653,11 +679,13 @@ def contact_frame(normals: NDArray[np.float64]) -> NDArray[np.float64]:
     mean = normals[:, 0] + normals[:, 1]
     norm = float(np.linalg.norm(mean))
     n = mean / norm if norm > 0 else normals[:, 0]
-    seed = np.eye(3)[int(np.argmin(np.abs(n)))]  # the axis least along n
+    seed = np.zeros(3)
+    seed[int(np.argmin(np.abs(n)))] = 1.0  # the axis least along n
     t1 = _cross(n, seed)
     t1 /= np.linalg.norm(t1)
-    t2 = _cross(n, t1)
-    return np.column_stack((normals, t1, t2))
+    out = np.empty((3, 4))  # = np.column_stack((normals, t1, t2))
+    out[:, :2], out[:, 2], out[:, 3] = normals, t1, _cross(n, t1)
+    return out
 
 
 def slip_directions(
@@ -668,6 +696,7 @@ def slip_directions(
     a_param: float,
     kv: float,
     limit: float,
+    principal: tuple[Principal, Principal] | None = None,
 ) -> NDArray[np.float64] | None:
     """(3, m): the two sides' contact normals (3, 2), then those of the directions ``vecs``
     (3, j; the two sides' principal directions) along which the stiffer side is not rigid and
@@ -680,27 +709,18 @@ def slip_directions(
     None (judge along the principal directions, as the rounds do) unless both sides touch
     something (their largest principal stiffness beyond its band): a tip stuck after free
     motion is a contact gained, not friction's switch."""
-    for side in (a, b):  # friction needs a contact on both sides: some stiffness beyond its band
-        lam, vec = principal_of(side)
-        if not lam[2] > _band(side, vec[:, 2], a_param):
-            return None
-    keep = [normals]
-    for j in range(vecs.shape[1]):
-        v = vecs[:, j]
-        ks = [float(v @ side.theta_I[1:4, :].T @ v) for side in (a, b)]
-        bands = [_band(side, v, a_param) for side in (a, b)]
-        stiff = int(np.argmax(ks))
-        if not (ks[stiff] >= kv - bands[stiff] and bands[stiff] <= limit):
-            keep.append(vecs[:, j : j + 1])
-    out: NDArray[np.float64] = np.concatenate(keep, axis=1)
+    pa, pb = principal or (principal_of(a), principal_of(b))
+    c = np.ascontiguousarray
+    ka, kb = (c(e.theta_I[1:4, :].T) for e in (a, b))
+    ga, gb = (c(e.g[1:4, 1:4]) for e in (a, b))
+    touch, keep = slip_kept(
+        c(vecs), ka, kb, c(a.s_eff), ga, c(b.s_eff), gb, float(pa[0][2]), float(pb[0][2]),
+        c(pa[1][:, 2]), c(pb[1][:, 2]), a_param, kv, limit,
+    )  # fmt: skip
+    if not touch:  # friction needs a contact on both sides: some stiffness beyond its band
+        return None
+    out: NDArray[np.float64] = np.concatenate((normals, vecs[:, keep]), axis=1)
     return out
-
-
-def _band(est: BatchEstimate, v: NDArray[np.float64], a_param: float) -> float:
-    """The band of v^T K v along the unit vector v (3,): sqrt(A (v^T S v)(v^T G_KK v)), as
-    contrast.py's."""
-    s, g = float(v @ est.s_eff @ v), float(v @ est.g[1:4, 1:4] @ v)
-    return math.sqrt(max(0.0, a_param * s * g))
 
 
 def _cross(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
