@@ -51,6 +51,7 @@ __all__ = [
     "passivity_defect",
     "principal_of",
     "relative_env_change",
+    "sides_contrast",
     "slip_kept",
     "stiffness_contrast",
 ]
@@ -314,10 +315,22 @@ def _contrast_along(vecs: NDArray[np.float64], ka: NDArray[np.float64], kb: NDAr
         b2[j] = math.sqrt(max(0.0, a_param * _quad(vecs, sb, j) * _quad(vecs, gb, j)))
     defect_a = max(0.0, -lam_a0 - b1[soft_a])
     defect_b = max(0.0, -lam_b0 - b2[soft_b])
+    return sides_contrast(k1, b1, k2, b2, first, root_a, root_b, passivity * defect_a, passivity * defect_b,
+                          kv, relative_change)  # fmt: skip
+
+
+@njit(cache=True, nogil=True)
+def sides_contrast(k1: NDArray[np.float64], b1: NDArray[np.float64], k2: NDArray[np.float64],
+                   b2: NDArray[np.float64], first: int, root_a: float, root_b: float, floor_a: float,
+                   floor_b: float, kv: float, relative_change: float) -> float:  # fmt: skip
+    """The contrast of two sides' stiffnesses k1, k2 (m,) with bands b1, b2 (m,) along directions
+    first .. m-1: the largest over them of min(significance, env change / RELATIVE_CHANGE), the
+    significance |k1 - k2| / (se1 + se2) with se = max(band / root, floor) (floor: PASSIVITY x the
+    side's passivity defect), shared by stiffness_contrast and sliding.normal_contrast."""
     out = 0.0
-    for j in range(first, m):
-        se1 = max(b1[j] / root_a, passivity * defect_a)
-        se2 = max(b2[j] / root_b, passivity * defect_b)
+    for j in range(first, k1.shape[0]):
+        se1 = max(b1[j] / root_a, floor_a)
+        se2 = max(b2[j] / root_b, floor_b)
         significance = abs(k1[j] - k2[j]) / max(se1 + se2, 1e-300)
         # a value within its band of Kv is rigid; within its band of 0, free
         e1 = _k_env_nb(k1[j] + b1[j] if k1[j] >= kv - b1[j] else k1[j], kv)

@@ -48,6 +48,7 @@ from numpy.typing import NDArray
 
 from impercept.params import RefineParams
 from impercept.segment.batch import BatchEstimate
+from impercept.segment.contrast import sides_contrast
 
 __all__ = [
     "friction_residuals",
@@ -280,43 +281,10 @@ def _contrast_along_normals(v: NDArray[np.float64], ta: NDArray[np.float64], sa:
         k2[j], b2[j] = _along(v, j, tb, sb, gb, a_param)
         defect_a = max(defect_a, -k1[j] - b1[j])  # max over v of max(0, -k - b)
         defect_b = max(defect_b, -k2[j] - b2[j])
-    out = 0.0
-    for j in range(m):
-        se1 = max(b1[j] / root_a, passivity * defect_a)
-        se2 = max(b2[j] / root_b, passivity * defect_b)
-        significance = abs(k1[j] - k2[j]) / max(se1 + se2, 1e-300)
-        e1 = _k_env_nb(k1[j] + b1[j] if k1[j] >= kv - b1[j] else k1[j], kv)
-        e2 = _k_env_nb(k2[j] + b2[j] if k2[j] >= kv - b2[j] else k2[j], kv)
-        change = _relative_nb(e1, e2) / relative_change
-        least = significance if significance < change else change  # min(change, significance)
-        out = least if least > out else out
-    return out
+    return sides_contrast(k1, b1, k2, b2, 0, root_a, root_b, passivity * defect_a, passivity * defect_b,
+                          kv, relative_change)  # fmt: skip
 
 
-def _k_env(k: float, kv: float) -> float:
-    """The environment's stiffness behind an apparent one k seen through Kv (inf: rigid), as
-    contrast.py's: k Kv / (Kv - k) for 0 < k < Kv."""
-    if not math.isfinite(kv):
-        return k
-    if k >= kv:
-        return math.inf
-    return k * kv / (kv - k) if k > 0 else k
-
-
-def _relative(k1: float, k2: float) -> float:
-    """|k1 - k2| / max(|k1|, |k2|) of two environment stiffnesses (inf: rigid), as contrast.py's."""
-    if math.isinf(k1) and math.isinf(k2):
-        return 0.0
-    if math.isinf(k1) or math.isinf(k2):
-        return 1.0
-    top = max(abs(k1), abs(k2))
-    return abs(k1 - k2) / top if top > 0 else 0.0
-
-
-_k_env_nb = njit(cache=True, nogil=True)(_k_env)
-"""``_k_env`` compiled, for _contrast_along_normals (one source, the same arithmetic)."""
-_relative_nb = njit(cache=True, nogil=True)(_relative)
-"""``_relative`` compiled, for _contrast_along_normals."""
 
 
 def sliding_evidence(
