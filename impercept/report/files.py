@@ -27,7 +27,6 @@ __all__ = [
     "EstimatesCsvWriter",
     "chunk_columns",
     "chunk_rows",
-    "estimate_columns",
     "estimate_rows",
     "json_safe",
     "json_text",
@@ -85,15 +84,6 @@ def _elements_interleaved(theta: NDArray[np.float64], band: NDArray[np.float64])
     out[..., 0::2] = theta[..., _ROWS, _COLS]
     out[..., 1::2] = band[..., _ROWS, _COLS]
     return out
-
-
-def estimate_columns(result: EstimationResult) -> dict[str, NDArray[np.float64]]:
-    """estimates.csv's columns (ESTIMATE_COLUMNS) at the result's kept rows (``sample_rows``)."""
-    rows = result.sample_rows
-    return chunk_columns(
-        result.time_s[rows], result.p_r_m[rows], result.p_m[rows], result.f_N[rows], result.e[rows],
-        result.theta_I, result.band,
-    )  # fmt: skip
 
 
 def chunk_columns(
