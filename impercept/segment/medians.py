@@ -26,19 +26,11 @@ def _select(x: NDArray[np.float64]) -> tuple[float, bool]:  # pragma: no cover -
     n = x.shape[0]
     if n == 0:
         return math.nan, False
-    for v in x:
+    for v in x:  # before numba's partition, which is not asked to order NaN
         if math.isnan(v):
             return math.nan, False
     h = n // 2
-    part = np.partition(x, h)
-    hi = part[h]
-    if n % 2 == 1:
-        return hi, hi != 0.0 and math.isfinite(hi)
-    lo = part[0]
-    for j in range(1, h):
-        lo = max(lo, part[j])
-    exact = lo != 0.0 and hi != 0.0 and math.isfinite(lo) and math.isfinite(hi)
-    return (lo + hi) / 2.0, exact
+    return _finish(np.partition(x, h), h)
 
 
 @njit(cache=True, nogil=True)
