@@ -32,7 +32,7 @@ def _columns(n: int, seed: int) -> dict[str, np.ndarray]:
 def _write(path: Path, cols: dict[str, np.ndarray], cuts: list[int]) -> bytes:
     out = EstimatesCsvWriter(path)
     for lo, hi in zip([0, *cuts], [*cuts, len(cols["time_s"])], strict=True):
-        out.write({k: v[lo:hi] for k, v in cols.items()})
+        out.write_rows(np.column_stack([cols[k][lo:hi] for k in ESTIMATE_COLUMNS]))
     out.close()
     return path.read_bytes()
 

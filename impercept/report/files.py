@@ -149,17 +149,14 @@ COMPACT_JSON_SEGMENTS = 500
 class EstimatesCsvWriter:
     """estimates.csv written as its rows arrive: the shortest text that reads back as the same
     double, NaN as an empty field, inf as inf (report/csv_text.py: orjson and a compiled pass,
-    about a third of the CPU time of Arrow's C++ CSV writer). ``write`` columns as
-    chunk_columns gives them or ``write_rows`` rows as chunk_rows gives them, in row order,
-    then ``close``; the text does not depend on how the rows were cut into chunks."""
+    about a third of the CPU time of Arrow's C++ CSV writer). ``write_rows``
+    rows as chunk_rows gives them, in row order, then ``close``; the text does not depend on
+    how the rows were cut into chunks."""
 
     def __init__(self, path: Path) -> None:
         self._fh = path.open("wb")
         self._fh.write((",".join(ESTIMATE_COLUMNS) + "\n").encode())
         self._buffer = np.empty(text_capacity(CSV_BATCH_ROWS, len(ESTIMATE_COLUMNS)), dtype=np.uint8)
-
-    def write(self, cols: Mapping[str, NDArray[np.float64]]) -> None:
-        self.write_rows(np.column_stack([cols[k] for k in ESTIMATE_COLUMNS]))
 
     def write_rows(self, rows: NDArray[np.float64]) -> None:
         for lo in range(0, rows.shape[0], CSV_BATCH_ROWS):
